@@ -1,0 +1,295 @@
+"""The paper's rules as pure, vectorized numpy: the one copy of each equation.
+
+Everything here works on arrays of planar poses ``(x, y, yaw)``: robots ``(..., R, 3)``, the pallet
+``(..., 3)``. The composer task (``paper_repro.scene.task``) and the batched simulator
+(``paper_repro.sim``) both call these functions; nothing else computes eq. 5, eq. 7 or eq. 8.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+# --- The world (Sec. 7.1, Fig. 4; ARCHITECTURE.md "Modelling decisions") -------------------------------
+ARENA_X = (-1.5, 6.0)  # inner faces of the west and east walls: 7.5 m
+ARENA_Y = (-3.0, 3.0)  # inner faces of the south and north walls: 6.0 m
+GOAL = np.array([5.0, 0.0])  # fixed goal position (Sec. 7.1)
+D_SUCCESS = 0.3  # goal radius: success when the pallet centre is closer than this (Sec. 3, 7.1)
+
+PALLET_SIZE = (1.2, 0.8, 0.15)  # full extents in m (Sec. 7.1; the height is ours)
+PALLET_HALF = np.array([PALLET_SIZE[0] / 2, PALLET_SIZE[1] / 2])
+
+# TurtleBot3 Waffle collision box from the ROBOTIS URDF: box 0.266 x 0.266 x 0.094 m whose centre lies
+# 0.064 m behind base_footprint (the wheel axle centre, which is the robot's pose).
+ROBOT_BOX = (0.266, 0.266, 0.094)
+ROBOT_HALF = np.array([ROBOT_BOX[0] / 2, ROBOT_BOX[1] / 2])
+ROBOT_BOX_OFFSET = -0.064
+
+# --- Actions (Table 1, eq. 6) --------------------------------------------------------------------------
+ACTION_NAMES = ("forward", "backward", "forward left", "forward right", "backward left", "backward right")
+ACTION_V = np.array([1.0, -1.0, 1.0, 1.0, -1.0, -1.0])  # translational velocity v, m/s
+ACTION_W = np.array([0.0, 0.0, 0.3, -0.3, 0.3, -0.3])  # rotational velocity w, rad/s
+NUM_ACTIONS = len(ACTION_NAMES)
+
+# --- Reward (eq. 7) -------------------------------------------------------------------------------------
+REWARD_SUCCESS = 1.0
+REWARD_PALLET_WALL = -0.01
+REWARD_ROBOT_WALL = -0.005
+WEIGHT_APPROACH = 0.1  # on the decrease of d(r, o)
+WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
+
+# A corner closer than this to a wall face counts as touching it: MuJoCo's soft contacts rest at
+# sub-millimetre penetration, so a body pressed against a wall is always caught.
+WALL_TOUCH_TOLERANCE = 1e-3
+
+# --- Region-growing curriculum (Sec. 6.1, Fig. 2b) ----------------------------------------------------
+NUM_STAGES = 4  # H in Algorithm 1 and Table 2
+SPAWN_CLEARANCE = 0.05  # minimum gap between spawned bodies and between a body and a wall, m
+SPAWN_MAX_TRIES = 10_000
+
+NUM_ROBOTS_ALLOWED = (1, 2)
+
+
+class NormalSampler(Protocol):
+    """Anything with numpy's ``normal(loc, scale, size)``: ``np.random.Generator`` or ``RandomState``."""
+
+    def normal(self, loc: float, scale: float, size: tuple[int, ...]) -> np.ndarray: ...
+
+
+class SpawnError(RuntimeError):
+    """Raised when rejection sampling cannot place the pallet and robots in a region."""
+
+
+# --- Validation ------------------------------------------------------------------------------------------
+def check_num_robots(num_robots: int) -> int:
+    if num_robots not in NUM_ROBOTS_ALLOWED:
+        raise ValueError(f"num_robots must be one of {NUM_ROBOTS_ALLOWED}, got {num_robots!r}")
+    return int(num_robots)
+
+
+def check_non_negative(name: str, value: float) -> float:
+    if not np.isfinite(value) or value < 0:
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def check_stage(stage: int | np.ndarray, num_stages: int = NUM_STAGES) -> np.ndarray:
+    """Return ``stage`` as an int array, raising ``ValueError`` unless every entry is in 1..H."""
+    arr = np.asarray(stage)
+    if arr.dtype.kind not in "iu" or np.any(arr < 1) or np.any(arr > num_stages):
+        raise ValueError(f"stage must be an integer in 1..{num_stages}, got {stage!r}")
+    return arr.astype(np.int64)
+
+
+def check_actions(actions: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``actions`` as int64 of ``shape``, raising ``ValueError`` on a wrong shape or value."""
+    arr = np.asarray(actions)
+    if arr.shape != shape:
+        raise ValueError(f"actions must have shape {shape}, got {arr.shape}")
+    if arr.dtype.kind not in "iu" and not (arr.dtype.kind == "f" and np.all(arr == np.round(arr))):
+        raise ValueError(f"actions must be integers in 0..{NUM_ACTIONS - 1}, got dtype {arr.dtype}")
+    if np.any(arr < 0) or np.any(arr >= NUM_ACTIONS):
+        raise ValueError(f"actions must be integers in 0..{NUM_ACTIONS - 1} (Table 1), got {arr.tolist()}")
+    return arr.astype(np.int64)
+
+
+# --- Geometry --------------------------------------------------------------------------------------------
+def rectangle_corners(pose: np.ndarray, half: np.ndarray, offset: float = 0.0) -> np.ndarray:
+    """Corners ``(..., 4, 2)`` of a rectangle of half extents ``half`` whose centre lies ``offset``
+    ahead of ``pose`` along its heading."""
+    pose = np.asarray(pose, dtype=float)
+    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * half + [offset, 0.0]  # (4, 2)
+    x = pose[..., None, 0] + c[..., None] * local[:, 0] - s[..., None] * local[:, 1]
+    y = pose[..., None, 1] + s[..., None] * local[:, 0] + c[..., None] * local[:, 1]
+    return np.stack([x, y], axis=-1)
+
+
+def robot_corners(robot_poses: np.ndarray) -> np.ndarray:
+    return rectangle_corners(robot_poses, ROBOT_HALF, ROBOT_BOX_OFFSET)
+
+
+def pallet_corners(pallet_pose: np.ndarray) -> np.ndarray:
+    return rectangle_corners(pallet_pose, PALLET_HALF)
+
+
+def wall_gap(corners: np.ndarray) -> np.ndarray:
+    """Smallest distance ``(...)`` from the corners ``(..., 4, 2)`` to any wall face (negative inside a
+    wall)."""
+    gaps = np.stack(
+        [
+            corners[..., 0] - ARENA_X[0],
+            ARENA_X[1] - corners[..., 0],
+            corners[..., 1] - ARENA_Y[0],
+            ARENA_Y[1] - corners[..., 1],
+        ],
+        axis=-1,
+    )
+    return gaps.min(axis=(-2, -1))
+
+
+def wall_contacts(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which bodies touch a wall: ``(pallet (...), robots (..., R))`` booleans (the events of eq. 7)."""
+    pallet = wall_gap(pallet_corners(pallet_pose)) < WALL_TOUCH_TOLERANCE
+    robots = wall_gap(robot_corners(robot_poses)) < WALL_TOUCH_TOLERANCE
+    return pallet, robots
+
+
+def rectangles_overlap(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+    """Separating-axis test on corners ``(..., 4, 2)``: True where the rectangles are closer than
+    ``clearance`` along every edge normal of both."""
+    a, b = np.broadcast_arrays(a, b)
+    edges = np.concatenate([a[..., 1:3, :] - a[..., 0:2, :], b[..., 1:3, :] - b[..., 0:2, :]], axis=-2)
+    axes = edges / np.linalg.norm(edges, axis=-1, keepdims=True)  # (..., 4, 2) unit edge directions
+    pa = np.einsum("...kd,...cd->...kc", axes, a)  # projections (..., axis, corner)
+    pb = np.einsum("...kd,...cd->...kc", axes, b)
+    separated = (pa.min(-1) - pb.max(-1) >= clearance) | (pb.min(-1) - pa.max(-1) >= clearance)
+    return ~separated.any(axis=-1)
+
+
+# --- State (eq. 5) -------------------------------------------------------------------------------------
+def _relative(robot_poses: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+    """``[d, cos(theta), sin(theta)]`` ``(..., R, 3)`` of a target seen from each robot, theta being the
+    angle from the robot heading to the target."""
+    delta = target_xy[..., None, :] - robot_poses[..., :2]
+    distance = np.linalg.norm(delta, axis=-1)
+    theta = np.arctan2(delta[..., 1], delta[..., 0]) - robot_poses[..., 2]
+    return np.stack([distance, np.cos(theta), np.sin(theta)], axis=-1)
+
+
+def observation(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """Eq. 5 for every robot: ``(..., R, 6)`` = [d(r,o), cos, sin of the angle to the pallet, d(r,g),
+    cos, sin of the angle to the goal]."""
+    robot_poses = np.asarray(robot_poses, dtype=float)
+    pallet_xy = np.asarray(pallet_pose, dtype=float)[..., :2]
+    goal_xy = np.broadcast_to(GOAL, pallet_xy.shape)
+    return np.concatenate([_relative(robot_poses, pallet_xy), _relative(robot_poses, goal_xy)], axis=-1)
+
+
+def robot_pallet_distance(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """d(r_i, o) ``(..., R)``."""
+    return np.linalg.norm(np.asarray(pallet_pose)[..., None, :2] - np.asarray(robot_poses)[..., :2], axis=-1)
+
+
+def pallet_goal_distance(pallet_pose: np.ndarray) -> np.ndarray:
+    """d(o, g) ``(...)``."""
+    return np.linalg.norm(np.asarray(pallet_pose)[..., :2] - GOAL, axis=-1)
+
+
+def success(pallet_pose: np.ndarray) -> np.ndarray:
+    """Transport succeeded: the pallet centre is within d_success of the goal (eq. 1)."""
+    return pallet_goal_distance(pallet_pose) < D_SUCCESS
+
+
+# --- Reward (eq. 7) ------------------------------------------------------------------------------------
+def reward(
+    prev_robot_poses: np.ndarray,
+    prev_pallet_pose: np.ndarray,
+    robot_poses: np.ndarray,
+    pallet_pose: np.ndarray,
+    pallet_touched_wall: np.ndarray,
+    robot_touched_wall: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 7 over one control step: returns ``(reward (...), success (...))``.
+
+    ``pallet_touched_wall (...)`` and ``robot_touched_wall (..., R)`` say whether the body touched a wall
+    at any physics substep of the step. For two robots the approach term averages over the robots.
+    """
+    approach = (
+        robot_pallet_distance(prev_robot_poses, prev_pallet_pose)
+        - robot_pallet_distance(robot_poses, pallet_pose)
+    ).mean(axis=-1)
+    transport = pallet_goal_distance(prev_pallet_pose) - pallet_goal_distance(pallet_pose)
+    done = success(pallet_pose)
+    r = WEIGHT_APPROACH * approach + WEIGHT_TRANSPORT * transport
+    r = np.where(np.asarray(robot_touched_wall).any(axis=-1), REWARD_ROBOT_WALL, r)
+    r = np.where(pallet_touched_wall, REWARD_PALLET_WALL, r)
+    r = np.where(done, REWARD_SUCCESS, r)
+    return r, done
+
+
+# --- Actions and noise (Table 1, eq. 8) ----------------------------------------------------------------
+def action_velocities(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Table 1: commanded ``(v, w)`` for integer actions of any shape (validated)."""
+    arr = check_actions(actions, np.shape(actions))
+    return ACTION_V[arr], ACTION_W[arr]
+
+
+def add_action_noise(
+    v: np.ndarray, w: np.ndarray, sigma: float, rng: NormalSampler
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 8: add N(0, sigma) independently to v and to w of every robot."""
+    if sigma == 0.0:
+        return v, w
+    noise = rng.normal(0.0, sigma, size=(2, *np.shape(v)))
+    return v + noise[0], w + noise[1]
+
+
+# --- Region-growing spawn (Sec. 6.1, Fig. 2b) -----------------------------------------------------------
+def region(stage: int | np.ndarray, num_stages: int = NUM_STAGES) -> np.ndarray:
+    """The stage-j rectangle ``[x_min, x_max, y_min, y_max]`` (``(..., 4)``): it reaches j/H of the way
+    from the goal to each wall (east, south, west and north separately)."""
+    frac = check_stage(stage, num_stages) / num_stages
+    gx, gy = GOAL
+    return np.stack(
+        [
+            gx - frac * (gx - ARENA_X[0]),
+            gx + frac * (ARENA_X[1] - gx),
+            gy - frac * (gy - ARENA_Y[0]),
+            gy + frac * (ARENA_Y[1] - gy),
+        ],
+        axis=-1,
+    )
+
+
+def spawn_is_valid(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """Every body fully inside the walls, no two bodies overlapping, the pallet not already at the goal."""
+    pallet = pallet_corners(pallet_pose)  # (..., 4, 2)
+    robots = robot_corners(robot_poses)  # (..., R, 4, 2)
+    ok = (wall_gap(pallet) >= SPAWN_CLEARANCE) & ~success(pallet_pose)
+    ok &= (wall_gap(robots) >= SPAWN_CLEARANCE).all(axis=-1)
+    ok &= ~rectangles_overlap(robots, pallet[..., None, :, :], SPAWN_CLEARANCE).any(axis=-1)
+    num_robots = robots.shape[-3]
+    for i in range(num_robots):
+        for j in range(i + 1, num_robots):
+            ok &= ~rectangles_overlap(robots[..., i, :, :], robots[..., j, :, :], SPAWN_CLEARANCE)
+    return ok
+
+
+def sample_spawn(
+    rng: np.random.Generator,
+    num_envs: int,
+    num_robots: int,
+    stage: int | np.ndarray,
+    num_stages: int = NUM_STAGES,
+    max_tries: int = SPAWN_MAX_TRIES,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform poses in the stage region (Algorithm 1 line 6): ``(robots (E, R, 3), pallet (E, 3))``.
+
+    Positions are uniform in the region of each env's stage (scalar or ``(E,)``), yaws uniform in
+    [-pi, pi); whole configurations are redrawn until valid (``spawn_is_valid``).
+    """
+    check_num_robots(num_robots)
+    bounds = np.broadcast_to(region(stage, num_stages), (num_envs, 4))
+    robots = np.zeros((num_envs, num_robots, 3))
+    pallet = np.zeros((num_envs, 3))
+    todo = np.arange(num_envs)
+    for _ in range(max_tries):
+        if todo.size == 0:
+            return robots, pallet
+        b = bounds[todo]
+        lo, hi = b[:, None, [0, 2]], b[:, None, [1, 3]]
+        xy = lo + (hi - lo) * rng.random((todo.size, num_robots + 1, 2))
+        yaw = rng.uniform(-np.pi, np.pi, (todo.size, num_robots + 1, 1))
+        poses = np.concatenate([xy, yaw], axis=-1)
+        ok = spawn_is_valid(poses[:, 1:], poses[:, 0])
+        robots[todo[ok]] = poses[ok, 1:]
+        pallet[todo[ok]] = poses[ok, 0]
+        todo = todo[~ok]
+    if todo.size == 0:
+        return robots, pallet
+    raise SpawnError(
+        f"could not place the pallet and {num_robots} robot(s) without overlaps inside the stage region "
+        f"{bounds[todo[0]].round(3).tolist()} after {max_tries} tries"
+    )

@@ -1,0 +1,149 @@
+"""TurtleBot3 Waffle entity: a planar differential-drive base (Sec. 7.1).
+
+The base moves on the floor plane through three joints (slide x, slide y, hinge yaw). Three velocity
+actuators on a site at the wheel axle act in the robot's own frame:
+- ``drive`` tracks the commanded forward speed v with a force limit (the wheels' traction),
+- ``turn`` tracks the commanded yaw rate w with a torque limit,
+- ``lateral`` holds the sideways speed at 0 with a force limit equal to the tyres' friction, so the
+  robot does not slide sideways unless pushed harder than its tyres can hold.
+
+Footprint and mass from the ROBOTIS URDF (turtlebot3_waffle.urdf.xacro):
+- base_link collision box 0.266 x 0.266 x 0.094 m centred at (-0.064, 0, 0.047) from base_footprint,
+  base_footprint 0.010 m above the floor;
+- masses: base_link 1.3729096 kg, two wheels 0.028498940 kg each (radius 0.033 m, at y = +-0.144 m),
+  two casters 0.005 kg each, base_scan (LDS) 0.114 kg: 1.554 kg in all;
+- base_link izz 1.4612727e-02 kg m^2.
+"""
+
+from __future__ import annotations
+
+from dm_control import composer, mjcf
+
+from paper_repro import rules
+
+BASE_HEIGHT = 0.010  # base_footprint above the floor (URDF base_joint)
+MASS = 1.3729096 + 2 * 0.028498940 + 2 * 0.005 + 0.114  # kg, URDF links (see module docstring)
+IZZ = 1.4612727e-02  # kg m^2, URDF base_link
+WHEEL_RADIUS = 0.033
+WHEEL_Y = 0.144  # half the wheel separation (URDF wheel joints)
+GRAVITY = 9.81
+
+# Drive calibration (tests/test_drive.py checks each number named in the docstrings):
+DRIVE_FORCE = 4.0  # N. Reaches 0.95 m/s in < 0.5 s (needs > 1.554 kg * 1.9 m/s^2 = 3.0 N); pushes the
+#   0.1 kg pallet (floor friction 2.0 N) but not the 0.3 kg one (5.9 N); two robots (8 N) push 0.3 kg.
+DRIVE_GAIN = 40.0  # N per m/s of speed error: 39 ms velocity time constant at this mass.
+TURN_TORQUE = DRIVE_FORCE * WHEEL_Y  # N m: the drive force split over the wheels at +-0.144 m.
+TURN_GAIN = 10.0  # N m per rad/s of yaw-rate error: steady turning error under 1% at v = 1 m/s.
+TYRE_FRICTION = 1.0  # rubber on concrete: the lateral force limit is mu * m * g = 15.2 N.
+LATERAL_GAIN = 2000.0  # N per m/s of sideways slip: under 12 N it creeps 6 mm/s, i.e. it holds.
+
+
+class Turtlebot(composer.Entity):
+    """One TurtleBot3 Waffle. Its pose (x, y, yaw) is base_footprint: the wheel axle centre."""
+
+    def _build(self, name: str = "robot") -> None:
+        self._mjcf_root = mjcf.RootElement(model=name)
+        base = self._mjcf_root.worldbody.add("body", name="base", pos=[0, 0, BASE_HEIGHT])
+        self._joints = (
+            base.add("joint", name="x", type="slide", axis=[1, 0, 0]),
+            base.add("joint", name="y", type="slide", axis=[0, 1, 0]),
+            base.add("joint", name="yaw", type="hinge", axis=[0, 0, 1]),
+        )
+        base.add("inertial", pos=[rules.ROBOT_BOX_OFFSET, 0, 0.047], mass=MASS, diaginertia=[IZZ, IZZ, IZZ])
+        half = [rules.ROBOT_HALF[0], rules.ROBOT_HALF[1], rules.ROBOT_BOX[2] / 2]
+        self._chassis = base.add(
+            "geom",
+            name="chassis",
+            type="box",
+            size=half,
+            pos=[rules.ROBOT_BOX_OFFSET, 0, half[2]],
+            rgba=[0.2, 0.2, 0.25, 1],
+            mass=0,
+        )
+        for side, y in (("left", WHEEL_Y), ("right", -WHEEL_Y)):  # visual only
+            base.add(
+                "geom",
+                name=f"wheel_{side}",
+                type="cylinder",
+                size=[WHEEL_RADIUS, 0.009],
+                pos=[0, y, WHEEL_RADIUS - BASE_HEIGHT],
+                euler=[90, 0, 0],
+                contype=0,
+                conaffinity=0,
+                rgba=[0.05, 0.05, 0.05, 1],
+                mass=0,
+            )
+        base.add(
+            "geom",
+            name="lidar",
+            type="cylinder",
+            size=[0.035, 0.016],
+            pos=[rules.ROBOT_BOX_OFFSET, 0, 0.13],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.1, 0.1, 0.1, 1],
+            mass=0,
+        )
+        base.add(  # heading marker, visual only
+            "geom",
+            name="heading",
+            type="box",
+            size=[0.02, 0.01, 0.002],
+            pos=[0.04, 0, 0.096],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.9, 0.6, 0.1, 1],
+            mass=0,
+        )
+        site = base.add("site", name="axle", pos=[0, 0, 0], size=[0.01])
+        self._drive = self._mjcf_root.actuator.add(
+            "velocity",
+            name="drive",
+            site=site,
+            gear=[1, 0, 0, 0, 0, 0],
+            kv=DRIVE_GAIN,
+            forcelimited=True,
+            forcerange=[-DRIVE_FORCE, DRIVE_FORCE],
+        )
+        self._turn = self._mjcf_root.actuator.add(
+            "velocity",
+            name="turn",
+            site=site,
+            gear=[0, 0, 0, 0, 0, 1],
+            kv=TURN_GAIN,
+            forcelimited=True,
+            forcerange=[-TURN_TORQUE, TURN_TORQUE],
+        )
+        lateral_limit = TYRE_FRICTION * MASS * GRAVITY
+        self._lateral = self._mjcf_root.actuator.add(
+            "velocity",
+            name="lateral",
+            site=site,
+            gear=[0, 1, 0, 0, 0, 0],
+            kv=LATERAL_GAIN,
+            forcelimited=True,
+            forcerange=[-lateral_limit, lateral_limit],  # ctrl stays 0: no slip
+        )
+
+    @property
+    def mjcf_model(self) -> mjcf.RootElement:
+        return self._mjcf_root
+
+    @property
+    def joints(self) -> tuple:
+        """(x, y, yaw) joints of the planar base."""
+        return self._joints
+
+    @property
+    def drive(self) -> mjcf.Element:
+        """Forward-speed actuator (ctrl: v in m/s)."""
+        return self._drive
+
+    @property
+    def turn(self) -> mjcf.Element:
+        """Yaw-rate actuator (ctrl: w in rad/s)."""
+        return self._turn
+
+    @property
+    def chassis(self) -> mjcf.Element:
+        return self._chassis

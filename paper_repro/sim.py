@@ -1,0 +1,198 @@
+"""BatchedTransport: N copies of the composer scene's compiled model, stepped by ``mujoco.rollout``.
+
+The model is the one ``TransportTask`` compiles (never a second hand-written XML). Between control steps
+there is only vectorized numpy: actions -> (v, w) (Table 1, eq. 8) -> controls, one ``rollout`` call for
+all environments and all physics substeps of the control step, then eq. 5, eq. 7 and the wall contacts of
+every substep from ``paper_repro.rules``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+from mujoco import rollout
+
+from paper_repro import rules
+from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS, TransportTask
+
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class BatchedTransport:
+    """``num_envs`` independent transport episodes stepped together.
+
+    ``step(actions)`` returns ``obs (E, R, 6), reward (E,), terminated (E,), truncated (E,), info``.
+    An env that finished (success or ``max_steps``) keeps its final observation in ``obs`` (and in
+    ``info["final_observation"]``) until it is reset: either explicitly with ``reset(mask=...)``, or by
+    itself at the next ``step``, which then ignores that env's action, spawns it with the stage from
+    ``set_stage`` and reports ``info["reset"]`` with reward 0 (gymnasium's next-step autoreset).
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        num_robots: int = 1,
+        pallet_mass: float = 0.1,
+        action_noise: float = 0.0,
+        seed: int = 0,
+        nthread: int | None = None,
+        max_steps: int = DEFAULT_MAX_STEPS,
+        control_period: float = DEFAULT_CONTROL_PERIOD,
+        stage: int = rules.NUM_STAGES,
+    ) -> None:
+        if not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.task = TransportTask(
+            num_robots=num_robots,
+            pallet_mass=pallet_mass,
+            action_noise=action_noise,
+            control_period=control_period,
+            max_steps=max_steps,
+        )
+        self._physics = mjcf.Physics.from_mjcf_model(self.task.root_entity.mjcf_model)
+        self.model: mujoco.MjModel = self._physics.model.ptr
+        self.num_envs = int(num_envs)
+        self.num_robots = self.task.num_robots
+        self.max_steps = self.task.max_steps
+        self.action_noise = action_noise
+        self.n_substeps = self.task.physics_steps_per_control_step
+        self._robot_qpos, self._pallet_qpos = self.task.qpos_indices(self._physics)
+        self._drive, self._turn = self.task.actuator_indices(self._physics)
+
+        # Full-physics state layout: [time, qpos, qvel, act, ...].
+        m = self.model
+        self._qpos0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+        self._qvel0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS)
+        data = mujoco.MjData(m)
+        template = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
+        mujoco.mj_getState(m, data, template, STATE_SPEC)
+        self._state_template = template
+        self._state = np.tile(template, (self.num_envs, 1))
+        self._ctrl = np.zeros((self.num_envs, 1, m.nu))
+        self._trajectory = np.empty((self.num_envs, self.n_substeps, template.size))
+
+        nthread = min(os.cpu_count() or 1, self.num_envs) if nthread is None else int(nthread)
+        if nthread < 0:
+            raise ValueError(f"nthread must be >= 0, got {nthread}")
+        self._rollout = rollout.Rollout(nthread=nthread)
+        self._datas = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
+
+        seeds = np.random.SeedSequence(seed).spawn(2)
+        self._spawn_rng = np.random.default_rng(seeds[0])
+        self._noise_rng = np.random.default_rng(seeds[1])
+        self._stage = np.full(self.num_envs, rules.check_stage(stage), dtype=np.int64)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._needs_reset = np.ones(self.num_envs, dtype=bool)
+
+    # --- poses -------------------------------------------------------------------------------------
+    def _poses_of(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        qpos = states[..., self._qpos0 : self._qvel0]
+        return qpos[..., self._robot_qpos], qpos[..., self._pallet_qpos]
+
+    def poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current ``(robots (E, R, 3), pallet (E, 3))`` poses."""
+        return self._poses_of(self._state)
+
+    def set_poses(
+        self, robot_poses: np.ndarray, pallet_pose: np.ndarray, mask: np.ndarray | None = None
+    ) -> None:
+        """Place the bodies of every env (or of the envs in ``mask``) at rest and start a new episode."""
+        idx = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
+        robot_poses = np.asarray(robot_poses, dtype=float)
+        pallet_pose = np.asarray(pallet_pose, dtype=float)
+        if robot_poses.shape != (idx.size, self.num_robots, 3):
+            raise ValueError(
+                f"robot_poses must have shape {(idx.size, self.num_robots, 3)}, got {robot_poses.shape}"
+            )
+        if pallet_pose.shape != (idx.size, 3):
+            raise ValueError(f"pallet_pose must have shape {(idx.size, 3)}, got {pallet_pose.shape}")
+        state = np.tile(self._state_template, (idx.size, 1))
+        qpos = state[:, self._qpos0 : self._qvel0]
+        qpos[:, self._robot_qpos] = robot_poses
+        qpos[:, self._pallet_qpos] = pallet_pose
+        self._state[idx] = state
+        self._steps[idx] = 0
+        self._needs_reset[idx] = False
+
+    # --- episodes ----------------------------------------------------------------------------------
+    def set_stage(self, stage: int | np.ndarray) -> None:
+        """Region-growing stage (scalar or per env ``(E,)``) of the episodes that start from now on."""
+        self._stage[:] = np.broadcast_to(rules.check_stage(stage), (self.num_envs,))
+
+    def reset(self, stage: int | np.ndarray | None = None, mask: np.ndarray | None = None) -> np.ndarray:
+        """Spawn new episodes in every env (or those in ``mask``) and return ``obs (E, R, 6)``."""
+        if stage is not None:
+            self.set_stage(stage)
+        mask = np.ones(self.num_envs, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"mask must have shape ({self.num_envs},), got {mask.shape}")
+        self._spawn(mask)
+        return rules.observation(*self.poses())
+
+    def _spawn(self, mask: np.ndarray) -> None:
+        idx = np.flatnonzero(mask)
+        if idx.size:
+            robots, pallet = rules.sample_spawn(self._spawn_rng, idx.size, self.num_robots, self._stage[idx])
+            self.set_poses(robots, pallet, mask)
+
+    def controls(self, actions: np.ndarray) -> np.ndarray:
+        """Table 1 and eq. 8: actuator controls ``(E, nu)`` for validated actions ``(E, R)``, held over the
+        control step (draws the action noise)."""
+        v, w = rules.action_velocities(actions)
+        v, w = rules.add_action_noise(v, w, self.action_noise, self._noise_rng)
+        ctrl = np.zeros((len(actions), self.model.nu))
+        ctrl[:, self._drive] = v
+        ctrl[:, self._turn] = w
+        return ctrl
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One control step of every env (see the class docstring for finished envs)."""
+        actions = rules.check_actions(actions, (self.num_envs, self.num_robots))
+        resetting = self._needs_reset.copy()
+        self._spawn(resetting)
+        prev_robots, prev_pallet = self.poses()
+
+        self._ctrl[:, 0] = self.controls(actions)
+        self._rollout.rollout(
+            self.model, self._datas, self._state, self._ctrl, nstep=self.n_substeps, state=self._trajectory
+        )
+
+        # Wall contacts at every substep, then eq. 7 over the whole control step.
+        robots_t, pallet_t = self._poses_of(self._trajectory)
+        pallet_wall, robot_wall = rules.wall_contacts(robots_t, pallet_t)
+        pallet_wall, robot_wall = pallet_wall.any(axis=1), robot_wall.any(axis=1)
+        self._state = np.where(resetting[:, None], self._state, self._trajectory[:, -1])
+        robots, pallet = self.poses()
+        reward, terminated = rules.reward(prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall)
+
+        self._steps += ~resetting
+        terminated &= ~resetting
+        truncated = (self._steps >= self.max_steps) & ~terminated
+        reward = np.where(resetting, 0.0, reward)
+        done = terminated | truncated
+        self._needs_reset = done
+        obs = rules.observation(robots, pallet)
+        info = {
+            "robot_poses": robots,
+            "pallet_pose": pallet,
+            "pallet_wall": pallet_wall & ~resetting,
+            "robot_wall": robot_wall & ~resetting[:, None],
+            "steps": self._steps.copy(),
+            "reset": resetting,
+            "final_observation": obs[done],
+        }
+        return obs, reward, terminated, truncated, info
+
+    def close(self) -> None:
+        """Stop the rollout thread pool."""
+        if self._rollout.rollout_ is not None:
+            self._rollout.close()
+
+    def __enter__(self) -> BatchedTransport:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

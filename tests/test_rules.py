@@ -1,0 +1,162 @@
+"""Eq. 5, eq. 7, eq. 8, Table 1 and the region-growing spawn on hand-built poses."""
+
+import numpy as np
+import pytest
+
+from paper_repro import rules
+
+
+def test_observation_eq5_on_hand_built_pose():
+    # Robot at the origin facing +x, pallet at (3, 4): 5 m away at atan2(4, 3); the goal (5, 0) dead ahead.
+    obs = rules.observation(np.array([[0.0, 0.0, 0.0]]), np.array([3.0, 4.0, 0.7]))
+    np.testing.assert_allclose(obs, [[5.0, 0.6, 0.8, 5.0, 1.0, 0.0]], atol=1e-12)
+    # Turned to face +y, the pallet is 36.87 degrees to the right, the goal 90 degrees to the right.
+    obs = rules.observation(np.array([[0.0, 0.0, np.pi / 2]]), np.array([3.0, 4.0, 0.0]))
+    np.testing.assert_allclose(obs, [[5.0, 0.8, -0.6, 5.0, 0.0, -1.0]], atol=1e-12)
+
+
+def test_observation_batches_over_envs_and_robots():
+    robots = np.array([[[0.0, 0.0, 0.0], [5.0, 2.0, -np.pi / 2]], [[1.0, 0.0, np.pi], [5.0, -1.0, 0.0]]])
+    pallet = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])
+    obs = rules.observation(robots, pallet)
+    assert obs.shape == (2, 2, 6)
+    for e in range(2):
+        for r in range(2):
+            np.testing.assert_allclose(obs[e, r], rules.observation(robots[e, r][None], pallet[e])[0])
+    np.testing.assert_allclose(obs[1, 0, :3], [1.0, 1.0, 0.0], atol=1e-12)  # pallet straight ahead
+    np.testing.assert_allclose(obs[0, 1, 3:], [2.0, 1.0, 0.0], atol=1e-12)  # goal straight ahead
+
+
+def _reward(prev_r, prev_p, r, p, pallet_wall=False, robot_wall=None):
+    robot_wall = np.zeros(len(r), dtype=bool) if robot_wall is None else np.asarray(robot_wall)
+    out, done = rules.reward(
+        np.array(prev_r), np.array(prev_p), np.array(r), np.array(p), pallet_wall, robot_wall
+    )
+    return float(out), bool(done)
+
+
+def test_reward_eq7_shaping_terms():
+    # The robot gets 0.2 m closer to the pallet, the pallet 0.1 m closer to the goal.
+    prev_robot, prev_pallet = [[0.0, 0.0, 0.0]], [2.0, 0.0, 0.0]
+    robot, pallet = [[0.3, 0.0, 0.0]], [2.1, 0.0, 0.0]
+    value, done = _reward(prev_robot, prev_pallet, robot, pallet)
+    assert not done
+    assert value == pytest.approx(0.1 * 0.2 + 0.5 * 0.1)
+    # Moving away is penalised with the same weights.
+    value, _ = _reward(robot, pallet, prev_robot, prev_pallet)
+    assert value == pytest.approx(-(0.1 * 0.2 + 0.5 * 0.1))
+
+
+def test_reward_eq7_averages_the_approach_term_over_two_robots():
+    prev = [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    now = [[0.4, 0.0, 0.0], [0.0, 1.0, 0.0]]  # robot 1 approaches by 0.4 m, robot 2 stays
+    value, _ = _reward(prev, [2.0, 0.0, 0.0], now, [2.0, 0.0, 0.0])
+    assert value == pytest.approx(0.1 * (0.4 + 0.0) / 2)
+
+
+def test_reward_eq7_events_and_their_precedence():
+    r, p = [[0.0, 0.0, 0.0]], [2.0, 0.0, 0.0]
+    assert _reward(r, p, r, p, robot_wall=[True]) == (pytest.approx(-0.005), False)
+    assert _reward(r, p, r, p, pallet_wall=True) == (pytest.approx(-0.01), False)
+    assert _reward(r, p, r, p, pallet_wall=True, robot_wall=[True]) == (pytest.approx(-0.01), False)
+    at_goal = [4.8, 0.1, 0.0]  # 0.224 m from the goal: success beats every other case
+    assert _reward(r, p, r, at_goal, pallet_wall=True, robot_wall=[True]) == (1.0, True)
+    assert not rules.success(np.array([4.69, 0.0, 0.0]))  # 0.31 m away: outside the goal
+
+
+def test_wall_contacts_use_the_footprints():
+    east = rules.ARENA_X[1]
+    touching = np.array([east - 0.6, 0.0, 0.0])  # long side along x: its east face on the wall
+    clear = np.array([east - 0.61, 0.0, 0.0])
+    rotated = np.array([east - 0.41, 0.0, np.pi / 2])  # turned 90 degrees: 0.4 m half-width along x
+    far = np.array([[0.0, 0.0, 0.0]])
+    assert rules.wall_contacts(far, touching)[0]
+    assert not rules.wall_contacts(far, clear)[0]
+    assert not rules.wall_contacts(far, rotated)[0]
+    # The robot box sits 0.064 m behind the axle: facing the west wall its front is 0.069 m ahead.
+    west = rules.ARENA_X[0]
+    facing_west_close = np.array([[west + 0.0695, 0.0, np.pi]])
+    backing_west_same_pose = np.array([[west + 0.0695, 0.0, 0.0]])  # back face is 0.197 m behind
+    assert rules.wall_contacts(facing_west_close, clear)[1].tolist() == [True]
+    assert rules.wall_contacts(backing_west_same_pose, clear)[1].tolist() == [True]
+    assert rules.wall_contacts(np.array([[west + 0.19, 0.0, np.pi]]), clear)[1].tolist() == [False]
+    assert rules.wall_contacts(np.array([[west + 0.19, 0.0, 0.0]]), clear)[1].tolist() == [True]
+
+
+def test_rectangles_overlap_separating_axes():
+    a = rules.pallet_corners(np.array([0.0, 0.0, 0.0]))
+    b_far = rules.pallet_corners(np.array([1.3, 0.0, 0.0]))
+    b_touch = rules.pallet_corners(np.array([1.19, 0.0, 0.0]))
+    b_diag = rules.pallet_corners(np.array([1.1, 0.9, np.pi / 4]))
+    assert not rules.rectangles_overlap(a, b_far)
+    assert rules.rectangles_overlap(a, b_touch)
+    assert rules.rectangles_overlap(a, b_far, clearance=0.2)
+    assert not rules.rectangles_overlap(a, b_diag)
+
+
+def test_regions_grow_towards_each_wall():
+    np.testing.assert_allclose(rules.region(4), [-1.5, 6.0, -3.0, 3.0])
+    np.testing.assert_allclose(rules.region(1), [5.0 - 6.5 / 4, 5.0 + 1.0 / 4, -0.75, 0.75])
+    np.testing.assert_allclose(rules.region(np.array([2, 3]))[:, 1], [5.5, 5.75])
+
+
+def test_table1_actions():
+    v, w = rules.action_velocities(np.arange(6))
+    np.testing.assert_array_equal(v, [1.0, -1.0, 1.0, 1.0, -1.0, -1.0])
+    np.testing.assert_array_equal(w, [0.0, 0.0, 0.3, -0.3, 0.3, -0.3])
+
+
+def test_action_noise_eq8_statistics():
+    v, w = rules.action_velocities(np.zeros((20000, 2), dtype=int))
+    nv, nw = rules.add_action_noise(v, w, 2.0, np.random.default_rng(0))
+    assert np.std(nv - v) == pytest.approx(2.0, rel=0.02) and np.std(nw - w) == pytest.approx(2.0, rel=0.02)
+    assert abs(np.mean(nv - v)) < 0.05 and abs(np.corrcoef((nv - v).ravel(), (nw - w).ravel())[0, 1]) < 0.03
+    same_v, same_w = rules.add_action_noise(v, w, 0.0, np.random.default_rng(0))
+    assert same_v is v and same_w is w
+
+
+@pytest.mark.parametrize("num_robots", [1, 2])
+@pytest.mark.parametrize("stage", [1, 2, 3, 4])
+def test_spawn_is_valid_inside_the_region(num_robots, stage):
+    robots, pallet = rules.sample_spawn(np.random.default_rng(stage), 300, num_robots, stage)
+    assert robots.shape == (300, num_robots, 3) and pallet.shape == (300, 3)
+    assert rules.spawn_is_valid(robots, pallet).all()
+    x0, x1, y0, y1 = rules.region(stage)
+    for xy in (pallet[:, :2], robots[..., :2].reshape(-1, 2)):
+        assert (xy[:, 0] >= x0).all() and (xy[:, 0] <= x1).all()
+        assert (xy[:, 1] >= y0).all() and (xy[:, 1] <= y1).all()
+    assert (rules.pallet_goal_distance(pallet) >= rules.D_SUCCESS).all()
+    assert np.ptp(pallet[:, 2]) > 5.0  # yaw covers the circle
+
+
+def test_spawn_per_env_stages_and_determinism():
+    stages = np.array([1, 4] * 50)
+    a = rules.sample_spawn(np.random.default_rng(3), 100, 2, stages)
+    b = rules.sample_spawn(np.random.default_rng(3), 100, 2, stages)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert np.abs(a[1][stages == 1, 0] - 5.0).max() < 1.7  # stage 1 stays near the goal
+    assert a[1][stages == 4, 0].min() < 2.0
+
+
+def test_spawn_raises_when_the_region_cannot_hold_the_bodies():
+    # With H = 100 the stage-1 rectangle is 0.08 x 0.06 m around the goal: the pallet is always "at goal".
+    with pytest.raises(rules.SpawnError, match="could not place"):
+        rules.sample_spawn(np.random.default_rng(0), 2, 1, 1, num_stages=100, max_tries=50)
+
+
+def test_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="actions must have shape"):
+        rules.check_actions(np.zeros(3, dtype=int), (2,))
+    with pytest.raises(ValueError, match="actions must be integers in 0..5"):
+        rules.check_actions(np.array([6, 0]), (2,))
+    with pytest.raises(ValueError, match="actions must be integers"):
+        rules.check_actions(np.array([0.5, 0.0]), (2,))
+    with pytest.raises(ValueError, match="stage must be an integer in 1..4"):
+        rules.check_stage(5)
+    with pytest.raises(ValueError, match="stage must be an integer in 1..4"):
+        rules.region(0)
+    with pytest.raises(ValueError, match="num_robots must be one of"):
+        rules.check_num_robots(3)
+    with pytest.raises(ValueError, match="action_noise must be"):
+        rules.check_non_negative("action_noise", -0.1)
