@@ -1,10 +1,60 @@
-"""Command line: ``python -m paper_repro bench sim|learn|all [--json]``."""
+"""Command line of paper_repro.
+
+python -m paper_repro train --config config/paper.yaml --experiment single_region --seed 0 --out DIR
+python -m paper_repro evaluate --run DIR --episodes 200 --noise SIGMA --out FILE.json
+python -m paper_repro plot-run DIR
+python -m paper_repro bench sim|learn|all [--json]
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+
+import yaml
+
+
+def _train(args: argparse.Namespace) -> int:
+    from paper_repro.config import load_experiment
+    from paper_repro.run.train import train
+
+    overrides = {
+        key: value
+        for key, value in (
+            ("episodes", args.episodes),
+            ("max_steps", args.max_steps),
+            ("iterations", args.iterations),
+            ("num_envs", args.num_envs),
+        )
+        if value is not None
+    }
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
+        overrides[key] = yaml.safe_load(value)
+    experiment = load_experiment(args.config, args.experiment, overrides)
+    out = train(experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads)
+    print(f"{experiment.name} seed {args.seed}: {out}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from paper_repro.run.evaluate import evaluate_run
+
+    summary = evaluate_run(
+        args.run, episodes=args.episodes, noise=args.noise, out=args.out, epsilon=args.epsilon
+    )
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def _plot_run(args: argparse.Namespace) -> int:
+    from paper_repro.report.curves import plot_run
+
+    print(plot_run(args.run))
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -18,7 +68,7 @@ def _bench(args: argparse.Namespace) -> int:
     if args.what in ("learn", "all"):
         from paper_repro.bench.learn import bench_learn, format_report
 
-        result["learn"] = bench_learn(device=args.device)
+        result["learn"] = bench_learn(device=args.device, threads=args.torch_threads)
         text.append(format_report(result["learn"]))
     if args.json:
         # A single benchmark prints its own object; `all` nests them under their names.
@@ -29,17 +79,58 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m paper_repro", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m paper_repro", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     commands = parser.add_subparsers(dest="command", required=True)
+
+    train = commands.add_parser(
+        "train", help="train one experiment with one seed (resumes from its checkpoint)"
+    )
+    train.add_argument(
+        "--config", default="config/paper.yaml", help="config file (default: config/paper.yaml)"
+    )
+    train.add_argument("--experiment", required=True, help="experiment name in the config")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--out", required=True, help="run directory")
+    train.add_argument("--episodes", type=int, help="override M")
+    train.add_argument("--max-steps", type=int, help="override T")
+    train.add_argument("--iterations", type=int, help="override L")
+    train.add_argument("--num-envs", type=int, help="override E")
+    train.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any experiment key")
+    train.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
+    train.add_argument("--threads", type=int, default=None, help="simulator threads (default: all cores)")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)
+
+    evaluate = commands.add_parser("evaluate", help="greedy evaluation on the fixed test starts")
+    evaluate.add_argument("--run", required=True, help="run directory (or its model.pt)")
+    evaluate.add_argument("--episodes", type=int, default=200)
+    evaluate.add_argument("--noise", type=float, default=0.0, help="eq. 8 sigma on v and w")
+    evaluate.add_argument(
+        "--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon"
+    )
+    evaluate.add_argument("--out", help="summary JSON (a per-episode CSV is written beside it)")
+    evaluate.set_defaults(handler=_evaluate)
+
+    plot = commands.add_parser("plot-run", help="learning curves of a run into DIR/curves.png")
+    plot.add_argument("run", help="run directory")
+    plot.set_defaults(handler=_plot_run)
+
     bench = commands.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
     bench.add_argument("what", choices=["sim", "learn", "all"])
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--num-envs", type=int, default=64, help="sim: parallel environments")
     bench.add_argument("--threads", type=int, default=2, help="sim: rollout threads")
     bench.add_argument("--device", default="cpu", help="learn: torch device (cpu or cuda)")
-    bench.set_defaults(run=_bench)
+    bench.add_argument("--torch-threads", type=int, default=1, help="learn: torch threads (training uses 1)")
+    bench.set_defaults(handler=_bench)
+
     args = parser.parse_args(argv)
-    return args.run(args)
+    try:
+        return args.handler(args)
+    except (ValueError, FileNotFoundError) as exc:  # bad input: one clear line, no traceback
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -71,7 +71,6 @@ class BatchedTransport:
         mujoco.mj_getState(m, data, template, STATE_SPEC)
         self._state_template = template
         self._state = np.tile(template, (self.num_envs, 1))
-        self._ctrl = np.zeros((self.num_envs, 1, m.nu))
         self._trajectory = np.empty((self.num_envs, self.n_substeps, template.size))
 
         nthread = min(os.cpu_count() or 1, self.num_envs) if nthread is None else int(nthread)
@@ -130,7 +129,7 @@ class BatchedTransport:
         if mask.shape != (self.num_envs,):
             raise ValueError(f"mask must have shape ({self.num_envs},), got {mask.shape}")
         self._spawn(mask)
-        return rules.observation(*self.poses())
+        return self.observe()
 
     def _spawn(self, mask: np.ndarray) -> None:
         idx = np.flatnonzero(mask)
@@ -148,43 +147,91 @@ class BatchedTransport:
         ctrl[:, self._turn] = w
         return ctrl
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        """One control step of every env (see the class docstring for finished envs)."""
+    def observe(self) -> np.ndarray:
+        """Eq. 5 of every env at the current poses, ``(E, R, 6)``."""
+        return rules.observation(*self.poses())
+
+    def step(
+        self, actions: np.ndarray, active: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One control step of every env (see the class docstring for finished envs).
+
+        ``active (E,)`` limits the step to some envs: the others stay frozen (no physics, no reset, reward 0).
+        """
         actions = rules.check_actions(actions, (self.num_envs, self.num_robots))
-        resetting = self._needs_reset.copy()
+        active = np.ones(self.num_envs, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        if active.shape != (self.num_envs,):
+            raise ValueError(f"active must have shape ({self.num_envs},), got {active.shape}")
+        resetting = self._needs_reset & active
         self._spawn(resetting)
+        moving = active & ~resetting
         prev_robots, prev_pallet = self.poses()
+        ctrl = self.controls(
+            actions
+        )  # noise is drawn for every env, so its stream does not depend on `active`
 
-        self._ctrl[:, 0] = self.controls(actions)
-        self._rollout.rollout(
-            self.model, self._datas, self._state, self._ctrl, nstep=self.n_substeps, state=self._trajectory
-        )
+        # One rollout over the moving envs and every substep; wall contacts at each substep.
+        idx = np.flatnonzero(moving)
+        pallet_wall = np.zeros(self.num_envs, dtype=bool)
+        robot_wall = np.zeros((self.num_envs, self.num_robots), dtype=bool)
+        if idx.size:
+            full = idx.size == self.num_envs
+            trajectory = self._trajectory if full else np.empty((idx.size, *self._trajectory.shape[1:]))
+            self._rollout.rollout(
+                self.model,
+                self._datas,
+                self._state[idx],
+                ctrl[idx, None, :],
+                nstep=self.n_substeps,
+                state=trajectory,
+            )
+            touch_pallet, touch_robot = rules.wall_contacts(*self._poses_of(trajectory))
+            pallet_wall[idx], robot_wall[idx] = touch_pallet.any(axis=1), touch_robot.any(axis=1)
+            self._state[idx] = trajectory[:, -1]
 
-        # Wall contacts at every substep, then eq. 7 over the whole control step.
-        robots_t, pallet_t = self._poses_of(self._trajectory)
-        pallet_wall, robot_wall = rules.wall_contacts(robots_t, pallet_t)
-        pallet_wall, robot_wall = pallet_wall.any(axis=1), robot_wall.any(axis=1)
-        self._state = np.where(resetting[:, None], self._state, self._trajectory[:, -1])
+        # Eq. 7 over the whole control step.
         robots, pallet = self.poses()
         reward, terminated = rules.reward(prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall)
-
-        self._steps += ~resetting
-        terminated &= ~resetting
-        truncated = (self._steps >= self.max_steps) & ~terminated
-        reward = np.where(resetting, 0.0, reward)
+        reward = np.where(moving, reward, 0.0)
+        terminated &= moving
+        self._steps[idx] += 1
+        truncated = moving & (self._steps >= self.max_steps) & ~terminated
         done = terminated | truncated
-        self._needs_reset = done
+        self._needs_reset[moving] = done[moving]
         obs = rules.observation(robots, pallet)
         info = {
             "robot_poses": robots,
             "pallet_pose": pallet,
-            "pallet_wall": pallet_wall & ~resetting,
-            "robot_wall": robot_wall & ~resetting[:, None],
+            "pallet_wall": pallet_wall,
+            "robot_wall": robot_wall,
             "steps": self._steps.copy(),
             "reset": resetting,
             "final_observation": obs[done],
         }
         return obs, reward, terminated, truncated, info
+
+    def state_dict(self) -> dict:
+        """Everything that fixes the future of the batch (for checkpoints)."""
+        return {
+            "state": self._state.copy(),
+            "steps": self._steps.copy(),
+            "needs_reset": self._needs_reset.copy(),
+            "stage": self._stage.copy(),
+            "spawn_rng": self._spawn_rng.bit_generator.state,
+            "noise_rng": self._noise_rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["state"].shape != self._state.shape:
+            raise ValueError(
+                f"simulator state has shape {state['state'].shape}, expected {self._state.shape}"
+            )
+        self._state[...] = state["state"]
+        self._steps[...] = state["steps"]
+        self._needs_reset[...] = state["needs_reset"]
+        self._stage[...] = state["stage"]
+        self._spawn_rng.bit_generator.state = state["spawn_rng"]
+        self._noise_rng.bit_generator.state = state["noise_rng"]
 
     def close(self) -> None:
         """Stop the rollout thread pool."""

@@ -136,3 +136,18 @@ def test_model_is_the_composer_scene():
     assert sim.n_substeps == round(0.2 / sim.model.opt.timestep)
     names = [sim.model.body(i).name for i in range(sim.model.nbody)]
     assert names == [env.physics.model.body(i).name for i in range(env.physics.model.nbody)]
+
+
+def test_inactive_envs_stay_frozen():
+    sim = BatchedTransport(3, seed=0)
+    sim.reset()
+    before = [p.copy() for p in sim.poses()]
+    active = np.array([True, False, True])
+    obs, reward, terminated, truncated, info = sim.step(np.zeros((3, 1), dtype=int), active=active)
+    after = sim.poses()
+    np.testing.assert_array_equal(after[0][1], before[0][1])
+    np.testing.assert_array_equal(after[1][1], before[1][1])
+    assert not np.array_equal(after[0][0], before[0][0])
+    assert reward[1] == 0 and info["steps"].tolist() == [1, 0, 1]
+    with pytest.raises(ValueError, match="active must have shape"):
+        sim.step(np.zeros((3, 1), dtype=int), active=np.ones(2, dtype=bool))

@@ -1,0 +1,54 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: paper_repro configuration
+description: >
+  Validates config/paper.yaml, config/smoke.yaml and any user config. `defaults` holds Table 2 and the
+  modelling defaults; each entry of `experiments` changes a few keys, optionally starting from another
+  experiment (`inherit`). After resolution every experiment must define every key of `experiment`.
+type: object
+required: [defaults, experiments]
+additionalProperties: false
+properties:
+  defaults: {$ref: "#/$defs/partial_experiment"}
+  experiments:
+    type: object
+    minProperties: 1
+    additionalProperties: {$ref: "#/$defs/partial_experiment"}
+$defs:
+  partial_experiment:
+    type: object
+    additionalProperties: false
+    properties:
+      inherit: {type: string, description: name of the experiment this one starts from}
+      num_robots: {enum: [1, 2], description: robots pushing the pallet}
+      pallet_mass: {type: number, exclusiveMinimum: 0, description: kg (0.1 single, 0.3 multi; Sec. 7.2-7.3)}
+      curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
+      episodes: {type: integer, minimum: 1, description: M in Table 2}
+      max_steps: {type: integer, minimum: 1, description: T in Table 2}
+      iterations: {type: integer, minimum: 0, description: L in Table 2, gradient steps per finished episode}
+      num_envs: {type: integer, minimum: 1, description: parallel environments collecting episodes}
+      control_period: {type: number, exclusiveMinimum: 0, description: seconds per control step}
+      num_stages: {type: integer, minimum: 1, description: H in Table 2}
+      frames: {type: integer, minimum: 1, description: consecutive eq. 5 frames per robot in the Q input}
+      hidden: {type: array, items: {type: integer, minimum: 1}, minItems: 1, description: MLP hidden sizes}
+      gamma: {type: number, minimum: 0, maximum: 1, description: discount factor}
+      lr: {type: number, exclusiveMinimum: 0, description: Adam learning rate}
+      batch_size: {type: integer, minimum: 1}
+      replay_capacity: {type: integer, minimum: 1}
+      target_update: {type: integer, minimum: 1, description: K in Table 2, episodes between target copies}
+      epsilon_initial: {type: number, minimum: 0, maximum: 1}
+      epsilon_final: {type: number, minimum: 0, maximum: 1}
+      loss: {enum: [mse, huber], description: eq. 4 as written (mse) or Huber (Mnih et al. 2015)}
+      double_dqn: {type: boolean, description: Double-DQN targets (van Hasselt et al. 2016)}
+      grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
+      replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
+      action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
+      eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}
+      eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
+      eval_epsilon: {type: number, minimum: 0, maximum: 1, description: epsilon of evaluation episodes}
+      checkpoint_every: {type: integer, minimum: 1, description: finished episodes between checkpoints}
+  experiment:
+    allOf: [{$ref: "#/$defs/partial_experiment"}]
+    required: [num_robots, pallet_mass, curriculum, episodes, max_steps, iterations, num_envs, control_period,
+               num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
+               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
+               eval_every, eval_episodes, eval_epsilon, checkpoint_every]

@@ -1,0 +1,181 @@
+"""Experiment definitions: load a config file, resolve inheritance, validate, apply overrides.
+
+A config (``config/paper.yaml``) has ``defaults`` (Table 2 and the modelling defaults) and
+``experiments``; an experiment lists the keys it changes and may start from another (``inherit``).
+``config/schema.yaml`` is the one schema: the workflow validates against it too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+SCHEMA_PATH = Path(__file__).resolve().parent.parent / "config" / "schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A config file that cannot be used; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Everything one training run needs (Table 2 plus what the paper leaves open)."""
+
+    name: str
+    """Experiment name, a row of Tables 3-4 (e.g. ``single_region``)."""
+    num_robots: int
+    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
+    pallet_mass: float
+    """Pallet mass in kg: 0.1 for one robot, 0.3 for two."""
+    curriculum: str
+    """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
+    episodes: int
+    """M: training episodes (Table 2: 2000 single, 4000 multi)."""
+    max_steps: int
+    """T: control steps before an episode is truncated (Table 2: 1000)."""
+    iterations: int
+    """L: gradient steps after each finished episode (Table 2: 100 single, 200 multi)."""
+    num_envs: int
+    """E: environments collecting episodes in parallel; 1 is exactly Algorithm 1."""
+    control_period: float
+    """Seconds per control step (a multiple of the 0.01 s physics step)."""
+    num_stages: int
+    """H: region-growing stages (Table 2: 4)."""
+    frames: int
+    """Consecutive eq. 5 frames of each robot in the Q-network input (Fig. 3: 3 for two robots)."""
+    hidden: tuple[int, ...]
+    """Hidden layer sizes of the Q-network MLP ("three FC layers", Fig. 3)."""
+    gamma: float
+    """Discount factor (Table 2: 0.999)."""
+    lr: float
+    """Adam learning rate (Table 2: 0.001)."""
+    batch_size: int
+    """Mini-batch size (Table 2: 512)."""
+    replay_capacity: int
+    """Replay memory capacity (Table 2: 1e7); memory grows with what is stored."""
+    target_update: int
+    """K: finished episodes between copies of the online network into the target (Table 2: 20)."""
+    epsilon_initial: float
+    """Epsilon at the start of each stage (Table 2: 1.0)."""
+    epsilon_final: float
+    """Epsilon at the end of each stage (Table 2: 0.1)."""
+    loss: str
+    """``mse``: eq. 4 as written; ``huber``: the Huber loss of the paper's ref. 22."""
+    double_dqn: bool
+    """Double-DQN targets (the paper's ref. 25) instead of eq. 4's max over the target network."""
+    grad_clip: float | None
+    """Maximum L2 norm of the gradient, ``None`` for no clipping."""
+    replay_warmup: int
+    """Transitions stored before the first gradient step (0: learn from the first episode)."""
+    action_noise: float
+    """Eq. 8 sigma on v and w during training (0 in the paper)."""
+    eval_every: int
+    """Finished episodes between greedy evaluations logged to ``evals.csv``."""
+    eval_episodes: int
+    """Fixed starts in each evaluation set during training (whole arena, current stage)."""
+    eval_epsilon: float
+    """Epsilon of evaluation episodes (0: greedy)."""
+    checkpoint_every: int
+    """Finished episodes between checkpoints."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON view (the form stored in ``config.json`` and ``model.pt``)."""
+        out = dataclasses.asdict(self)
+        out["hidden"] = list(self.hidden)
+        return out
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> Experiment:
+        """Inverse of :meth:`to_dict`, validated against the schema."""
+        values = dict(values)
+        name = values.pop("name")
+        _validate(values, _schema()["$defs"]["experiment"], f"experiment {name!r}")
+        return cls(name=name, **{**values, "hidden": tuple(values["hidden"])})
+
+    def replace(self, **changes: Any) -> Experiment:
+        """A copy with ``changes`` applied and validated (the CLI's overrides)."""
+        values = {**self.to_dict(), **changes}
+        return Experiment.from_dict(values)
+
+
+def _schema() -> dict:
+    with SCHEMA_PATH.open() as f:
+        schema = yaml.safe_load(f)
+    return schema
+
+
+def _validate(instance: Any, schema: dict, where: str) -> None:
+    root = _schema()
+    resolver_schema = {**schema, "$defs": root["$defs"]}
+    validator = jsonschema.Draft202012Validator(resolver_schema)
+    errors = sorted(validator.iter_errors(instance), key=lambda e: list(e.absolute_path))
+    if errors:
+        error = errors[0]
+        key = ".".join(str(p) for p in error.absolute_path) or "(top level)"
+        if error.validator == "required":
+            missing = sorted(set(error.validator_value) - set(error.instance))
+            raise ConfigError(f"{where}: missing key(s) {', '.join(missing)}")
+        if error.validator == "additionalProperties":
+            raise ConfigError(f"{where}: {key}: {error.message}")
+        raise ConfigError(f"{where}: key {key}: {error.message}")
+
+
+def load_config(path: str | Path) -> dict:
+    """Read and validate a config file (``defaults`` + ``experiments``)."""
+    path = Path(path)
+    try:
+        with path.open() as f:
+            config = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} does not exist") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {path} is not valid YAML: {exc}") from None
+    _validate(config, _schema(), str(path))
+    return config
+
+
+def experiment_names(config: dict) -> list[str]:
+    return list(config["experiments"])
+
+
+def resolve(config: dict, name: str, where: str = "config") -> Experiment:
+    """The experiment ``name``: defaults, then each ``inherit`` ancestor, then its own keys."""
+    experiments = config["experiments"]
+    if name not in experiments:
+        raise ConfigError(f"{where}: unknown experiment {name!r}; valid names: {', '.join(experiments)}")
+    chain: list[str] = []
+    current: str | None = name
+    while current is not None:
+        if current in chain:
+            raise ConfigError(f"{where}: experiments.{name}: inherit cycle {' -> '.join([*chain, current])}")
+        if current not in experiments:
+            raise ConfigError(
+                f"{where}: experiments.{chain[-1]}.inherit: unknown experiment {current!r}; "
+                f"valid names: {', '.join(experiments)}"
+            )
+        chain.append(current)
+        current = experiments[current].get("inherit")
+    values: dict[str, Any] = dict(config.get("defaults") or {})
+    for ancestor in reversed(chain):
+        values.update({k: v for k, v in experiments[ancestor].items() if k != "inherit"})
+    _validate(values, _schema()["$defs"]["experiment"], f"{where}: experiments.{name}")
+    return Experiment.from_dict({"name": name, **values})
+
+
+def load_experiment(path: str | Path, name: str, overrides: dict[str, Any] | None = None) -> Experiment:
+    """Load, resolve and override (``overrides`` are validated like the file's keys)."""
+    experiment = resolve(load_config(path), name, str(path))
+    if overrides:
+        unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Experiment)} - {"name"})
+        if unknown:
+            raise ConfigError(f"unknown override key(s) {', '.join(unknown)}")
+        try:
+            experiment = experiment.replace(**overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"override: {exc}") from None
+    return experiment

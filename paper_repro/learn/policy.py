@@ -1,0 +1,168 @@
+"""Acting with Q-networks: frame stacks (Fig. 3), joint actions, greedy policies, ``model.pt``.
+
+``load_policy(path)`` is the documented entry point: it returns a :class:`QPolicy` whose
+``policy(obs)`` maps eq. 5 observations ``(E, R, 6)`` to actions ``(E, R)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from paper_repro import rules
+from paper_repro.learn.qnet import QNetwork
+
+MODEL_FORMAT = "paper_repro.model/1"
+OBS_DIM = 6  # eq. 5
+
+
+class FrameStack:
+    """For each env, each robot's ``frames`` most recent eq. 5 frames, oldest first (Fig. 3:
+    s_{t-2}, s_{t-1}, s_t); a new episode is padded by repeating its first frame."""
+
+    def __init__(self, num_envs: int, num_robots: int, frames: int) -> None:
+        self.history = np.zeros((num_envs, num_robots, frames, OBS_DIM), dtype=np.float32)
+
+    def reset(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Start new episodes from ``obs (E, R, 6)`` in the envs of ``mask`` (all when ``None``)."""
+        mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        self.history[mask] = np.asarray(obs, dtype=np.float32)[mask][:, :, None, :]
+
+    def push(self, obs: np.ndarray) -> None:
+        """Append the next frame ``(E, R, 6)`` of every env."""
+        self.history[:, :, :-1] = self.history[:, :, 1:]
+        self.history[:, :, -1] = obs
+
+    def joint(self) -> np.ndarray:
+        """Q_multi / Q_single input ``(E, R * frames * 6)``: the robots' stacks concatenated."""
+        return self.history.reshape(len(self.history), -1).copy()
+
+    def per_robot(self) -> np.ndarray:
+        """Each robot's own stack ``(E, R, frames * 6)`` (IQL)."""
+        return self.history.reshape(*self.history.shape[:2], -1).copy()
+
+    def state_dict(self) -> dict:
+        return {"history": self.history.copy()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.history[...] = state["history"]
+
+
+def joint_action_count(num_robots: int) -> int:
+    """Size of the composite action space A = a^1 x a^2 (Sec. 5): 6 for one robot, 36 for two."""
+    return rules.NUM_ACTIONS**num_robots
+
+
+def decode_joint_actions(index: np.ndarray, num_robots: int) -> np.ndarray:
+    """Joint action index ``a1 * 6 + a2`` (Fig. 3) -> per-robot actions ``(..., R)``."""
+    return np.stack(np.unravel_index(np.asarray(index), (rules.NUM_ACTIONS,) * num_robots), axis=-1)
+
+
+def encode_joint_actions(actions: np.ndarray) -> np.ndarray:
+    """Per-robot actions ``(..., R)`` -> joint action index."""
+    actions = np.asarray(actions)
+    return np.ravel_multi_index(tuple(np.moveaxis(actions, -1, 0)), (rules.NUM_ACTIONS,) * actions.shape[-1])
+
+
+def greedy(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> np.ndarray:
+    """argmax_a Q(s, a) for a batch of inputs (ties: the lowest action index)."""
+    with torch.no_grad():
+        q = net(torch.as_tensor(inputs, dtype=torch.float32, device=device))
+    return q.argmax(dim=-1).cpu().numpy()
+
+
+class QPolicy:
+    """Greedy (or epsilon-greedy) policy of a trained run, keeping each env's frame history itself.
+
+    ``policy(obs (E, R, 6)) -> actions (E, R)``; ``policy.reset(mask)`` marks the envs that start a new
+    episode, whose history is refilled from their next observation.
+    """
+
+    def __init__(
+        self,
+        net: QNetwork,
+        num_robots: int,
+        frames: int,
+        epsilon: float = 0.0,
+        seed: int = 0,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.net = net.to(device).eval()
+        self.num_robots = num_robots
+        self.frames = frames
+        self.epsilon = epsilon
+        self.device = device
+        self._rng = np.random.default_rng(seed)
+        self._stack: FrameStack | None = None
+        self._fresh = np.zeros(0, dtype=bool)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Clear the frame history of the envs in ``mask`` (all when ``None``)."""
+        if mask is None:
+            self._fresh[:] = True
+        else:
+            self._fresh |= np.asarray(mask, dtype=bool)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim != 3 or obs.shape[1:] != (self.num_robots, OBS_DIM):
+            raise ValueError(f"obs must have shape (E, {self.num_robots}, {OBS_DIM}), got {obs.shape}")
+        if self._stack is None or len(self._stack.history) != len(obs):
+            self._stack = FrameStack(len(obs), self.num_robots, self.frames)
+            self._fresh = np.ones(len(obs), dtype=bool)
+        self._stack.push(obs)
+        self._stack.reset(obs, self._fresh)
+        self._fresh[:] = False
+        index = greedy(self.net, self._stack.joint(), self.device)
+        if self.epsilon > 0:
+            explore = self._rng.random(len(obs)) < self.epsilon
+            index = np.where(
+                explore, self._rng.integers(0, joint_action_count(self.num_robots), len(obs)), index
+            )
+        return decode_joint_actions(index, self.num_robots)
+
+
+def save_model(path: Path, net: QNetwork, experiment: dict[str, Any], seed: int) -> None:
+    """``model.pt``: the online network's weights and the experiment they were trained with."""
+    torch.save(
+        {
+            "format": MODEL_FORMAT,
+            "experiment": experiment,
+            "seed": seed,
+            "n_inputs": net.layers[0].in_features,
+            "n_actions": net.layers[-1].out_features,
+            "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+        },
+        path,
+    )
+
+
+def load_model(path: str | Path) -> tuple[QNetwork, dict[str, Any]]:
+    """The network and the stored file contents of a ``model.pt`` (clear errors if it is not one)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "model.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"no trained model at {path}")
+    try:
+        stored = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for a damaged file
+        raise ValueError(f"{path} is not a readable model.pt: {exc}") from None
+    if not isinstance(stored, dict) or stored.get("format") != MODEL_FORMAT:
+        raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
+    experiment = stored["experiment"]
+    net = QNetwork(stored["n_inputs"], stored["n_actions"], tuple(experiment["hidden"]))
+    net.load_state_dict(stored["state_dict"])
+    return net, stored
+
+
+def load_policy(path: str | Path, epsilon: float = 0.0, seed: int = 0, device: str = "cpu") -> QPolicy:
+    """The greedy policy of a trained run (``path``: its ``model.pt`` or the run directory)."""
+    net, stored = load_model(path)
+    experiment = stored["experiment"]
+    return QPolicy(
+        net, experiment["num_robots"], experiment["frames"], epsilon=epsilon, seed=seed, device=device
+    )

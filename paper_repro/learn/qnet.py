@@ -1,0 +1,397 @@
+"""Q-network and the DQN update of eq. 4 (hyper-parameters of Table 2).
+
+eq. 4:  L(theta) = [ r + gamma * max_a' Q(s', a'; theta^-) - Q(s, a; theta) ]^2
+
+averaged over a minibatch (plain mean of the squared TD error, no 0.5 factor).
+
+Two implementations of the same update live here:
+
+* :func:`reference_update` -- the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
+  ``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``). It is the specification.
+* :class:`DQNLearner` -- the update used for training: the same arithmetic written out by hand
+  (forward and backward without autograd) into buffers allocated once, exploiting that dL/dQ(s, .)
+  is nonzero only in the action column; all parameters of a network are views into one flat tensor,
+  so gradient clipping is two vector ops and Adam is the single fused kernel of
+  ``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance).
+
+Speed (CPU, batch 512, 36-64-64-36): about 1.4-1.5x the time of the update's own matrix products
+alone, against about 2.5-3x for the reference; see ``paper_repro.bench.learn``. One torch thread is
+the robust choice on a small machine (two threads are barely faster and collapse when another
+process is busy).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+LOSSES = ("mse", "huber")
+_ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
+_MEAN = 1  # aten loss reduction code for 'mean'
+
+
+class QNetwork(nn.Module):
+    """MLP ``obs -> Q(obs, .)``: Linear layers with ReLU in between (default torch init)."""
+
+    def __init__(self, n_inputs: int, n_actions: int, hidden: tuple[int, ...] = (64, 64)) -> None:
+        super().__init__()
+        sizes = (n_inputs, *hidden, n_actions)
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Return the Q-values, shape ``(B, n_actions)``."""
+        h = obs
+        for i, layer in enumerate(self.layers):
+            h = layer(h)
+            if i < len(self.layers) - 1:
+                h = F.relu(h)
+        return h
+
+
+@dataclass(frozen=True)
+class UpdateSettings:
+    """Settings of one DQN gradient step (defaults: eq. 4 with Table 2 of the paper)."""
+
+    gamma: float = 0.999
+    """discount factor gamma (Table 2: 0.999)"""
+    lr: float = 1e-3
+    """Adam learning rate (Table 2: 0.001)"""
+    loss: str = "mse"
+    """"mse": squared TD error, eq. 4 as written; "huber": Huber loss of the TD error (``F.huber_loss``,
+    equal to ``F.smooth_l1_loss`` at delta 1: the error clipping of Mnih et al. 2015)"""
+    huber_delta: float = 1.0
+    """Huber delta: 0.5 td^2 for |td| <= delta, delta (|td| - delta / 2) beyond (loss="huber" only)"""
+    double_dqn: bool = False
+    """Double DQN target (van Hasselt et al. 2016): argmax by the online net, value by the target net"""
+    grad_clip: float | None = None
+    """max global L2 norm of the gradient (``torch.nn.utils.clip_grad_norm_`` semantics); None: no clip"""
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+    """Adam (beta1, beta2) (torch defaults)"""
+    adam_eps: float = 1e-8
+    """Adam epsilon (torch default)"""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
+        if not self.lr > 0.0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
+        if not self.huber_delta > 0.0:
+            raise ValueError(f"huber_delta must be > 0, got {self.huber_delta!r}")
+        if self.grad_clip is not None and not self.grad_clip > 0.0:
+            raise ValueError(f"grad_clip must be None or > 0, got {self.grad_clip!r}")
+        if len(self.adam_betas) != 2 or not all(0.0 <= b < 1.0 for b in self.adam_betas):
+            raise ValueError(f"adam_betas must be two values in [0, 1), got {self.adam_betas!r}")
+        if not self.adam_eps >= 0.0:
+            raise ValueError(f"adam_eps must be >= 0, got {self.adam_eps!r}")
+
+
+Batch = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
+
+
+def reference_optimizer(online: nn.Module, settings: UpdateSettings) -> torch.optim.Adam:
+    """The ``torch.optim.Adam`` that :func:`reference_update` expects (Table 2: lr 0.001)."""
+    return torch.optim.Adam(
+        online.parameters(), lr=settings.lr, betas=settings.adam_betas, eps=settings.adam_eps
+    )
+
+
+def reference_update(
+    online: nn.Module,
+    target: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    batch: Batch,
+    settings: UpdateSettings,
+) -> dict[str, float]:
+    """One plain DQN step of eq. 4 (CleanRL style); returns the same statistics as ``pop_stats``.
+
+    ``batch`` is ``(obs, actions, rewards, next_obs, terminated)``; terminal rows do not bootstrap.
+    """
+    obs, actions, rewards, next_obs, terminated = batch
+    with torch.no_grad():
+        q_next_target = target(next_obs)
+        if settings.double_dqn:
+            best = online(next_obs).argmax(dim=1, keepdim=True)
+            q_next = q_next_target.gather(1, best).squeeze(1)
+        else:
+            q_next = q_next_target.max(dim=1).values
+        td_target = rewards + settings.gamma * (1.0 - terminated.float()) * q_next
+    q = online(obs)
+    q_sa = q.gather(1, actions.unsqueeze(1)).squeeze(1)
+    if settings.loss == "mse":
+        loss = F.mse_loss(q_sa, td_target)
+    else:
+        loss = F.huber_loss(q_sa, td_target, delta=settings.huber_delta)
+    optimizer.zero_grad()
+    loss.backward()
+    max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
+    grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
+    optimizer.step()
+    return {
+        "td_loss": loss.item(),
+        "q_mean": q_sa.mean().item(),
+        "q_max": q.max().item(),
+        "grad_norm": grad_norm.item(),
+    }
+
+
+def _bind_flat(net: QNetwork, flat: torch.Tensor, offsets: list[tuple[int, int]]) -> None:
+    """Make the parameters of ``net`` views into ``flat`` (after copying their values in)."""
+    for layer, (w_off, b_off) in zip(net.layers, offsets, strict=True):
+        for name, off in (("weight", w_off), ("bias", b_off)):
+            p = getattr(layer, name)
+            view = flat[off : off + p.numel()].view_as(p)
+            view.copy_(p.detach())
+            setattr(layer, name, nn.Parameter(view, requires_grad=False))
+
+
+class DQNLearner:
+    """Online + target Q-networks, Adam state and the fast hand-written DQN step of eq. 4.
+
+    The update is the arithmetic of :func:`reference_update` without autograd: every intermediate goes
+    to a buffer allocated once per batch size; parameters, gradients and Adam moments are flat tensors
+    (each layer's weight and bias are views into them, also behind ``online`` / ``target``), so clipping
+    and Adam are a few vector ops; the logging statistics accumulate on the device, so :meth:`update`
+    never waits for the device. Works on any torch device (CPU tuned).
+    """
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_actions: int,
+        hidden: tuple[int, ...] = (64, 64),
+        settings: UpdateSettings = UpdateSettings(),  # noqa: B008 (immutable)
+        device: str | torch.device = "cpu",
+    ) -> None:
+        self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
+        self.settings = settings
+        self.device = torch.device(device)
+        f32 = {"dtype": torch.float32, "device": self.device}
+
+        # Flat layout: [W_0 | b_0 | W_1 | b_1 | ...], each block 64-byte aligned (zero padding between).
+        online = QNetwork(n_inputs, n_actions, self.hidden)  # on the CPU: same init on every device
+        self._offsets: list[tuple[int, int]] = []
+        size = 0
+        for layer in online.layers:
+            w_off = size
+            b_off = w_off + _round_up(layer.weight.numel())
+            size = b_off + _round_up(layer.bias.numel())
+            self._offsets.append((w_off, b_off))
+        self._theta, self._theta_target, self._grad = (torch.zeros(size, **f32) for _ in range(3))
+        self._exp_avg, self._exp_avg_sq = torch.zeros(size, **f32), torch.zeros(size, **f32)
+        self._adam_step = torch.zeros((), **f32)  # Adam step count (a tensor, as torch.optim keeps it)
+        self.online = online.to(self.device)
+        _bind_flat(self.online, self._theta, self._offsets)
+        self.target = QNetwork(n_inputs, n_actions, self.hidden).to(self.device)
+        _bind_flat(self.target, self._theta_target, self._offsets)
+        self.sync_target()
+
+        # Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db).
+        self._w = self._views(self._theta)
+        self._wt = [(w.t(), b) for w, b in self._w]
+        self._wt_target = [(w.t(), b) for w, b in self._views(self._theta_target)]
+        self._dw = self._views(self._grad)
+        self._one = torch.ones((), **f32)  # dL/dL, fed to the loss backward ops
+        # Per-update stats [loss sum, Q(s,a) sum, max Q, grad norm], and their running sums.
+        self._stat_step = torch.zeros(4, **f32)
+        self._stat = list(self._stat_step)  # 0-dim views, written with out=
+        self._stat_sum = torch.zeros(4, **f32)
+        self._n_updates = 0
+        self._batch_size = -1
+
+    def _views(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """(weight (out, in), bias (out,)) views of every layer in a flat buffer."""
+        out = []
+        for layer, (w_off, b_off) in zip(self.online.layers, self._offsets, strict=True):
+            w = flat[w_off : w_off + layer.weight.numel()].view(layer.weight.shape)
+            out.append((w, flat[b_off : b_off + layer.bias.numel()]))
+        return out
+
+    def _alloc(self, b: int) -> None:
+        """Allocate the work buffers for batch size ``b`` and the views the update walks through."""
+        f32 = {"dtype": torch.float32, "device": self.device}
+        rows = 2 * b if self.settings.double_dqn else b  # the online net runs on [s; s'] for double DQN
+        widths = (*self.hidden, self.n_actions)
+        self._x = torch.empty(rows, self.n_inputs, **f32)
+        self._act = [torch.empty(rows, w, **f32) for w in widths]  # online net: post-ReLU, then Q
+        self._act_target = [torch.empty(b, w, **f32) for w in widths]
+        self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa = (
+            torch.empty(b, **f32) for _ in range(5)
+        )
+        # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
+        loss_scale = b / 4.0 if self.settings.loss == "mse" else 1.0 / b
+        self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0], **f32)
+        self._q = self._act[-1][:b]
+        self._q_next_col, self._q_sa_col, self._dq_sa_col = (
+            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
+        )
+        # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
+        # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
+        grads = [torch.empty(b, w, **f32) for w in widths]
+        self._backward = []
+        for i in range(len(widths) - 1, -1, -1):
+            h_in, g_in = (self._act[i - 1][:b], grads[i - 1]) if i > 0 else (None, None)
+            self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
+        self._batch_size = b
+
+    @staticmethod
+    def _forward(weights: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor, acts: list) -> None:
+        """MLP forward into the activation buffers (ReLU in place; none after the last layer)."""
+        h = x
+        for (w_t, b), out in zip(weights, acts, strict=True):
+            torch.addmm(b, h, w_t, out=out)
+            if out is not acts[-1]:
+                out.relu_()
+            h = out
+
+    def update(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        rewards: torch.Tensor,
+        next_obs: torch.Tensor,
+        terminated: torch.Tensor,
+    ) -> None:
+        """One gradient step of eq. 4 on a batch of tensors on the learner's device.
+
+        obs, next_obs float32 (B, n_inputs); actions int64 (B,); rewards float32 (B,); terminated bool or
+        float32 (B,) (nonzero: terminal, no bootstrap). The loss is the batch mean of the squared TD
+        error (or of its Huber loss); same result as :func:`reference_update`.
+        """
+        b = obs.shape[0]
+        if obs.shape != (b, self.n_inputs) or next_obs.shape != obs.shape:
+            raise ValueError(
+                f"obs, next_obs must be ({b}, {self.n_inputs}), got {obs.shape}, {next_obs.shape}"
+            )
+        if actions.shape != (b,) or rewards.shape != (b,) or terminated.shape != (b,):
+            raise ValueError(
+                f"actions, rewards, terminated must be ({b},), got {actions.shape}, {rewards.shape}, "
+                f"{terminated.shape}"
+            )
+        if actions.dtype != torch.int64:
+            raise ValueError(f"actions must be int64, got {actions.dtype}")
+        if b != self._batch_size:
+            self._alloc(b)
+        s, acts, stat = self.settings, self._act, self._stat
+
+        # Forward: online net on s (for double DQN on [s; s'], one 2B batch), target net on s'.
+        x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
+        self._forward(self._wt, x, acts)
+        self._forward(self._wt_target, next_obs, self._act_target)
+        q, q_target = self._q, self._act_target[-1]
+
+        # TD target y = r + gamma (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net.
+        if s.double_dqn:
+            torch.argmax(acts[-1][b:], dim=1, keepdim=True, out=self._best)
+            torch.gather(q_target, 1, self._best, out=self._q_next_col)
+        else:
+            torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
+        torch.logical_not(terminated, out=self._not_done)
+        y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma, out=self._y)
+
+        # dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), and the loss itself.
+        a = actions.view(b, 1)
+        torch.gather(q, 1, a, out=self._q_sa_col)
+        q_sa, dq_sa = self._q_sa, self._dq_sa
+        if s.loss == "mse":
+            torch.ops.aten.mse_loss_backward.grad_input(self._one, q_sa, y, _MEAN, grad_input=dq_sa)
+            torch.dot(dq_sa, dq_sa, out=stat[0])  # dq_sa = 2 td / b
+        else:
+            torch.ops.aten.huber_loss_backward.out(self._one, q_sa, y, _MEAN, s.huber_delta, grad_input=dq_sa)
+            stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
+        torch.sum(q_sa, dim=0, out=stat[1])
+        torch.amax(q, out=stat[2])
+
+        # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
+        # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
+        # and the ReLU-masked gradient of the layer input.
+        self._backward[0][0].zero_().scatter_(1, a, self._dq_sa_col)
+        obs_rows = x[:b] if s.double_dqn else x
+        for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
+            torch.mm(g_t, obs_rows if h_in is None else h_in, out=dw)
+            torch.sum(g, dim=0, out=db)
+            if g_in is None:
+                break
+            if i == 0:
+                torch.index_select(w, 0, actions, out=g_in).mul_(self._dq_sa_col)
+            else:
+                torch.mm(g, w, out=g_in)
+            torch.ops.aten.threshold_backward.grad_input(g_in, h_in, 0.0, grad_input=g_in)
+
+        # Global gradient norm (pre-clip, logged) and clip_grad_norm_ scaling; stats -> running sums.
+        grad = self._grad
+        norm = torch.linalg.vector_norm(grad, out=stat[3])
+        if s.grad_clip is not None:
+            grad.mul_(torch.clamp(s.grad_clip / (norm + 1e-6), max=1.0))
+        self._stat_sum.addcmul_(self._stat_step, self._stat_scale)
+        self._n_updates += 1
+
+        # Adam on the flat buffers: the one fused kernel that torch.optim.Adam(fused=True) runs.
+        self._adam_step.add_(1)
+        torch._fused_adam_(
+            [self._theta], [grad], [self._exp_avg], [self._exp_avg_sq], [], [self._adam_step],
+            lr=s.lr, beta1=s.adam_betas[0], beta2=s.adam_betas[1], weight_decay=0.0, eps=s.adam_eps,
+            amsgrad=False, maximize=False,
+        )  # fmt: skip
+
+    def sync_target(self) -> None:
+        """Copy the online weights into the target net (theta^- <- theta)."""
+        self._theta_target.copy_(self._theta)
+
+    @torch.no_grad()
+    def q_values(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q(obs, .) of the online net, shape ``(B, n_actions)``, without gradient."""
+        return self.online(obs)
+
+    def pop_stats(self) -> dict[str, float]:
+        """Means over the updates since the last call of td_loss, q_mean (of Q(s,a)), q_max (max of
+        Q(s, .) over the batch) and grad_norm (before clipping), and ``updates``: their number (NaN means
+        when 0). Resets them; the one host sync of the learner."""
+        n = self._n_updates
+        sums = self._stat_sum.tolist()
+        self._stat_sum.zero_()
+        self._n_updates = 0
+        keys = ("td_loss", "q_mean", "q_max", "grad_norm")
+        out = {k: (v / n if n else math.nan) for k, v in zip(keys, sums, strict=True)}
+        out["updates"] = float(n)
+        return out
+
+    def state_dict(self) -> dict:
+        """Both nets, Adam moments and step count, and the statistics since the last ``pop_stats``, as CPU
+        tensors (a resume continues bit-identically)."""
+        return {
+            "arch": [self.n_inputs, self.n_actions, list(self.hidden)],
+            "online": self._theta.cpu().clone(),
+            "target": self._theta_target.cpu().clone(),
+            "exp_avg": self._exp_avg.cpu().clone(),
+            "exp_avg_sq": self._exp_avg_sq.cpu().clone(),
+            "step": int(self._adam_step.item()),
+            "stat_sum": self._stat_sum.cpu().clone(),
+            "stat_updates": self._n_updates,
+        }
+
+    def load_state_dict(self, sd: dict) -> None:
+        """Restore what :meth:`state_dict` returned (same architecture required)."""
+        arch = [self.n_inputs, self.n_actions, list(self.hidden)]
+        if [sd["arch"][0], sd["arch"][1], list(sd["arch"][2])] != arch:
+            raise ValueError(f"state_dict arch {sd['arch']} does not match the learner's {arch}")
+        for key, buf in (
+            ("online", self._theta),
+            ("target", self._theta_target),
+            ("exp_avg", self._exp_avg),
+            ("exp_avg_sq", self._exp_avg_sq),
+        ):
+            buf.copy_(sd[key])
+        self._adam_step.fill_(int(sd["step"]))
+        self._stat_sum.copy_(sd["stat_sum"])  # statistics not yet popped: updates.csv resumes exactly
+        self._n_updates = int(sd["stat_updates"])
+
+
+def _round_up(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN

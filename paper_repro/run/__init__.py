@@ -1,0 +1,1 @@
+"""Experiments: training runs, evaluations and recordings, one module each."""

@@ -1,0 +1,104 @@
+"""Evaluation on fixed starts (Tables 3-5): every method and training seed faces the same episodes."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from paper_repro import rules
+from paper_repro.config import Experiment
+from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
+from paper_repro.learn.policy import QPolicy, load_model, load_policy
+from paper_repro.sim import BatchedTransport
+
+TEST_SEED = 2022  # the fixed 200 test starts of Tables 3-5 (the paper's year)
+VALIDATION_SEED = 7  # starts of the periodic evaluations during training: never the test starts
+SUMMARY_KEYS = (
+    "success_rate",
+    "successes",
+    "episodes",
+    "mean_steps_success",
+    "mean_steps_all",
+    "mean_pallet_distance",
+    "mean_robot_distance",
+)
+
+
+def fixed_starts(
+    num_robots: int, episodes: int, stage: int, num_stages: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The same ``episodes`` starts for every caller with the same arguments."""
+    return rules.sample_spawn(np.random.default_rng(seed), episodes, num_robots, stage, num_stages)
+
+
+def evaluate_policy(
+    policy: QPolicy,
+    experiment: Experiment,
+    starts: tuple[np.ndarray, np.ndarray],
+    noise: float = 0.0,
+    seed: int = TEST_SEED,
+    nthread: int | None = None,
+) -> list[dict]:
+    """One episode from each start with the experiment's pallet, drive and episode length."""
+    e = experiment
+    sim = BatchedTransport(
+        len(starts[1]), num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
+        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
+    )  # fmt: skip
+    with sim:
+        return run_episodes(policy, sim, *starts, reset_policy=policy.reset)
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Table 3's rows: success rate, mean steps (successful and all episodes), mean distances travelled."""
+    success = np.array([r["success"] for r in rows], dtype=bool)
+    steps = np.array([r["steps"] for r in rows], dtype=float)
+    return {
+        "success_rate": float(success.mean()),
+        "successes": int(success.sum()),
+        "episodes": len(rows),
+        "mean_steps_success": float(steps[success].mean()) if success.any() else None,
+        "mean_steps_all": float(steps.mean()),
+        "mean_pallet_distance": float(np.mean([r["pallet_distance"] for r in rows])),
+        "mean_robot_distance": float(np.mean([r["robot_distance"] for r in rows])),
+    }
+
+
+def evaluate_run(
+    run: str | Path, episodes: int = 200, noise: float = 0.0, out: str | Path | None = None,
+    epsilon: float | None = None, nthread: int | None = None,
+) -> dict:  # fmt: skip
+    """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
+    writes ``out`` (JSON summary) and a per-episode CSV beside it."""
+    rules.check_non_negative("noise", noise)
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    _, stored = load_model(run)
+    experiment = Experiment.from_dict(stored["experiment"])
+    eps = experiment.eval_epsilon if epsilon is None else epsilon
+    rules.check_non_negative("epsilon", eps)
+    policy = load_policy(run, epsilon=eps, seed=TEST_SEED)
+    starts = fixed_starts(
+        experiment.num_robots, episodes, experiment.num_stages, experiment.num_stages, TEST_SEED
+    )
+    rows = evaluate_policy(policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread)
+    summary = {
+        **summarize(rows),
+        "experiment": experiment.name,
+        "seed": stored["seed"],
+        "noise": noise,
+        "epsilon": eps,
+        "test_seed": TEST_SEED,
+    }
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with out.with_suffix(".csv").open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=["episode", *EPISODE_FIELDS])
+            writer.writeheader()
+            writer.writerows({"episode": i, **row} for i, row in enumerate(rows))
+        out.write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

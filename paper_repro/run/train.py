@@ -1,0 +1,278 @@
+"""``python -m paper_repro train``: one experiment, one seed, into one run directory (the data contract).
+
+Writes ``config.json``, ``episodes.csv``, ``updates.csv``, ``evals.csv``, ``train.log``, ``checkpoint/``
+while running and ``model.pt`` at the end. Running the same command again after the process died
+continues from the last checkpoint; a finished run is left as it is.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import dataclasses
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from paper_repro.config import ConfigError, Experiment
+from paper_repro.learn.dqn import UPDATE_STATS, DQNTraining
+from paper_repro.learn.episodes import EPISODE_FIELDS
+from paper_repro.learn.policy import QPolicy, save_model
+from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
+
+EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
+UPDATE_COLUMNS = ("update", "episode", *UPDATE_STATS)
+EVAL_COLUMNS = ("episode", "stage", "whole_success", "whole_mean_steps", "stage_success", "stage_mean_steps")
+CHECKPOINT_FORMAT = "paper_repro.checkpoint/1"
+
+
+def resolve_device(device: str) -> str:
+    """``auto``: CUDA when available, else the CPU."""
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device not in ("cpu", "cuda"):
+        raise ValueError(f"device must be one of auto, cpu, cuda, got {device!r}")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device cuda was asked for but torch sees no CUDA device")
+    return device
+
+
+class CsvLog:
+    """An append-only CSV file whose size can be recorded in a checkpoint and restored on resume."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...]) -> None:
+        self.path = path
+        new = not path.exists() or path.stat().st_size == 0
+        self._file = path.open("a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=columns)
+        if new:
+            self._writer.writeheader()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow(row)
+
+    def size(self) -> int:
+        self._file.flush()
+        return self._file.tell()
+
+    def truncate(self, size: int) -> None:
+        self._file.flush()
+        self._file.truncate(size)
+        self._file.seek(size)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _atomic_save(obj: object, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _logger(out: Path) -> logging.Logger:
+    log = logging.getLogger(f"paper_repro.train.{out}")
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    if not log.handlers:
+        handler = logging.FileHandler(out / "train.log")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
+        log.addHandler(handler)
+    return log
+
+
+class _Evaluator:
+    """Periodic greedy evaluations during training on fixed validation starts (never the test starts)."""
+
+    def __init__(self, experiment: Experiment) -> None:
+        self.experiment = experiment
+        self._starts: dict[int, tuple] = {}
+
+    def starts(self, stage: int) -> tuple:
+        e = self.experiment
+        if stage not in self._starts:
+            self._starts[stage] = fixed_starts(
+                e.num_robots, e.eval_episodes, stage, e.num_stages, VALIDATION_SEED + stage
+            )
+        return self._starts[stage]
+
+    def __call__(self, training: DQNTraining) -> dict:
+        e = self.experiment
+        policy = QPolicy(
+            training.learner.online, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
+        )
+        stage = training.current_stage
+        whole = summarize(evaluate_policy(policy, e, self.starts(e.num_stages), seed=VALIDATION_SEED))
+        here = (
+            whole
+            if stage == e.num_stages
+            else summarize(evaluate_policy(policy, e, self.starts(stage), seed=VALIDATION_SEED))
+        )
+        return {
+            "episode": training.finished,
+            "stage": stage,
+            "whole_success": whole["success_rate"],
+            "whole_mean_steps": whole["mean_steps_all"],
+            "stage_success": here["success_rate"],
+            "stage_mean_steps": here["mean_steps_all"],
+        }
+
+
+def _crossed(before: int, after: int, every: int) -> bool:
+    return before // every < after // every
+
+
+def train(
+    experiment: Experiment,
+    seed: int,
+    out_dir: str | Path,
+    device: str = "auto",
+    quiet: bool = False,
+    nthread: int | None = None,
+) -> Path:
+    """Train (or resume, or leave a finished run alone) and return the run directory.
+
+    ``nthread``: threads of the simulator's rollouts (default: all cores). Torch runs on one thread: for
+    these small networks a second one gains at most 15% and collapses when the cores are busy (see
+    ``bench learn``), and one thread makes the weights independent of the machine's core count.
+    """
+    torch.set_num_threads(1)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    device = resolve_device(device)
+    log = _logger(out)
+    config = {"experiment": experiment.to_dict(), "seed": seed}
+    checkpoint_path = out / "checkpoint" / "state.pt"
+    if (out / "model.pt").exists():
+        stored = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else None
+        if stored is None or {k: stored.get(k) for k in config} != config:
+            raise ConfigError(
+                f"{out} holds a finished run of another config; choose another --out or delete it"
+            )
+        log.info("run already complete: nothing to do")
+        return out
+
+    training = DQNTraining(experiment, seed, device=device, nthread=nthread)
+    state = _load_checkpoint(checkpoint_path, config) if checkpoint_path.exists() else None
+    if state is None:
+        for name in ("episodes.csv", "updates.csv", "evals.csv"):
+            (out / name).unlink(missing_ok=True)
+        (out / "config.json").write_text(
+            json.dumps({**config, "device": device, "torch": torch.__version__}, indent=2) + "\n"
+        )
+        log.info(
+            "start %s seed %d on %s: %s", experiment.name, seed, device, json.dumps(experiment.to_dict())
+        )
+        training.start_episodes()
+    logs = {
+        "episodes": CsvLog(out / "episodes.csv", EPISODE_COLUMNS),
+        "updates": CsvLog(out / "updates.csv", UPDATE_COLUMNS),
+        "evals": CsvLog(out / "evals.csv", EVAL_COLUMNS),
+    }
+    if state is not None:
+        training.load_state_dict(state["training"])
+        for name, size in state["csv_sizes"].items():
+            logs[name].truncate(size)
+        log.info(
+            "resume %s seed %d at episode %d from %s",
+            experiment.name,
+            seed,
+            training.finished,
+            checkpoint_path,
+        )
+
+    timers = training.timers
+    total_before, session_start = timers.total, time.perf_counter()
+    evaluator = _Evaluator(experiment)
+    recent: collections.deque[int] = collections.deque(maxlen=100)
+    bar = tqdm(
+        total=experiment.episodes, initial=training.finished, disable=quiet or not sys.stderr.isatty(),
+        desc=f"{experiment.name} seed {seed}", unit="ep",
+    )  # fmt: skip
+    try:
+        while not training.done:
+            before = training.finished
+            episodes = training.step()
+            for episode in episodes:
+                logs["episodes"].write(episode)
+                recent.append(episode["success"])
+            for update in training.update_rows:
+                logs["updates"].write(update)
+            training.update_rows.clear()
+            if not episodes:
+                continue
+            bar.update(training.finished - before)
+            bar.set_postfix(
+                stage=training.current_stage, eps=f"{episodes[-1]['epsilon']:.2f}",
+                success100=f"{sum(recent) / len(recent):.2f}",
+            )  # fmt: skip
+            if _crossed(before, training.finished, experiment.eval_every) or training.done:
+                start = time.perf_counter()
+                logs["evals"].write(evaluator(training))
+                timers.evaluation += time.perf_counter() - start
+            if _crossed(before, training.finished, experiment.checkpoint_every) and not training.done:
+                start = time.perf_counter()
+                timers.total = total_before + time.perf_counter() - session_start
+                _save_checkpoint(checkpoint_path, config, training, logs)
+                timers.checkpoints += time.perf_counter() - start
+                log.info("checkpoint at episode %d", training.finished)
+    finally:
+        bar.close()
+        for csv_log in logs.values():
+            csv_log.close()
+
+    save_model(out / "model.pt.tmp", training.learner.online, experiment.to_dict(), seed)
+    os.replace(out / "model.pt.tmp", out / "model.pt")
+    timers.total = total_before + time.perf_counter() - session_start
+    other = timers.total - timers.simulation - timers.updates
+    log.info(
+        "done: %d episodes, %d gradient steps; wall time %.1f s = simulation %.1f s (%.0f%%) "
+        "+ gradient updates %.1f s (%.0f%%) + everything else %.1f s (%.0f%%; "
+        "of which evaluations %.1f s, checkpoints %.1f s)",
+        training.finished, training.updates, timers.total,
+        timers.simulation, 100 * timers.simulation / timers.total,
+        timers.updates, 100 * timers.updates / timers.total,
+        other, 100 * other / timers.total, timers.evaluation, timers.checkpoints,
+    )  # fmt: skip
+    (out / "timing.json").write_text(
+        json.dumps({**dataclasses.asdict(timers), "other": other}, indent=2) + "\n"
+    )
+    return out
+
+
+def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {
+        "format": CHECKPOINT_FORMAT,
+        "config": config,
+        "training": training.state_dict(),
+        "csv_sizes": {name: csv_log.size() for name, csv_log in logs.items()},
+    }
+    _atomic_save(state, path)
+
+
+def _load_checkpoint(path: Path, config: dict) -> dict:
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # a truncated or foreign file: never silently start from zero
+        raise ConfigError(
+            f"checkpoint {path} is corrupt ({exc}); delete it to start the run from zero"
+        ) from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path} is not a paper_repro checkpoint; delete it to start the run from zero")
+    if state["config"] != config:
+        old, new = state["config"]["experiment"], config["experiment"]
+        keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        if state["config"]["seed"] != config["seed"]:
+            keys.append("seed")
+        raise ConfigError(
+            f"checkpoint {path} was written for another config (differs in: {', '.join(keys)}); "
+            "use another --out or delete the checkpoint to start from zero"
+        )
+    return state

@@ -1,0 +1,96 @@
+"""Config files: inheritance, validation errors that name the key, overrides."""
+
+import pytest
+import yaml
+
+from paper_repro.config import ConfigError, load_config, load_experiment, resolve
+
+
+def _paper() -> dict:
+    with open("config/paper.yaml") as f:
+        return yaml.safe_load(f)
+
+
+def _write(tmp_path, document: dict):
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def test_paper_config_holds_table2():
+    e = load_experiment("config/paper.yaml", "single_region")
+    assert (e.gamma, e.lr, e.epsilon_initial, e.epsilon_final, e.batch_size) == (0.999, 0.001, 1.0, 0.1, 512)
+    assert (e.replay_capacity, e.target_update, e.num_stages, e.episodes, e.max_steps) == (
+        10**7,
+        20,
+        4,
+        2000,
+        1000,
+    )
+    assert (e.iterations, e.num_robots, e.pallet_mass, e.curriculum) == (100, 1, 0.1, "region")
+    assert load_experiment("config/paper.yaml", "single_none").curriculum == "none"
+
+
+def test_inheritance_changes_only_the_listed_keys():
+    config = load_config("config/paper.yaml")
+    base, child = resolve(config, "single_none"), resolve(config, "single_region")
+    diff = {k for k, v in base.to_dict().items() if child.to_dict()[k] != v}
+    assert diff == {"name", "curriculum"}
+
+
+def test_unknown_experiment_lists_the_valid_names():
+    with pytest.raises(
+        ConfigError, match="unknown experiment 'nope'; valid names: single_none, single_region"
+    ):
+        load_experiment("config/paper.yaml", "nope")
+
+
+def test_wrong_type_names_the_key(tmp_path):
+    doc = _paper()
+    doc["experiments"]["single_none"]["episodes"] = "many"
+    with pytest.raises(
+        ConfigError, match="experiments.single_none.episodes: 'many' is not of type 'integer'"
+    ):
+        load_config(_write(tmp_path, doc))
+
+
+def test_unknown_key_is_rejected(tmp_path):
+    doc = _paper()
+    doc["defaults"]["learning_rate"] = 0.1
+    with pytest.raises(ConfigError, match="learning_rate"):
+        load_config(_write(tmp_path, doc))
+
+
+def test_missing_key_is_named(tmp_path):
+    doc = _paper()
+    del doc["defaults"]["gamma"]
+    with pytest.raises(ConfigError, match=r"missing key\(s\) gamma"):
+        load_experiment(_write(tmp_path, doc), "single_none")
+
+
+def test_inherit_errors(tmp_path):
+    doc = _paper()
+    doc["experiments"]["single_none"]["inherit"] = "single_region"
+    with pytest.raises(ConfigError, match="inherit cycle"):
+        load_experiment(_write(tmp_path, doc), "single_region")
+    doc["experiments"]["single_none"]["inherit"] = "ghost"
+    with pytest.raises(ConfigError, match="unknown experiment 'ghost'"):
+        load_experiment(_write(tmp_path, doc), "single_none")
+
+
+def test_unreadable_files_name_the_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("defaults: [unclosed")
+    with pytest.raises(ConfigError, match="bad.yaml is not valid YAML"):
+        load_config(bad)
+
+
+def test_overrides_are_validated():
+    e = load_experiment("config/paper.yaml", "single_region", {"episodes": 12, "num_envs": 2})
+    assert (e.episodes, e.num_envs) == (12, 2)
+    with pytest.raises(ConfigError, match="key episodes: 0 is less than the minimum of 1"):
+        load_experiment("config/paper.yaml", "single_region", {"episodes": 0})
+    with pytest.raises(ConfigError, match="unknown override key"):
+        load_experiment("config/paper.yaml", "single_region", {"episodez": 3})

@@ -1,0 +1,200 @@
+"""Training runs end to end (short): outputs, determinism, kill -9 and resume, evaluation, plots."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+import paper_repro
+from paper_repro.config import ConfigError, load_experiment
+from paper_repro.learn.policy import load_model
+from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_run
+from paper_repro.run.train import EPISODE_COLUMNS, EVAL_COLUMNS, UPDATE_COLUMNS, train
+
+SMALL = {
+    "episodes": 12,
+    "max_steps": 25,
+    "iterations": 20,
+    "num_envs": 3,
+    "batch_size": 32,
+    "eval_every": 4,
+    "eval_episodes": 3,
+    "checkpoint_every": 4,
+}
+CLI_SETS = ("batch_size=32", "eval_every=4", "eval_episodes=2", "checkpoint_every=2")
+CLI_SMALL = ["--episodes", "16", "--max-steps", "40", "--iterations", "20", "--num-envs", "2"] + [
+    arg for key in CLI_SETS for arg in ("--set", key)
+]
+
+
+def _small(name="single_region", **changes):
+    return load_experiment("config/paper.yaml", name, {**SMALL, **changes})
+
+
+def _weights(run):
+    net, _ = load_model(run)
+    return [p.detach().clone() for p in net.parameters()]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return train(
+        _small(), seed=0, out_dir=tmp_path_factory.mktemp("run"), device="cpu", quiet=True, nthread=1
+    )
+
+
+def test_a_run_writes_the_data_contract(run_dir):
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    assert tuple(episodes.columns) == EPISODE_COLUMNS
+    assert sorted(episodes["episode"]) == list(range(12))
+    assert episodes["steps"].between(1, 25).all() and episodes["success"].isin([0, 1]).all()
+    assert episodes.set_index("episode")["stage"].sort_index().tolist() == [
+        1,
+        1,
+        1,
+        2,
+        2,
+        2,
+        3,
+        3,
+        3,
+        4,
+        4,
+        4,
+    ]
+    assert (episodes["psi"] == 0).all() and episodes["epsilon"].between(0.1, 1.0).all()
+    updates = pd.read_csv(run_dir / "updates.csv")
+    assert tuple(updates.columns) == UPDATE_COLUMNS
+    assert updates["update"].tolist() == [100, 200]  # 12 episodes x L = 20 steps, a row every 100
+    assert np.isfinite(updates[["td_loss", "q_mean", "q_max", "grad_norm"]].to_numpy()).all()
+    evals = pd.read_csv(run_dir / "evals.csv")
+    # 3 envs of 25 steps finish together: the evaluations follow the steps that cross 4, 8 and 12 episodes.
+    assert tuple(evals.columns) == EVAL_COLUMNS and evals["episode"].tolist() == [6, 9, 12]
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["seed"] == 0 and config["experiment"]["episodes"] == 12
+    log = (run_dir / "train.log").read_text()
+    assert "simulation" in log.splitlines()[-1] and "gradient updates" in log and "everything else" in log
+    timing = json.loads((run_dir / "timing.json").read_text())
+    assert timing["total"] >= timing["simulation"] + timing["updates"] > 0
+
+
+def test_load_policy_maps_observations_to_actions(run_dir):
+    policy = paper_repro.load_policy(run_dir)
+    obs = np.random.default_rng(0).normal(size=(5, 1, 6))
+    actions = policy(obs)
+    assert actions.shape == (5, 1) and actions.dtype.kind == "i" and ((actions >= 0) & (actions < 6)).all()
+    policy.reset(np.array([True, False, False, False, False]))
+    np.testing.assert_array_equal(policy(obs), actions)  # one frame: history changes nothing
+    with pytest.raises(ValueError, match="obs must have shape"):
+        policy(np.zeros((5, 2, 6)))
+    with pytest.raises(FileNotFoundError, match="no trained model"):
+        paper_repro.load_policy(run_dir / "nowhere")
+
+
+def test_same_seed_same_bytes_and_weights(run_dir, tmp_path):
+    again = train(_small(), seed=0, out_dir=tmp_path / "again", device="cpu", quiet=True, nthread=2)
+    assert (again / "episodes.csv").read_bytes() == (run_dir / "episodes.csv").read_bytes()
+    assert (again / "updates.csv").read_bytes() == (run_dir / "updates.csv").read_bytes()
+    for a, b in zip(_weights(again), _weights(run_dir), strict=True):
+        assert torch.equal(a, b)
+    other = train(_small(), seed=1, out_dir=tmp_path / "other", device="cpu", quiet=True, nthread=1)
+    assert (other / "episodes.csv").read_bytes() != (run_dir / "episodes.csv").read_bytes()
+
+
+def test_a_finished_run_is_left_alone_and_a_foreign_one_refused(run_dir):
+    before = (run_dir / "model.pt").stat().st_mtime_ns
+    train(_small(), seed=0, out_dir=run_dir, device="cpu", quiet=True)
+    assert (run_dir / "model.pt").stat().st_mtime_ns == before
+    with pytest.raises(ConfigError, match="finished run of another config"):
+        train(_small(lr=0.01), seed=0, out_dir=run_dir, device="cpu", quiet=True)
+
+
+def _cli_train(out, *extra):
+    cmd = [sys.executable, "-m", "paper_repro", "train", "--experiment", "single_region", "--seed", "3"]
+    return [*cmd, "--out", str(out), "--quiet", "--threads", "1", "--device", "cpu", *CLI_SMALL, *extra]
+
+
+def test_killed_run_resumes_to_the_same_result(tmp_path):
+    reference = tmp_path / "reference"
+    subprocess.run(_cli_train(reference), check=True, capture_output=True)
+
+    killed = tmp_path / "killed"
+    process = subprocess.Popen(_cli_train(killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    checkpoint = killed / "checkpoint" / "state.pt"
+    deadline = time.time() + 120
+    while not checkpoint.exists() and process.poll() is None and time.time() < deadline:
+        time.sleep(0.01)
+    assert process.poll() is None, "the run ended before it could be killed"
+    time.sleep(0.3)  # let it run past the checkpoint: the resumed run must drop what follows it
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert not (killed / "model.pt").exists()
+
+    subprocess.run(_cli_train(killed), check=True, capture_output=True)
+    assert "resume single_region seed 3 at episode" in (killed / "train.log").read_text()
+    for name in ("episodes.csv", "updates.csv", "evals.csv"):
+        assert (killed / name).read_bytes() == (reference / name).read_bytes(), name
+    for a, b in zip(_weights(killed), _weights(reference), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_a_bad_checkpoint_is_an_error_not_a_restart(tmp_path):
+    out = tmp_path / "run"
+    (out / "checkpoint").mkdir(parents=True)
+    (out / "checkpoint" / "state.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match="is corrupt"):
+        train(_small(), seed=0, out_dir=out, device="cpu", quiet=True)
+    # A checkpoint of another config is refused too.
+    out2 = tmp_path / "run2"
+    process = subprocess.run(
+        _cli_train(out2, "--set", "checkpoint_every=1", "--episodes", "40"), capture_output=True
+    )
+    assert process.returncode == 0
+    (out2 / "model.pt").unlink()
+    result = subprocess.run(_cli_train(out2, "--set", "lr=0.5"), capture_output=True, text=True)
+    assert result.returncode == 2 and "was written for another config (differs in:" in result.stderr
+
+
+def test_evaluate_writes_table3_rows_and_is_reproducible(run_dir, tmp_path):
+    first = evaluate_run(run_dir, episodes=6, out=tmp_path / "eval.json")
+    second = evaluate_run(run_dir, episodes=6)
+    assert set(SUMMARY_KEYS) <= set(first) and first["episodes"] == 6
+    assert {k: first[k] for k in SUMMARY_KEYS} == {k: second[k] for k in SUMMARY_KEYS}
+    stored = json.loads((tmp_path / "eval.json").read_text())
+    assert stored["success_rate"] == first["success_rate"] and stored["noise"] == 0.0
+    rows = pd.read_csv(tmp_path / "eval.csv")
+    assert len(rows) == 6 and rows["success"].mean() == pytest.approx(first["success_rate"])
+    noisy = evaluate_run(run_dir, episodes=6, noise=2.0)
+    assert noisy["mean_robot_distance"] != first["mean_robot_distance"]
+    with pytest.raises(ValueError, match="noise must be"):
+        evaluate_run(run_dir, episodes=6, noise=-1.0)
+
+
+def test_plot_run_draws_the_curves(run_dir):
+    result = subprocess.run(
+        [sys.executable, "-m", "paper_repro", "plot-run", str(run_dir)], capture_output=True
+    )
+    assert result.returncode == 0
+    png = run_dir / "curves.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_two_robot_runs_use_three_frames_and_36_joint_actions(tmp_path):
+    experiment = _small("single_region", num_robots=2, pallet_mass=0.3, frames=3, episodes=4, eval_every=4)
+    run = train(experiment, seed=0, out_dir=tmp_path / "multi", device="cpu", quiet=True, nthread=1)
+    net, stored = load_model(run)
+    assert (net.layers[0].in_features, net.layers[-1].out_features) == (36, 36)
+    policy = paper_repro.load_policy(run)
+    assert policy(np.zeros((3, 2, 6))).shape == (3, 2)
+
+
+def test_train_cli_rejects_bad_input_with_one_line(tmp_path):
+    result = subprocess.run(_cli_train(tmp_path / "x", "--set", "loss=l1"), capture_output=True, text=True)
+    assert result.returncode == 2 and "loss" in result.stderr and "Traceback" not in result.stderr
