@@ -59,12 +59,12 @@ def test_truncation_after_max_steps_with_discount_one():
 
 
 def test_wall_contact_inside_the_control_step_is_penalised():
-    """The robot starts with its back on the west wall and drives away: it touches the wall only at the
-    first substeps, yet the step earns eq. 7's robot-wall penalty."""
+    """The robot starts with its back pressed 1 mm into the west wall and drives away: it touches the wall
+    only at the first substep, yet the step earns eq. 7's robot-wall penalty."""
     env = scene.load(seed=0, control_period=0.5)
     env.reset()
     back = rules.ROBOT_HALF[0] - rules.ROBOT_BOX_OFFSET
-    env.task.set_poses(env.physics, [[rules.ARENA_X[0] + back, 0.0, 0.0]], [3.0, 0.0, 0.0])
+    env.task.set_poses(env.physics, [[rules.ARENA_X[0] + back - 0.001, 0.0, 0.0]], [3.0, 0.0, 0.0])
     ts = env.step(np.array([0]))
     robots, pallet = env.task.poses(env.physics)
     assert not rules.wall_contacts(robots, pallet)[1].any()  # clear of the wall at the end of the step

@@ -35,7 +35,8 @@ DRIVE_GAIN = 40.0  # N per m/s of speed error: 39 ms velocity time constant at t
 TURN_TORQUE = DRIVE_FORCE * WHEEL_Y  # N m: the drive force split over the wheels at +-0.144 m.
 TURN_GAIN = 10.0  # N m per rad/s of yaw-rate error: steady turning error under 1% at v = 1 m/s.
 TYRE_FRICTION = 1.0  # rubber on concrete: the lateral force limit is mu * m * g = 15.2 N.
-LATERAL_GAIN = 2000.0  # N per m/s of sideways slip: under 12 N it creeps 6 mm/s, i.e. it holds.
+LATERAL_GAIN = 1000.0  # N per m/s of sideways slip: under 12 N it creeps 12 mm/s, i.e. it holds; 2000 is
+#   unstable at the 0.02 s physics step when turning.
 
 
 class Turtlebot(composer.Entity):

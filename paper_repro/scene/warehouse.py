@@ -8,7 +8,7 @@ from paper_repro import rules
 
 WALL_THICKNESS = 0.1
 WALL_HEIGHT = 0.5
-PHYSICS_TIMESTEP = 0.01  # s; see ARCHITECTURE.md: stable for the drive gains at 1 m/s pushes
+PHYSICS_TIMESTEP = 0.02  # s
 
 
 class Warehouse(composer.Arena):
