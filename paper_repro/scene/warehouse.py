@@ -8,7 +8,7 @@ from paper_repro import rules
 
 WALL_THICKNESS = 0.1
 WALL_HEIGHT = 0.5
-PHYSICS_TIMESTEP = 0.02  # s
+PHYSICS_TIMESTEP = 0.02  # s: the largest step at which the drive servos stay stable (README, physics)
 
 
 class Warehouse(composer.Arena):
