@@ -27,6 +27,7 @@ defaults:
   eval_episodes: 20
   eval_epsilon: 0.0
   checkpoint_every: 100
+  select_best: false
 
 experiments:
   # Table 3: one robot, 0.1 kg pallet

@@ -46,9 +46,10 @@ $defs:
       eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
       eval_epsilon: {type: number, minimum: 0, maximum: 1, description: epsilon of evaluation episodes}
       checkpoint_every: {type: integer, minimum: 1, description: finished episodes between checkpoints}
+      select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
     required: [num_robots, pallet_mass, curriculum, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
                epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
-               eval_every, eval_episodes, eval_epsilon, checkpoint_every]
+               eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]

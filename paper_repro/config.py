@@ -82,6 +82,9 @@ class Experiment:
     """Epsilon of evaluation episodes (0: greedy)."""
     checkpoint_every: int
     """Finished episodes between checkpoints."""
+    select_best: bool
+    """``model.pt`` is the network that scored best on the whole-arena validation starts of the periodic
+    evaluations (latest among equals; the final one is ``model_last.pt``); otherwise the final network."""
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the form stored in ``config.json`` and ``model.pt``)."""

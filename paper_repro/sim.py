@@ -76,8 +76,10 @@ class BatchedTransport:
         nthread = min(os.cpu_count() or 1, self.num_envs) if nthread is None else int(nthread)
         if nthread < 0:
             raise ValueError(f"nthread must be >= 0, got {nthread}")
-        self._rollout = rollout.Rollout(nthread=nthread)
-        self._datas = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
+        # One thread rolls out on the calling thread: a pool of one only adds a hand-off per step.
+        pool = nthread if nthread > 1 else 0
+        self._rollout = rollout.Rollout(nthread=pool)
+        self._datas = [mujoco.MjData(m) for _ in range(max(pool, 1))]
 
         seeds = np.random.SeedSequence(seed).spawn(2)
         self._spawn_rng = np.random.default_rng(seeds[0])

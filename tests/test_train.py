@@ -198,3 +198,14 @@ def test_two_robot_runs_use_three_frames_and_36_joint_actions(tmp_path):
 def test_train_cli_rejects_bad_input_with_one_line(tmp_path):
     result = subprocess.run(_cli_train(tmp_path / "x", "--set", "loss=l1"), capture_output=True, text=True)
     assert result.returncode == 2 and "loss" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_select_best_keeps_the_best_validated_network(tmp_path):
+    run = train(_small(select_best=True), seed=0, out_dir=tmp_path / "best", device="cpu", quiet=True, nthread=1)
+    evals = pd.read_csv(run / "evals.csv")
+    best_episode = int(evals["episode"][evals["whole_success"] == evals["whole_success"].max()].iloc[-1])
+    assert f"model.pt: the network of episode {best_episode}" in (run / "train.log").read_text()
+    assert (run / "model_last.pt").exists() and not (run / "model_best.pt").exists()
+    last = train(_small(), seed=0, out_dir=tmp_path / "last", device="cpu", quiet=True, nthread=1)
+    for a, b in zip(_weights(run / "model_last.pt"), _weights(last), strict=True):
+        assert torch.equal(a, b)  # selection only chooses what is saved: training is the same

@@ -90,8 +90,9 @@ def _logger(out: Path) -> logging.Logger:
 class _Evaluator:
     """Periodic greedy evaluations during training on fixed validation starts (never the test starts)."""
 
-    def __init__(self, experiment: Experiment) -> None:
+    def __init__(self, experiment: Experiment, nthread: int | None) -> None:
         self.experiment = experiment
+        self.nthread = nthread
         self._starts: dict[int, tuple] = {}
 
     def starts(self, stage: int) -> tuple:
@@ -108,12 +109,13 @@ class _Evaluator:
             training.learner.online, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
         )
         stage = training.current_stage
-        whole = summarize(evaluate_policy(policy, e, self.starts(e.num_stages), seed=VALIDATION_SEED))
-        here = (
-            whole
-            if stage == e.num_stages
-            else summarize(evaluate_policy(policy, e, self.starts(stage), seed=VALIDATION_SEED))
-        )
+
+        def success_and_steps(region: int) -> dict:
+            rows = evaluate_policy(policy, e, self.starts(region), seed=VALIDATION_SEED, nthread=self.nthread)
+            return summarize(rows)
+
+        whole = success_and_steps(e.num_stages)
+        here = whole if stage == e.num_stages else success_and_steps(stage)
         return {
             "episode": training.finished,
             "stage": stage,
@@ -175,8 +177,10 @@ def train(
         "updates": CsvLog(out / "updates.csv", UPDATE_COLUMNS),
         "evals": CsvLog(out / "evals.csv", EVAL_COLUMNS),
     }
+    best = {"episode": -1, "whole_success": -1.0}  # the periodic evaluation model_best.pt comes from
     if state is not None:
         training.load_state_dict(state["training"])
+        best = state["best"]
         for name, size in state["csv_sizes"].items():
             logs[name].truncate(size)
         log.info(
@@ -189,7 +193,7 @@ def train(
 
     timers = training.timers
     total_before, session_start = timers.total, time.perf_counter()
-    evaluator = _Evaluator(experiment)
+    evaluator = _Evaluator(experiment, nthread)
     recent: collections.deque[int] = collections.deque(maxlen=100)
     bar = tqdm(
         total=experiment.episodes, initial=training.finished, disable=quiet or not sys.stderr.isatty(),
@@ -214,12 +218,16 @@ def train(
             )  # fmt: skip
             if _crossed(before, training.finished, experiment.eval_every) or training.done:
                 start = time.perf_counter()
-                logs["evals"].write(evaluator(training))
+                evaluation = evaluator(training)
+                logs["evals"].write(evaluation)
+                if experiment.select_best and evaluation["whole_success"] >= best["whole_success"]:
+                    best.update(evaluation)
+                    _save_model(out / "model_best.pt", training, experiment, seed)
                 timers.evaluation += time.perf_counter() - start
             if _crossed(before, training.finished, experiment.checkpoint_every) and not training.done:
                 start = time.perf_counter()
                 timers.total = total_before + time.perf_counter() - session_start
-                _save_checkpoint(checkpoint_path, config, training, logs)
+                _save_checkpoint(checkpoint_path, config, training, logs, best)
                 timers.checkpoints += time.perf_counter() - start
                 log.info("checkpoint at episode %d", training.finished)
     finally:
@@ -227,8 +235,16 @@ def train(
         for csv_log in logs.values():
             csv_log.close()
 
-    save_model(out / "model.pt.tmp", training.learner.online, experiment.to_dict(), seed)
-    os.replace(out / "model.pt.tmp", out / "model.pt")
+    if experiment.select_best:
+        _save_model(out / "model_last.pt", training, experiment, seed)
+        os.replace(out / "model_best.pt", out / "model.pt")
+        log.info(
+            "model.pt: the network of episode %d (validation success %.2f)",
+            best["episode"],
+            best["whole_success"],
+        )
+    else:
+        _save_model(out / "model.pt", training, experiment, seed)
     timers.total = total_before + time.perf_counter() - session_start
     other = timers.total - timers.simulation - timers.updates
     log.info(
@@ -246,13 +262,20 @@ def train(
     return out
 
 
-def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict) -> None:
+def _save_model(path: Path, training: DQNTraining, experiment: Experiment, seed: int) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    save_model(tmp, training.learner.online, experiment.to_dict(), seed)
+    os.replace(tmp, path)
+
+
+def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict, best: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {
         "format": CHECKPOINT_FORMAT,
         "config": config,
         "training": training.state_dict(),
         "csv_sizes": {name: csv_log.size() for name, csv_log in logs.items()},
+        "best": dict(best),
     }
     _atomic_save(state, path)
 
