@@ -201,7 +201,8 @@ def test_train_cli_rejects_bad_input_with_one_line(tmp_path):
 
 
 def test_select_best_keeps_the_best_validated_network(tmp_path):
-    run = train(_small(select_best=True), seed=0, out_dir=tmp_path / "best", device="cpu", quiet=True, nthread=1)
+    best = _small(select_best=True)
+    run = train(best, seed=0, out_dir=tmp_path / "best", device="cpu", quiet=True, nthread=1)
     evals = pd.read_csv(run / "evals.csv")
     best_episode = int(evals["episode"][evals["whole_success"] == evals["whole_success"].max()].iloc[-1])
     assert f"model.pt: the network of episode {best_episode}" in (run / "train.log").read_text()

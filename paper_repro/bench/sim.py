@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import mujoco
 import numpy as np
 from mujoco import rollout
 
@@ -36,10 +37,11 @@ def bench_sim(
     # The same model, threads and substeps in one rollout call: no Python between control steps.
     per_step = np.stack([sim.controls(a) for a in actions], axis=1)  # the same Table 1 commands
     controls = np.repeat(per_step, sim.n_substeps, axis=1)
-    trajectory = np.empty((num_envs, control_steps * sim.n_substeps, sim._state.shape[1]))
-    initial = sim._state.copy()
-    with rollout.Rollout(nthread=nthread) as pool:
-        datas = sim._datas
+    initial = sim.state_dict()["state"]
+    trajectory = np.empty((num_envs, control_steps * sim.n_substeps, initial.shape[1]))
+    threads = nthread if nthread > 1 else 0  # as BatchedTransport: one thread runs on the caller
+    with rollout.Rollout(nthread=threads) as pool:
+        datas = [mujoco.MjData(sim.model) for _ in range(max(threads, 1))]
 
         def run_raw() -> None:
             pool.rollout(sim.model, datas, initial, controls, state=trajectory)

@@ -65,7 +65,7 @@ class DQNTraining:
         self.learner = DQNLearner(n_inputs, self.n_actions, e.hidden, settings, device=self.device)
         self.replay = ReplayMemory(e.replay_capacity, n_inputs, device=self.device)
         self.frames = FrameStack(e.num_envs, e.num_robots, e.frames)
-        self.stats = EpisodeStats(e.num_envs)
+        self.stats = EpisodeStats(e.num_envs, e.num_robots)
         self.act_rng = np.random.default_rng(act_seed)
         self.replay_rng = np.random.default_rng(replay_seed)
         self.started = 0  # episodes started so far (the next one's index)

@@ -20,21 +20,19 @@ class EpisodeStats:
     steps in which the pallet or a robot touched a wall.
     """
 
-    def __init__(self, num_envs: int) -> None:
+    def __init__(self, num_envs: int, num_robots: int) -> None:
         self.reward = np.zeros(num_envs)
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.pallet_distance = np.zeros(num_envs)
         self.robot_distance = np.zeros(num_envs)
         self.wall_hits = np.zeros(num_envs, dtype=np.int64)
-        self._robot_xy = np.zeros((num_envs, 0, 2))
+        self._robot_xy = np.zeros((num_envs, num_robots, 2))
         self._pallet_xy = np.zeros((num_envs, 2))
 
     def reset(self, mask: np.ndarray, robot_poses: np.ndarray, pallet_pose: np.ndarray) -> None:
         """Start new episodes in the envs of ``mask`` from the current poses of every env."""
         for totals in (self.reward, self.steps, self.pallet_distance, self.robot_distance, self.wall_hits):
             totals[mask] = 0
-        if self._robot_xy.shape[1] != robot_poses.shape[1]:
-            self._robot_xy = robot_poses[..., :2].copy()
         self._robot_xy[mask] = robot_poses[mask, :, :2]
         self._pallet_xy[mask] = pallet_pose[mask, :2]
 
@@ -85,7 +83,7 @@ def run_episodes(
     sim.set_poses(robot_poses, pallet_pose)
     robots, pallet = sim.poses()
     obs = sim.observe()
-    stats = EpisodeStats(sim.num_envs)
+    stats = EpisodeStats(sim.num_envs, sim.num_robots)
     running = np.ones(sim.num_envs, dtype=bool)
     stats.reset(running, robots, pallet)
     if reset_policy is not None:
