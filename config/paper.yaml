@@ -17,6 +17,8 @@ defaults:
   double_dqn: false
   grad_clip: null
   replay_warmup: 0
+  learner: dqn
+  policy_reuse: false
   # open in the paper (ARCHITECTURE.md)
   hidden: [64, 64]
   control_period: 0.2
@@ -41,3 +43,24 @@ experiments:
   single_region:
     inherit: single_none
     curriculum: region
+
+  # Table 4: two robots, 0.3 kg pallet, Q_multi on 3 frames of each robot and 36 joint actions (Fig. 3)
+  multi_dqn:
+    num_robots: 2
+    pallet_mass: 0.3
+    curriculum: none
+    episodes: 4000           # M
+    iterations: 200          # L
+    frames: 3
+  multi_region:
+    inherit: multi_dqn
+    curriculum: region
+  multi_reuse:               # reuses Q_single of the same seed's single_region run (train --reuse-from)
+    inherit: multi_dqn
+    policy_reuse: true
+  multi_region_reuse:
+    inherit: multi_region
+    policy_reuse: true
+  multi_iql:                 # one DQN per robot on its own 3 frames and 6 actions (ref. 41)
+    inherit: multi_dqn
+    learner: iql

@@ -22,6 +22,8 @@ $defs:
       num_robots: {enum: [1, 2], description: robots pushing the pallet}
       pallet_mass: {type: number, exclusiveMinimum: 0, description: kg (0.1 single, 0.3 multi; Sec. 7.2-7.3)}
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
+      learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
+      policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}
       episodes: {type: integer, minimum: 1, description: M in Table 2}
       max_steps: {type: integer, minimum: 1, description: T in Table 2}
       iterations: {type: integer, minimum: 0, description: L in Table 2, gradient steps per finished episode}
@@ -49,7 +51,7 @@ $defs:
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
-    required: [num_robots, pallet_mass, curriculum, episodes, max_steps, iterations, num_envs, control_period,
+    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
                epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
                eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]

@@ -35,7 +35,10 @@ def _train(args: argparse.Namespace) -> int:
             raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key] = yaml.safe_load(value)
     experiment = load_experiment(args.config, args.experiment, overrides)
-    out = train(experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads)
+    out = train(
+        experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads,
+        reuse_from=args.reuse_from,
+    )  # fmt: skip
     print(f"{experiment.name} seed {args.seed}: {out}")
     return 0
 
@@ -100,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
     train.add_argument("--threads", type=int, default=None, help="simulator threads (default: all cores)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument(
+        "--reuse-from", help="policy reuse (Algorithm 2): the single_region run whose Q_single to use"
+    )
     train.set_defaults(handler=_train)
 
     evaluate = commands.add_parser("evaluate", help="greedy evaluation on the fixed test starts")

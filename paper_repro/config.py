@@ -34,6 +34,12 @@ class Experiment:
     """Pallet mass in kg: 0.1 for one robot, 0.3 for two."""
     curriculum: str
     """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
+    learner: str
+    """``dqn``: one Q-network over the joint action (Fig. 3); ``iql``: one DQN per robot on its own frames
+    and actions, with the shared team reward (independent Q-learning, the paper's ref. 41)."""
+    policy_reuse: bool
+    """Single- to multi-robot curriculum (Algorithm 2): with probability psi both robots act greedily by a
+    pretrained Q_single (``train --reuse-from``)."""
     episodes: int
     """M: training episodes (Table 2: 2000 single, 4000 multi)."""
     max_steps: int

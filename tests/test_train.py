@@ -39,8 +39,8 @@ def _small(name="single_region", **changes):
 
 
 def _weights(run):
-    net, _ = load_model(run)
-    return [p.detach().clone() for p in net.parameters()]
+    nets, _ = load_model(run)
+    return [p.detach().clone() for net in nets for p in net.parameters()]
 
 
 @pytest.fixture(scope="module")
@@ -189,7 +189,7 @@ def test_plot_run_draws_the_curves(run_dir):
 def test_two_robot_runs_use_three_frames_and_36_joint_actions(tmp_path):
     experiment = _small("single_region", num_robots=2, pallet_mass=0.3, frames=3, episodes=4, eval_every=4)
     run = train(experiment, seed=0, out_dir=tmp_path / "multi", device="cpu", quiet=True, nthread=1)
-    net, stored = load_model(run)
+    (net,), _ = load_model(run)
     assert (net.layers[0].in_features, net.layers[-1].out_features) == (36, 36)
     policy = paper_repro.load_policy(run)
     assert policy(np.zeros((3, 2, 6))).shape == (3, 2)

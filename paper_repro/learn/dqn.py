@@ -1,8 +1,9 @@
-"""DQN with the region-growing curriculum (Algorithm 1), with episodes collected by E parallel envs.
+"""DQN with the region-growing curriculum (Algorithm 1), policy reuse (Algorithm 2) and IQL, with
+episodes collected by E parallel envs.
 
 Accounting follows the paper per finished episode: episodes are numbered in the order they start, and
-that number sets the stage and epsilon; every finished episode triggers L gradient steps; the target
-network is copied every K finished episodes. With ``num_envs = 1`` this is exactly Algorithm 1.
+that number sets the stage, epsilon and psi; every finished episode triggers L gradient steps; the target
+network is copied every K finished episodes. With ``num_envs = 1`` this is exactly Algorithm 1 (and 2).
 """
 
 from __future__ import annotations
@@ -17,13 +18,20 @@ import torch
 from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
-from paper_repro.learn.policy import OBS_DIM, FrameStack, decode_joint_actions, greedy, joint_action_count
-from paper_repro.learn.qnet import DQNLearner, UpdateSettings
+from paper_repro.learn.policy import (
+    OBS_DIM,
+    FrameStack,
+    encode_joint_actions,
+    epsilon_greedy,
+    greedy,
+    joint_action_count,
+)
+from paper_repro.learn.qnet import DQNLearner, QNetwork, UpdateSettings
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv
-UPDATE_STATS = ("td_loss", "q_mean", "q_max", "grad_norm")  # means over those steps
+UPDATE_STATS = ("td_loss", "q_mean", "q_max", "grad_norm")  # means over those steps (and learners)
 
 
 @dataclass
@@ -46,9 +54,18 @@ class DQNTraining:
     """The state of one training run and its loop body (:meth:`step`)."""
 
     def __init__(
-        self, experiment: Experiment, seed: int, device: str = "cpu", nthread: int | None = None
+        self,
+        experiment: Experiment,
+        seed: int,
+        device: str = "cpu",
+        nthread: int | None = None,
+        q_single: tuple[QNetwork, int] | None = None,
     ) -> None:
+        """``q_single``: the pretrained single-robot network and its frame count, for policy reuse."""
         e = self.experiment = experiment
+        if e.policy_reuse != (q_single is not None):
+            wanted = "needs" if e.policy_reuse else "takes no"
+            raise ValueError(f"experiment {e.name} {wanted} pretrained Q_single (policy reuse, --reuse-from)")
         self.device = torch.device(device)
         torch.manual_seed(seed)
         sim_seed, act_seed, replay_seed = np.random.SeedSequence(seed).generate_state(3)
@@ -56,24 +73,44 @@ class DQNTraining:
             e.num_envs, num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=e.action_noise,
             seed=int(sim_seed), nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
         )  # fmt: skip
-        n_inputs = e.num_robots * e.frames * OBS_DIM
-        self.n_actions = joint_action_count(e.num_robots)
-        # Algorithm 1, lines 1-3: replay memory, online network, target network = online network.
+        # Algorithm 1 (2), lines 1-3: replay memory, online network, target network = online network;
+        # one of each over the joint action, or one per robot over its own (IQL).
+        self.independent = e.learner == "iql"
+        per_learner = 1 if self.independent else e.num_robots
+        n_inputs = per_learner * e.frames * OBS_DIM
+        n_actions = joint_action_count(per_learner)
         settings = UpdateSettings(
             gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip
         )
-        self.learner = DQNLearner(n_inputs, self.n_actions, e.hidden, settings, device=self.device)
-        self.replay = ReplayMemory(e.replay_capacity, n_inputs, device=self.device)
+        n_learners = e.num_robots if self.independent else 1
+        self.learners = [
+            DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device) for _ in range(n_learners)
+        ]
+        self.replays = [
+            ReplayMemory(e.replay_capacity, n_inputs, device=self.device) for _ in range(n_learners)
+        ]
+        # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
+        self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
+        self.q_single_frames = 0 if q_single is None else q_single[1]
+        if self.q_single_frames > e.frames:
+            raise ValueError(
+                f"Q_single reads {self.q_single_frames} frames, more than the run keeps ({e.frames})"
+            )
         self.frames = FrameStack(e.num_envs, e.num_robots, e.frames)
         self.stats = EpisodeStats(e.num_envs, e.num_robots)
         self.act_rng = np.random.default_rng(act_seed)
         self.replay_rng = np.random.default_rng(replay_seed)
         self.started = 0  # episodes started so far (the next one's index)
         self.finished = 0  # episodes finished so far
-        self.updates = 0  # gradient steps so far
+        self.updates = 0  # gradient iterations so far (each steps every learner once)
         self.env_episode = np.full(e.num_envs, -1)  # episode index of each env; -1: idle (all M started)
         self.timers = Timers()
         self.update_rows: list[dict] = []  # updates.csv rows not yet written by the caller
+
+    @property
+    def online_networks(self) -> list[QNetwork]:
+        """The networks that act: one joint Q-network, or one per robot (IQL)."""
+        return [learner.online for learner in self.learners]
 
     @property
     def done(self) -> bool:
@@ -88,6 +125,9 @@ class DQNTraining:
         return schedules.epsilon(
             max(episode, 0), e.episodes, e.num_stages, e.curriculum, e.epsilon_initial, e.epsilon_final
         )
+
+    def _psi(self, episode: int) -> float:
+        return schedules.psi(max(episode, 0), self.experiment.episodes) if self.q_single is not None else 0.0
 
     @property
     def current_stage(self) -> int:
@@ -111,34 +151,50 @@ class DQNTraining:
         self.frames.reset(obs, mask)
         self.stats.reset(mask, *self.sim.poses())
 
-    def act(self, inputs: np.ndarray, epsilon: np.ndarray) -> np.ndarray:
-        """Algorithm 1, line 10: epsilon-greedy joint actions ``(E,)`` of Q on the stacked frames."""
-        explore = self.act_rng.random(len(inputs)) < epsilon
-        random_actions = self.act_rng.integers(0, self.n_actions, len(inputs))
-        return np.where(explore, random_actions, greedy(self.learner.online, inputs, self.device))
+    def act(self, epsilon: np.ndarray, psi: np.ndarray) -> np.ndarray:
+        """Actions ``(E, R)``: epsilon-greedy by the learners (Algorithm 1 line 10, Algorithm 2 lines
+        17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14)."""
+        actions = epsilon_greedy(self.online_networks, self.frames, epsilon, self.act_rng, self.device)
+        if self.q_single is None:
+            return actions
+        use_single = self.act_rng.random(len(actions)) < psi
+        own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
+        single = greedy(self.q_single, own, self.device).reshape(actions.shape)
+        return np.where(use_single[:, None], single, actions)
+
+    def _inputs(self) -> list[np.ndarray]:
+        """Each learner's input: the joint frame stack, or each robot's own (IQL)."""
+        if self.independent:
+            own = self.frames.per_robot()
+            return [own[:, k] for k in range(len(self.learners))]
+        return [self.frames.joint()]
 
     def step(self) -> list[dict]:
-        """One control step of every active env (lines 10-14), then lines 15-18 for each episode that
-        finished; returns the finished episodes' rows of ``episodes.csv``."""
+        """One control step of every active env (lines 10-14 / 11-24), then lines 15-18 / 25-28 for each
+        episode that finished; returns the finished episodes' rows of ``episodes.csv``."""
         active = self.env_episode >= 0
         epsilon = np.array([self._epsilon(ep) for ep in self.env_episode])
-        s_t = self.frames.joint()
-        joint_actions = self.act(s_t, epsilon)
+        psi = np.array([self._psi(ep) for ep in self.env_episode])
+        s_t = self._inputs()
+        actions = self.act(epsilon, psi)
 
-        # Lines 11-12: execute, observe s_{t+1} and r_{t+1}.
+        # Execute, observe s_{t+1} and r_{t+1}.
         start = time.perf_counter()
-        obs, reward, terminated, truncated, info = self.sim.step(
-            decode_joint_actions(joint_actions, self.experiment.num_robots), active=active
-        )
+        obs, reward, terminated, truncated, info = self.sim.step(actions, active=active)
         self.timers.simulation += time.perf_counter() - start
         self.frames.push(obs)
-        s_next = self.frames.joint()
+        s_next = self._inputs()
         self.stats.update(reward, info, active)
 
-        # Line 13: store the transitions; a success is terminal, a truncation bootstraps.
-        self.replay.add(
-            s_t[active], joint_actions[active], reward[active], s_next[active], terminated[active]
+        # Store the transitions (a success is terminal, a truncation bootstraps), each with the action its
+        # learner takes: the joint action a1 * 6 + a2, or the robot's own (IQL).
+        stored = (
+            [actions[:, k] for k in range(len(self.learners))]
+            if self.independent
+            else [encode_joint_actions(actions)]
         )
+        for replay, s, a, s1 in zip(self.replays, s_t, stored, s_next, strict=True):
+            replay.add(s[active], a[active], reward[active], s1[active], terminated[active])
 
         finished = active & (terminated | truncated)
         rows = []
@@ -149,7 +205,7 @@ class DQNTraining:
                     "episode": episode,
                     "stage": self._stage(episode),
                     "epsilon": float(epsilon[env]),
-                    "psi": 0.0,
+                    "psi": float(psi[env]),
                     **self.stats.record(env, bool(terminated[env])),
                 }
             )
@@ -159,31 +215,31 @@ class DQNTraining:
         return rows
 
     def _learn_after_episode(self) -> None:
-        """Algorithm 1, lines 15-18: L gradient steps on random mini-batches; every K episodes the target
-        network becomes a copy of the online one."""
+        """Algorithm 1, lines 15-18: L gradient steps on random mini-batches (every learner, IQL); every K
+        episodes the target networks become copies of the online ones."""
         e = self.experiment
         self.finished += 1
-        if len(self.replay) >= max(e.replay_warmup, 1):
+        if len(self.replays[0]) >= max(e.replay_warmup, 1):
             start = time.perf_counter()
             for _ in range(e.iterations):
-                self.learner.update(*self.replay.sample(e.batch_size, self.replay_rng))
+                for learner, replay in zip(self.learners, self.replays, strict=True):
+                    learner.update(*replay.sample(e.batch_size, self.replay_rng))
                 self.updates += 1
                 if self.updates % UPDATE_LOG_EVERY == 0:
-                    stats = self.learner.pop_stats()
-                    row = {"update": self.updates, "episode": self.finished} | {
-                        k: stats[k] for k in UPDATE_STATS
-                    }
-                    self.update_rows.append(row)
+                    stats = [learner.pop_stats() for learner in self.learners]
+                    means = {k: float(np.mean([s[k] for s in stats])) for k in UPDATE_STATS}
+                    self.update_rows.append({"update": self.updates, "episode": self.finished} | means)
             self.timers.updates += time.perf_counter() - start
         if self.finished % e.target_update == 0:
-            self.learner.sync_target()
+            for learner in self.learners:
+                learner.sync_target()
 
     # --- checkpoints -------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         """Everything that fixes the rest of the run (networks, optimizer, replay, RNGs, counters)."""
         return {
-            "learner": self.learner.state_dict(),
-            "replay": self.replay.state_dict(),
+            "learners": [learner.state_dict() for learner in self.learners],
+            "replays": [replay.state_dict() for replay in self.replays],
             "sim": self.sim.state_dict(),
             "frames": self.frames.state_dict(),
             "stats": self.stats.state_dict(),
@@ -195,8 +251,10 @@ class DQNTraining:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.learner.load_state_dict(state["learner"])
-        self.replay.load_state_dict(state["replay"])
+        for learner, learner_state in zip(self.learners, state["learners"], strict=True):
+            learner.load_state_dict(learner_state)
+        for replay, replay_state in zip(self.replays, state["replays"], strict=True):
+            replay.load_state_dict(replay_state)
         self.sim.load_state_dict(state["sim"])
         self.frames.load_state_dict(state["frames"])
         self.stats.load_state_dict(state["stats"])

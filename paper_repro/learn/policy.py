@@ -74,23 +74,49 @@ def greedy(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> np.
     return q.argmax(dim=-1).cpu().numpy()
 
 
+def epsilon_greedy(
+    nets: list[QNetwork],
+    frames: FrameStack,
+    epsilon: np.ndarray,
+    rng: np.random.Generator,
+    device: torch.device | str,
+) -> np.ndarray:
+    """Epsilon-greedy actions ``(E, R)`` of every env (Algorithm 1 line 10, Algorithm 2 line 18).
+
+    One network: Q over the joint action of all robots (Q_single for one robot, Q_multi for two), explored
+    as a whole. One network per robot (IQL): each robot acts and explores on its own frames.
+    """
+    num_envs, num_robots = frames.history.shape[:2]
+    if len(nets) == 1:
+        explore = rng.random(num_envs) < epsilon
+        random_actions = rng.integers(0, joint_action_count(num_robots), num_envs)
+        index = np.where(explore, random_actions, greedy(nets[0], frames.joint(), device))
+        return decode_joint_actions(index, num_robots)
+    explore = rng.random((num_envs, num_robots)) < np.asarray(epsilon)[:, None]
+    random_actions = rng.integers(0, rules.NUM_ACTIONS, (num_envs, num_robots))
+    own = frames.per_robot()
+    best = np.stack([greedy(net, own[:, k], device) for k, net in enumerate(nets)], axis=1)
+    return np.where(explore, random_actions, best)
+
+
 class QPolicy:
     """Greedy (or epsilon-greedy) policy of a trained run, keeping each env's frame history itself.
 
     ``policy(obs (E, R, 6)) -> actions (E, R)``; ``policy.reset(mask)`` marks the envs that start a new
-    episode, whose history is refilled from their next observation.
+    episode, whose history is refilled from their next observation. ``nets``: one joint Q-network, or
+    one per robot (IQL).
     """
 
     def __init__(
         self,
-        net: QNetwork,
+        nets: list[QNetwork],
         num_robots: int,
         frames: int,
         epsilon: float = 0.0,
         seed: int = 0,
         device: torch.device | str = "cpu",
     ) -> None:
-        self.net = net.to(device).eval()
+        self.nets = [net.to(device).eval() for net in nets]
         self.num_robots = num_robots
         self.frames = frames
         self.epsilon = epsilon
@@ -116,32 +142,26 @@ class QPolicy:
         self._stack.push(obs)
         self._stack.reset(obs, self._fresh)
         self._fresh[:] = False
-        index = greedy(self.net, self._stack.joint(), self.device)
-        if self.epsilon > 0:
-            explore = self._rng.random(len(obs)) < self.epsilon
-            index = np.where(
-                explore, self._rng.integers(0, joint_action_count(self.num_robots), len(obs)), index
-            )
-        return decode_joint_actions(index, self.num_robots)
+        return epsilon_greedy(self.nets, self._stack, np.full(len(obs), self.epsilon), self._rng, self.device)
 
 
-def save_model(path: Path, net: QNetwork, experiment: dict[str, Any], seed: int) -> None:
-    """``model.pt``: the online network's weights and the experiment they were trained with."""
+def save_model(path: Path, nets: list[QNetwork], experiment: dict[str, Any], seed: int) -> None:
+    """``model.pt``: the online networks' weights and the experiment they were trained with."""
     torch.save(
         {
             "format": MODEL_FORMAT,
             "experiment": experiment,
             "seed": seed,
-            "n_inputs": net.layers[0].in_features,
-            "n_actions": net.layers[-1].out_features,
-            "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+            "n_inputs": nets[0].layers[0].in_features,
+            "n_actions": nets[0].layers[-1].out_features,
+            "networks": [{k: v.detach().cpu() for k, v in net.state_dict().items()} for net in nets],
         },
         path,
     )
 
 
-def load_model(path: str | Path) -> tuple[QNetwork, dict[str, Any]]:
-    """The network and the stored file contents of a ``model.pt`` (clear errors if it is not one)."""
+def load_model(path: str | Path) -> tuple[list[QNetwork], dict[str, Any]]:
+    """The networks and the stored file contents of a ``model.pt`` (clear errors if it is not one)."""
     path = Path(path)
     if path.is_dir():
         path = path / "model.pt"
@@ -153,16 +173,18 @@ def load_model(path: str | Path) -> tuple[QNetwork, dict[str, Any]]:
         raise ValueError(f"{path} is not a readable model.pt: {exc}") from None
     if not isinstance(stored, dict) or stored.get("format") != MODEL_FORMAT:
         raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
-    experiment = stored["experiment"]
-    net = QNetwork(stored["n_inputs"], stored["n_actions"], tuple(experiment["hidden"]))
-    net.load_state_dict(stored["state_dict"])
-    return net, stored
+    nets = []
+    for weights in stored["networks"]:
+        net = QNetwork(stored["n_inputs"], stored["n_actions"], tuple(stored["experiment"]["hidden"]))
+        net.load_state_dict(weights)
+        nets.append(net)
+    return nets, stored
 
 
 def load_policy(path: str | Path, epsilon: float = 0.0, seed: int = 0, device: str = "cpu") -> QPolicy:
     """The greedy policy of a trained run (``path``: its ``model.pt`` or the run directory)."""
-    net, stored = load_model(path)
+    nets, stored = load_model(path)
     experiment = stored["experiment"]
     return QPolicy(
-        net, experiment["num_robots"], experiment["frames"], epsilon=epsilon, seed=seed, device=device
+        nets, experiment["num_robots"], experiment["frames"], epsilon=epsilon, seed=seed, device=device
     )

@@ -76,7 +76,7 @@ def evaluate_run(
     rules.check_non_negative("noise", noise)
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    _, stored = load_model(run)
+    _, stored = load_model(run)  # validates the file before the policy is built
     experiment = Experiment.from_dict(stored["experiment"])
     eps = experiment.eval_epsilon if epsilon is None else epsilon
     rules.check_non_negative("epsilon", eps)

@@ -23,7 +23,8 @@ from tqdm import tqdm
 from paper_repro.config import ConfigError, Experiment
 from paper_repro.learn.dqn import UPDATE_STATS, DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
-from paper_repro.learn.policy import QPolicy, save_model
+from paper_repro.learn.policy import QPolicy, load_model, save_model
+from paper_repro.learn.qnet import QNetwork
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
 
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
@@ -106,7 +107,7 @@ class _Evaluator:
     def __call__(self, training: DQNTraining) -> dict:
         e = self.experiment
         policy = QPolicy(
-            training.learner.online, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
+            training.online_networks, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
         )
         stage = training.current_stage
 
@@ -126,6 +127,26 @@ class _Evaluator:
         }
 
 
+def load_q_single(run: str | Path, experiment: Experiment) -> tuple[QNetwork, int]:
+    """The pretrained Q_single of a single-robot run, for policy reuse (Algorithm 2, line 4): its network
+    and frame count; a clear error if it is missing or does not fit ``experiment``."""
+    try:
+        nets, stored = load_model(run)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ValueError(f"--reuse-from {run}: {exc}") from None
+    single = stored["experiment"]
+    if single["num_robots"] != 1 or len(nets) != 1:
+        raise ValueError(
+            f"--reuse-from {run}: a {single['num_robots']}-robot model; Q_single is a single-robot run's"
+        )
+    if single["control_period"] != experiment.control_period:
+        raise ValueError(
+            f"--reuse-from {run}: Q_single was trained at control_period {single['control_period']} s, "
+            f"this experiment steps at {experiment.control_period} s"
+        )
+    return nets[0], single["frames"]
+
+
 def _crossed(before: int, after: int, every: int) -> bool:
     return before // every < after // every
 
@@ -137,6 +158,7 @@ def train(
     device: str = "auto",
     quiet: bool = False,
     nthread: int | None = None,
+    reuse_from: str | Path | None = None,
 ) -> Path:
     """Train (or resume, or leave a finished run alone) and return the run directory.
 
@@ -149,7 +171,17 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(device)
     log = _logger(out)
-    config = {"experiment": experiment.to_dict(), "seed": seed}
+    q_single = None
+    if experiment.policy_reuse:
+        if reuse_from is None:
+            raise ValueError(
+                f"experiment {experiment.name} reuses a single-robot policy: give --reuse-from RUN_DIR"
+            )
+        q_single = load_q_single(reuse_from, experiment)
+    elif reuse_from is not None:
+        raise ValueError(f"experiment {experiment.name} does not use policy reuse; drop --reuse-from")
+    reuse = None if reuse_from is None else str(Path(reuse_from).resolve())
+    config = {"experiment": experiment.to_dict(), "seed": seed, "reuse_from": reuse}
     checkpoint_path = out / "checkpoint" / "state.pt"
     if (out / "model.pt").exists():
         stored = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else None
@@ -160,7 +192,7 @@ def train(
         log.info("run already complete: nothing to do")
         return out
 
-    training = DQNTraining(experiment, seed, device=device, nthread=nthread)
+    training = DQNTraining(experiment, seed, device=device, nthread=nthread, q_single=q_single)
     state = _load_checkpoint(checkpoint_path, config) if checkpoint_path.exists() else None
     if state is None:
         for name in ("episodes.csv", "updates.csv", "evals.csv"):
@@ -264,7 +296,7 @@ def train(
 
 def _save_model(path: Path, training: DQNTraining, experiment: Experiment, seed: int) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    save_model(tmp, training.learner.online, experiment.to_dict(), seed)
+    save_model(tmp, training.online_networks, experiment.to_dict(), seed)
     os.replace(tmp, path)
 
 

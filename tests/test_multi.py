@@ -1,0 +1,91 @@
+"""Two robots: policy reuse (Algorithm 2), IQL, their errors; short runs only."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+import paper_repro
+from paper_repro.config import load_experiment
+from paper_repro.learn.dqn import DQNTraining
+from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model
+from paper_repro.run.evaluate import evaluate_run
+from paper_repro.run.train import load_q_single, train
+
+TINY = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eval_episodes": 2}
+
+
+def _tiny(name, **changes):
+    return load_experiment("config/paper.yaml", name, {**TINY, "episodes": 6, "eval_every": 6, **changes})
+
+
+@pytest.fixture(scope="module")
+def single_run(tmp_path_factory):
+    """A tiny single_region run, the source of Q_single."""
+    out = tmp_path_factory.mktemp("single")
+    return train(_tiny("single_region", episodes=4), seed=0, out_dir=out, device="cpu", quiet=True, nthread=1)
+
+
+def test_reuse_run_logs_psi_falling_from_one_to_zero(single_run, tmp_path):
+    run = train(
+        _tiny("multi_region_reuse"), 0, tmp_path / "reuse", device="cpu", quiet=True, reuse_from=single_run
+    )
+    episodes = pd.read_csv(run / "episodes.csv").sort_values("episode")
+    np.testing.assert_allclose(episodes["psi"], np.linspace(1.0, 0.0, 6))
+    (net,), stored = load_model(run)
+    assert (net.layers[0].in_features, net.layers[-1].out_features) == (36, 36)
+    assert stored["experiment"]["policy_reuse"]
+    summary = evaluate_run(run, episodes=4)
+    assert summary["episodes"] == 4
+
+
+def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run):
+    experiment = _tiny("multi_reuse")
+    q_single = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=q_single)
+    training.start_episodes()
+    own_frames = training.frames.history[:, :, -1].reshape(4, 6)
+    expected = greedy(q_single[0], own_frames, "cpu").reshape(2, 2)
+    np.testing.assert_array_equal(training.act(np.zeros(2), np.ones(2)), expected)
+    # With psi 0 the actions are Q_multi's (epsilon 0: greedy over the 36 joint actions).
+    rng_state = training.act_rng.bit_generator.state
+    actions = training.act(np.zeros(2), np.zeros(2))
+    training.act_rng.bit_generator.state = rng_state
+    joint = epsilon_greedy(training.online_networks, training.frames, np.zeros(2), training.act_rng, "cpu")
+    np.testing.assert_array_equal(actions, joint)
+    index = greedy(training.online_networks[0], training.frames.joint(), "cpu")
+    np.testing.assert_array_equal(encode_joint_actions(actions), index)
+
+
+def test_reuse_errors_name_the_problem(single_run, tmp_path):
+    with pytest.raises(ValueError, match="give --reuse-from"):
+        train(_tiny("multi_reuse"), 0, tmp_path / "a", device="cpu", quiet=True)
+    with pytest.raises(ValueError, match="does not use policy reuse"):
+        train(_tiny("multi_dqn"), 0, tmp_path / "b", device="cpu", quiet=True, reuse_from=single_run)
+    with pytest.raises(ValueError, match="no trained model"):
+        train(_tiny("multi_reuse"), 0, tmp_path / "c", device="cpu", quiet=True, reuse_from=tmp_path / "none")
+    with pytest.raises(ValueError, match="control_period"):
+        train(
+            _tiny("multi_reuse", control_period=0.4), 0, tmp_path / "d", device="cpu", reuse_from=single_run
+        )
+    multi = train(_tiny("multi_dqn", episodes=2), 0, tmp_path / "m", device="cpu", quiet=True, nthread=1)
+    with pytest.raises(ValueError, match="2-robot model"):
+        train(_tiny("multi_reuse"), 0, tmp_path / "e", device="cpu", quiet=True, reuse_from=multi)
+
+
+def test_iql_keeps_one_network_per_robot(tmp_path):
+    run = train(_tiny("multi_iql"), 0, tmp_path / "iql", device="cpu", quiet=True, nthread=1)
+    nets, stored = load_model(run)
+    assert len(nets) == 2 and stored["experiment"]["learner"] == "iql"
+    assert all((n.layers[0].in_features, n.layers[-1].out_features) == (18, 6) for n in nets)
+    assert not torch.equal(nets[0].layers[0].weight, nets[1].layers[0].weight)
+    policy = paper_repro.load_policy(run)
+    obs = np.random.default_rng(0).normal(size=(3, 2, 6))
+    actions = policy(obs)
+    assert actions.shape == (3, 2)
+    # Each robot's action is its own network's greedy choice on its own frames.
+    own = np.repeat(obs[:, :, None, :], 3, axis=2).reshape(3, 2, 18)
+    for k in range(2):
+        np.testing.assert_array_equal(actions[:, k], greedy(nets[k], own[:, k], "cpu"))
+    again = train(_tiny("multi_iql"), 0, tmp_path / "iql2", device="cpu", quiet=True, nthread=1)
+    assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes()
