@@ -75,10 +75,13 @@ def run_episodes(
     robot_poses: np.ndarray,
     pallet_pose: np.ndarray,
     reset_policy: Callable[[np.ndarray | None], None] | None = None,
+    on_step: Callable[[np.ndarray, dict, np.ndarray], None] | None = None,
 ) -> list[dict]:
     """One episode per env of ``sim`` from the given starts; returns their rows in env order.
 
-    ``policy(obs (E, R, 6)) -> actions (E, R)``; ``reset_policy(None)`` is called before the first step.
+    ``policy(obs (E, R, 6)) -> actions (E, R)``; ``reset_policy(None)`` is called before the first step;
+    ``on_step(reward, info, running)`` after every step (``running``: the envs that took it), e.g. to
+    keep the trajectories.
     """
     sim.set_poses(robot_poses, pallet_pose)
     robots, pallet = sim.poses()
@@ -92,6 +95,8 @@ def run_episodes(
     while running.any():
         obs, reward, terminated, truncated, info = sim.step(policy(obs), active=running)
         stats.update(reward, info, running)
+        if on_step is not None:
+            on_step(reward, info, running)
         for env in np.flatnonzero(running & (terminated | truncated)):
             rows[env] = stats.record(env, bool(terminated[env]))
         running &= ~(terminated | truncated)
