@@ -64,3 +64,14 @@ experiments:
   multi_iql:                 # one DQN per robot on its own 3 frames and 6 actions (ref. 41)
     inherit: multi_dqn
     learner: iql
+
+# What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
+source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
+workflow:
+  config_file: config/paper.yaml
+  seeds: [0, 1, 2]
+  eval_episodes: 200         # the fixed test starts of Tables 3-5
+  noise_sigmas: [0, 1, 2, 3, 4, 5]   # Table 5, eq. 8
+  record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
+  fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7
+  threads_per_run: 1

@@ -8,11 +8,30 @@ type: object
 required: [defaults, experiments]
 additionalProperties: false
 properties:
+  base: {type: string, description: a config file (relative to this one) whose keys this file changes}
   defaults: {$ref: "#/$defs/partial_experiment"}
   experiments:
     type: object
     minProperties: 1
     additionalProperties: {$ref: "#/$defs/partial_experiment"}
+  overrides:
+    allOf: [{$ref: "#/$defs/partial_experiment"}]
+    description: keys applied to every experiment after inheritance (the smoke config's reductions)
+  source:
+    enum: [train, reference]
+    description: train every run from scratch, or rebuild tables and figures from data/reference
+  workflow:
+    type: object
+    additionalProperties: false
+    required: [config_file, seeds, eval_episodes, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    properties:
+      config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
+      seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
+      eval_episodes: {type: integer, minimum: 1, description: fixed test starts per evaluation (200)}
+      noise_sigmas: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: Table 5}
+      record_episodes: {type: array, items: {type: integer, minimum: 0}, description: recorded per method}
+      fig7_episodes: {type: array, items: {type: integer, minimum: 0}, minItems: 1, description: Figure 7 panels}
+      threads_per_run: {type: integer, minimum: 1, description: simulator threads of each training job}
 $defs:
   partial_experiment:
     type: object

@@ -60,6 +60,29 @@ def _plot_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _record(args: argparse.Namespace) -> int:
+    from paper_repro.run.record import record_run
+
+    paths = record_run(
+        args.run, args.episodes, args.out_dir, total=args.total, noise=args.noise, epsilon=args.epsilon
+    )
+    for path in paths:
+        print(path)
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from paper_repro.report import report
+
+    paths = report.build(
+        args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
+        config=args.config, benchmarks=args.benchmarks,
+    )  # fmt: skip
+    for path in paths:
+        print(path)
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     result: dict = {}
     text: list[str] = []
@@ -121,6 +144,34 @@ def main(argv: list[str] | None = None) -> int:
     plot = commands.add_parser("plot-run", help="learning curves of a run into DIR/curves.png")
     plot.add_argument("run", help="run directory")
     plot.set_defaults(handler=_plot_run)
+
+    record = commands.add_parser("record", help="rerun recordings (.rrd) of evaluation episodes")
+    record.add_argument("--run", required=True, help="run directory (or its model.pt)")
+    record.add_argument(
+        "--episodes", type=int, nargs="+", required=True, metavar="K",
+        help="episode indices k of the evaluation (rows of its per-episode CSV)",
+    )  # fmt: skip
+    record.add_argument("--out-dir", required=True, help="directory of {experiment}_seed{seed}_ep{k}.rrd")
+    record.add_argument(
+        "--total", type=int, default=200, help="episodes of the evaluation (evaluate --episodes)"
+    )
+    record.add_argument("--noise", type=float, default=0.0, help="eq. 8 sigma on v and w (evaluate --noise)")
+    record.add_argument("--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon")
+    record.set_defaults(handler=_record)
+
+    report = commands.add_parser("report", help="tables, figures and REPORT.md from runs and evaluations")
+    reports = ["table3", "table4", "table5", "fig5", "fig6", "fig-success", "fig-noise", "fig7", "markdown"]
+    report.add_argument("what", choices=reports)
+    report.add_argument(
+        "inputs", nargs="*", help="evaluation JSONs, episodes.csv files, tables or report parts"
+    )
+    report.add_argument("--out", required=True, help="output stem (tables, figures) or REPORT.md path")
+    report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
+    report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")
+    report.add_argument("--total", type=int, default=200, help="fig7: episodes of the evaluation")
+    report.add_argument("--config", help="markdown: the config file of the workflow")
+    report.add_argument("--benchmarks", default="benchmarks", help="markdown: Snakemake benchmark folder")
+    report.set_defaults(handler=_report)
 
     bench = commands.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
     bench.add_argument("what", choices=["sim", "learn", "all"])

@@ -2,6 +2,8 @@
 
 A config (``config/paper.yaml``) has ``defaults`` (Table 2 and the modelling defaults) and
 ``experiments``; an experiment lists the keys it changes and may start from another (``inherit``).
+``overrides`` change keys of every experiment (``config/smoke.yaml``); ``workflow`` holds what the
+Snakefile needs (seeds, evaluation sizes); ``base`` names a file to start from.
 ``config/schema.yaml`` is the one schema: the workflow validates against it too.
 """
 
@@ -134,9 +136,20 @@ def _validate(instance: Any, schema: dict, where: str) -> None:
         raise ConfigError(f"{where}: key {key}: {error.message}")
 
 
-def load_config(path: str | Path) -> dict:
-    """Read and validate a config file (``defaults`` + ``experiments``)."""
-    path = Path(path)
+def deep_merge(base: dict, changes: dict) -> dict:
+    """``base`` with ``changes`` applied key by key, recursing into mappings (Snakemake's ``--configfile``
+    merge, so the workflow and the CLI see the same config)."""
+    out = dict(base)
+    for key, value in changes.items():
+        out[key] = (
+            deep_merge(out[key], value)
+            if isinstance(value, dict) and isinstance(out.get(key), dict)
+            else value
+        )
+    return out
+
+
+def _read(path: Path) -> dict:
     try:
         with path.open() as f:
             config = yaml.safe_load(f)
@@ -144,8 +157,27 @@ def load_config(path: str | Path) -> dict:
         raise ConfigError(f"config file {path} does not exist") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"config file {path} is not valid YAML: {exc}") from None
-    _validate(config, _schema(), str(path))
+    if not isinstance(config, dict):
+        raise ConfigError(f"config file {path} must hold a mapping, got {type(config).__name__}")
+    if "base" in config:  # start from another file (relative to this one), then apply this file's keys
+        config = deep_merge(
+            _read(path.parent / config["base"]), {k: v for k, v in config.items() if k != "base"}
+        )
     return config
+
+
+def load_config(path: str | Path) -> dict:
+    """Read and validate a config file (``defaults`` + ``experiments`` [+ ``overrides``, ``workflow``]),
+    after merging the file it names as ``base``."""
+    path = Path(path)
+    config = _read(path)
+    validate_config(config, str(path))
+    return config
+
+
+def validate_config(config: dict, where: str = "config") -> None:
+    """Check a whole config against ``config/schema.yaml`` (the workflow calls this too)."""
+    _validate(config, _schema(), where)
 
 
 def experiment_names(config: dict) -> list[str]:
@@ -172,6 +204,7 @@ def resolve(config: dict, name: str, where: str = "config") -> Experiment:
     values: dict[str, Any] = dict(config.get("defaults") or {})
     for ancestor in reversed(chain):
         values.update({k: v for k, v in experiments[ancestor].items() if k != "inherit"})
+    values.update(config.get("overrides") or {})  # e.g. the smoke config's reduced episodes
     _validate(values, _schema()["$defs"]["experiment"], f"{where}: experiments.{name}")
     return Experiment.from_dict({"name": name, **values})
 

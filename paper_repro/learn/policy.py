@@ -15,7 +15,7 @@ import torch
 from paper_repro import rules
 from paper_repro.learn.qnet import QNetwork
 
-MODEL_FORMAT = "paper_repro.model/1"
+MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
 OBS_DIM = 6  # eq. 5
 
 

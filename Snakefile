@@ -1,0 +1,245 @@
+# The reproduction workflow: every training run, evaluation and sweep into Tables 3-5, Figures 5-7,
+# rerun recordings and figures/REPORT.md.
+#   snakemake --cores 2                                   paper scale (config/paper.yaml), from scratch
+#   snakemake --cores 2 --configfile config/smoke.yaml    the reduced smoke configuration (CI)
+#   snakemake --cores 2 --config source=reference         rebuild from the committed data/reference runs
+
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/paper.yaml"
+
+
+include: "workflow/common.smk"
+
+
+rule all:
+    input:
+        "figures/REPORT.md",
+
+
+rule train:
+    """One experiment, one seed (Algorithms 1 and 2, IQL); resumes from its checkpoint when rerun."""
+    input:
+        unpack(train_inputs),
+    output:
+        model="data/runs/{experiment}/seed{seed}/model.pt",
+        episodes="data/runs/{experiment}/seed{seed}/episodes.csv",
+        evals="data/runs/{experiment}/seed{seed}/evals.csv",
+    params:
+        out=out_dir_of,
+        reuse=reuse_argument,
+    log:
+        "logs/train/{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/train/{experiment}_seed{seed}.tsv"
+    threads: THREADS
+    resources:
+        mem_mb=train_mem_mb,
+        runtime=train_runtime,
+    shell:
+        "python -m paper_repro train --config {CONFIG_FILE} --experiment {wildcards.experiment} "
+        "--seed {wildcards.seed} --out {params.out} --threads {threads} --quiet {params.reuse} > {log} 2>&1"
+
+
+rule evaluate:
+    """The greedy policy on the fixed test starts, with eq. 8 noise sigma (Tables 3-5)."""
+    input:
+        model=model_of,
+    output:
+        summary="data/eval/{experiment}/seed{seed}_noise{sigma}.json",
+        episodes="data/eval/{experiment}/seed{seed}_noise{sigma}.csv",
+    log:
+        "logs/evaluate/{experiment}_seed{seed}_noise{sigma}.log",
+    benchmark:
+        "benchmarks/evaluate/{experiment}_seed{seed}_noise{sigma}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    shell:
+        "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
+        "--noise {wildcards.sigma} --out {output.summary} > {log} 2>&1"
+
+
+rule table3:
+    input:
+        table_evals(TABLE3),
+    output:
+        "figures/table3.csv",
+        "figures/table3.md",
+    log:
+        "logs/report/table3.log",
+    benchmark:
+        "benchmarks/report/table3.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report table3 {input} --out figures/table3 > {log} 2>&1"
+
+
+rule table4:
+    input:
+        table_evals(TABLE4),
+    output:
+        "figures/table4.csv",
+        "figures/table4.md",
+    log:
+        "logs/report/table4.log",
+    benchmark:
+        "benchmarks/report/table4.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report table4 {input} --out figures/table4 > {log} 2>&1"
+
+
+rule table5:
+    input:
+        table_evals([NOISE_EXPERIMENT], SIGMAS),
+    output:
+        "figures/table5.csv",
+        "figures/table5.md",
+    log:
+        "logs/report/table5.log",
+    benchmark:
+        "benchmarks/report/table5.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report table5 {input} --out figures/table5 > {log} 2>&1"
+
+
+rule fig5_single_reward:
+    input:
+        episodes_csvs(TABLE3),
+    output:
+        "figures/fig5_single_reward.png",
+        "figures/fig5_single_reward.pdf",
+    log:
+        "logs/report/fig5.log",
+    benchmark:
+        "benchmarks/report/fig5.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "python -m paper_repro report fig5 {input} --out figures/fig5_single_reward > {log} 2>&1"
+
+
+rule fig6_multi_reward:
+    input:
+        episodes_csvs(FIG6),
+    output:
+        "figures/fig6_multi_reward.png",
+        "figures/fig6_multi_reward.pdf",
+    log:
+        "logs/report/fig6.log",
+    benchmark:
+        "benchmarks/report/fig6.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "python -m paper_repro report fig6 {input} --out figures/fig6_multi_reward > {log} 2>&1"
+
+
+rule fig_success_rates:
+    input:
+        "figures/table4.csv",
+    output:
+        "figures/fig_success_rates.png",
+        "figures/fig_success_rates.pdf",
+    log:
+        "logs/report/fig_success_rates.log",
+    benchmark:
+        "benchmarks/report/fig_success_rates.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report fig-success {input} --out figures/fig_success_rates > {log} 2>&1"
+
+
+rule fig_noise:
+    input:
+        "figures/table5.csv",
+    output:
+        "figures/fig_noise.png",
+        "figures/fig_noise.pdf",
+    log:
+        "logs/report/fig_noise.log",
+    benchmark:
+        "benchmarks/report/fig_noise.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report fig-noise {input} --out figures/fig_noise > {log} 2>&1"
+
+
+rule fig7_sample_paths:
+    """Evaluation episodes of region growing + reuse drawn as Figure 7 (re-simulated from model.pt)."""
+    input:
+        model=f"{run_dir(NOISE_EXPERIMENT, SEEDS[0])}/model.pt",
+    output:
+        "figures/fig7_sample_paths.png",
+        "figures/fig7_sample_paths.pdf",
+    params:
+        episodes=" ".join(str(k) for k in FIG7_EPISODES),
+    log:
+        "logs/report/fig7.log",
+    benchmark:
+        "benchmarks/report/fig7.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    shell:
+        "python -m paper_repro report fig7 --run {input.model} --episodes {params.episodes} "
+        "--total {EVAL_EPISODES} --out figures/fig7_sample_paths > {log} 2>&1"
+
+
+rule record:
+    """A rerun recording of one evaluation episode (re-simulated from model.pt)."""
+    input:
+        model=model_of,
+    output:
+        "data/recordings/{experiment}_seed{seed}_ep{k}.rrd",
+    log:
+        "logs/record/{experiment}_seed{seed}_ep{k}.log",
+    benchmark:
+        "benchmarks/record/{experiment}_seed{seed}_ep{k}.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    shell:
+        "python -m paper_repro record --run {input.model} --episodes {wildcards.k} --total {EVAL_EPISODES} "
+        "--out-dir data/recordings > {log} 2>&1"
+
+
+rule report:
+    """figures/REPORT.md: every table and figure beside the paper's numbers, seeds, rule wall times."""
+    input:
+        tables=expand("figures/table{n}.md", n=[3, 4, 5]),
+        figures=expand(
+            "figures/{name}.png",
+            name=["fig5_single_reward", "fig6_multi_reward", "fig7_sample_paths", "fig_success_rates", "fig_noise"],
+        ),
+        recordings=recordings(),
+    output:
+        "figures/REPORT.md",
+    params:
+        config=CONFIG_FILE,
+    log:
+        "logs/report/report.log",
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report markdown {input.tables} {input.figures} {input.recordings} "
+        "--config {params.config} --benchmarks benchmarks --out {output} > {log} 2>&1"

@@ -1,0 +1,19 @@
+# Smoke configuration (CI): the whole workflow in a few minutes on 2 cores. It starts from paper.yaml and
+# shrinks every experiment and the evaluations; nothing it produces is a result.
+base: paper.yaml
+overrides:
+  episodes: 8
+  max_steps: 30
+  iterations: 10
+  num_envs: 2
+  batch_size: 32
+  eval_every: 4
+  eval_episodes: 2
+  checkpoint_every: 4
+workflow:
+  config_file: config/smoke.yaml
+  seeds: [0]
+  eval_episodes: 10
+  noise_sigmas: [0, 2]
+  record_episodes: [0]
+  fig7_episodes: [0, 1]

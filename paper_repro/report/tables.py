@@ -1,0 +1,192 @@
+"""Tables 3-5 of the paper from our evaluation JSONs: per-seed values, mean, bootstrap CI, paper value.
+
+Inputs are explicit lists of ``data/eval/{experiment}/seed{seed}_noise{sigma}.json`` paths (the workflow
+passes them; nothing here globs the disk). Every table is a long DataFrame with a RangeIndex and the
+columns ``<key columns>, seed0, seed1, ..., n_seeds, mean, ci_low, ci_high, paper, paper_inside``, where
+``n_seeds`` counts the seeds with a finite value (``mean_steps_success`` is null for a seed without a
+success), the interval is :func:`paper_repro.report.stats.mean_ci` and ``paper_inside`` is True/False, or
+None where there is no interval (one seed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from paper_repro.report import paper_values as pv
+from paper_repro.report.stats import CI_METHOD, CONFIDENCE, N_RESAMPLES, mean_ci, paper_inside
+
+STAT_COLUMNS = ["n_seeds", "mean", "ci_low", "ci_high", "paper", "paper_inside"]
+_SEED_COLUMN = re.compile(r"^seed(\d+)$")
+_SEED_IN_NAME = re.compile(r"seed(\d+)")
+
+
+def load_eval(path: str | Path) -> dict:
+    """One evaluation summary (``data/eval/{experiment}/seed{seed}_noise{sigma}.json``); ``seed`` is taken
+    from the file name when the JSON lacks it."""
+    path = Path(path)
+    summary = json.loads(path.read_text())
+    if summary.get("seed") is None:
+        match = _SEED_IN_NAME.search(path.name)
+        if match is None:
+            raise ValueError(f"{path}: no 'seed' key and no seed<N> in the file name")
+        summary["seed"] = int(match.group(1))
+    summary["seed"] = int(summary["seed"])
+    return summary
+
+
+def seed_columns(df: pd.DataFrame) -> list[str]:
+    """The per-seed columns (``seed0``, ``seed1``, ...) of a table, in seed order."""
+    cols = [c for c in df.columns if _SEED_COLUMN.match(str(c))]
+    return sorted(cols, key=lambda c: int(_SEED_COLUMN.match(str(c)).group(1)))
+
+
+def _by_seed(
+    paths: Sequence[str | Path], experiment: str | None = None, sigma: float | None = None
+) -> dict[int, dict]:
+    """Summaries keyed by seed; checks that each file belongs to ``experiment`` / ``sigma``."""
+    out: dict[int, dict] = {}
+    for path in paths:
+        summary = load_eval(path)
+        got = summary.get("experiment")
+        if experiment is not None and got is not None and got != experiment:
+            raise ValueError(f"{path} is an evaluation of {got!r}, listed under {experiment!r}")
+        noise = summary.get("noise")
+        if sigma is not None and noise is not None and not math.isclose(float(noise), float(sigma)):
+            raise ValueError(f"{path} was evaluated at noise {noise}, listed under sigma {sigma}")
+        if summary["seed"] in out:
+            raise ValueError(f"seed {summary['seed']} appears twice ({path})")
+        out[summary["seed"]] = summary
+    return out
+
+
+def _value(summary: dict, metric: str) -> float:
+    value = summary.get(metric)
+    return math.nan if value is None else float(value)
+
+
+def _stat_row(values: Mapping[int, float], paper: float | None) -> dict:
+    """Per-seed cells and the statistics of one table row."""
+    mean, low, high = mean_ci(list(values.values()))
+    row: dict = {f"seed{s}": values[s] for s in sorted(values)}
+    row["n_seeds"] = int(np.isfinite(np.array(list(values.values()), dtype=float)).sum())
+    row.update(
+        mean=mean,
+        ci_low=low,
+        ci_high=high,
+        paper=math.nan if paper is None else float(paper),
+        paper_inside=paper_inside(paper, low, high),
+    )
+    return row
+
+
+def _frame(rows: list[dict], key_columns: list[str], caption: str) -> pd.DataFrame:
+    df = pd.DataFrame(rows)
+    seeds = sorted(
+        {c for r in rows for c in r if _SEED_COLUMN.match(c)}, key=lambda c: int(c.removeprefix("seed"))
+    )
+    df = df.reindex(columns=[*key_columns, *seeds, *STAT_COLUMNS])
+    df["paper_inside"] = df["paper_inside"].astype(object).where(df["paper_inside"].notna(), None)
+    df.attrs["caption"] = caption
+    return df
+
+
+def _ordered(keys: Sequence[str], known: Sequence[str], table: str) -> list[str]:
+    unknown = [k for k in keys if k not in known]
+    if unknown:
+        raise ValueError(f"{table} has no experiment(s) {unknown}; expected some of {list(known)}")
+    return [k for k in known if k in keys]
+
+
+def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
+    """Table 3 (single robot, Sec. 7.2): one row per (metric, experiment) for ``single_none`` and
+    ``single_region``; metrics success_rate, mean_pallet_distance, mean_robot_distance [m] and
+    mean_steps_success, in the paper's order."""
+    experiments = _ordered(list(evals), list(pv.TABLE3), "Table 3")
+    summaries = {e: _by_seed(evals[e], experiment=e) for e in experiments}
+    rows = []
+    for metric in pv.TABLE3_METRICS:
+        for e in experiments:
+            values = {s: _value(summary, metric) for s, summary in summaries[e].items()}
+            rows.append(
+                {"metric": metric, "experiment": e, "method": pv.LABELS[e]}
+                | _stat_row(values, pv.TABLE3[e][metric])
+            )
+    return _frame(
+        rows,
+        ["metric", "experiment", "method"],
+        "Table 3. Single robot (Sec. 7.2); distances in m, steps averaged over successful episodes",
+    )
+
+
+def table4(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
+    """Table 4 (two robots, Sec. 7.3): success rate of ``multi_iql``, ``multi_dqn``, ``multi_region``,
+    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order."""
+    experiments = _ordered(list(evals), list(pv.TABLE4), "Table 4")
+    rows = []
+    for e in experiments:
+        values = {
+            s: _value(summary, "success_rate") for s, summary in _by_seed(evals[e], experiment=e).items()
+        }
+        rows.append({"experiment": e, "method": pv.LABELS[e]} | _stat_row(values, pv.TABLE4[e]))
+    return _frame(rows, ["experiment", "method"], "Table 4. Success rate of two robots (Sec. 7.3)")
+
+
+def table5(evals: Mapping[float, Sequence[str | Path]]) -> pd.DataFrame:
+    """Table 5 (action noise, Sec. 7.4): success rate of ``multi_region_reuse`` at each eq. 8 noise level
+    sigma, one row per sigma in increasing order; ``paper`` is NaN for a sigma the paper did not test."""
+    rows = []
+    for sigma in sorted(evals, key=float):
+        by_seed = _by_seed(evals[sigma], experiment=pv.TABLE5_EXPERIMENT, sigma=float(sigma))
+        values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
+        rows.append({"sigma": float(sigma)} | _stat_row(values, pv.TABLE5.get(float(sigma))))
+    return _frame(
+        rows, ["sigma"], f"Table 5. Success rate of {pv.TABLE5_EXPERIMENT} under action noise sigma (eq. 8)"
+    )
+
+
+def _fmt(value: object) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    if isinstance(value, bool | np.bool_):
+        return "yes" if value else "no"
+    if isinstance(value, int | np.integer):
+        return str(value)
+    if isinstance(value, float | np.floating):
+        return f"{value:.3f}" if abs(value) < 10 else f"{value:.2f}"
+    return str(value)
+
+
+def caption(df: pd.DataFrame) -> str:
+    """The one-line caption of a table: what the interval is and over how many seeds."""
+    title = df.attrs.get("caption", "Table")
+    n = df["n_seeds"].dropna().astype(int) if "n_seeds" in df else pd.Series(dtype=int)
+    count = "no" if n.empty else (str(n.max()) if n.min() == n.max() else f"{n.min()}-{n.max()}")
+    return (
+        f"**{title}.** Per-seed values, mean over {count} seeds, and [ci_low, ci_high] = "
+        f"{CONFIDENCE:.0%} {CI_METHOD} bootstrap CI of the mean over seeds (scipy.stats.bootstrap, "
+        f"{N_RESAMPLES} resamples; n/a with one seed); paper = the value the paper reports, "
+        "paper_inside = paper value within the CI; each seed is evaluated on the same fixed test episodes."
+    )
+
+
+def write_table(df: pd.DataFrame, stem: str | Path, caption_text: str | None = None) -> tuple[Path, Path]:
+    """Writes ``stem.csv`` (raw numbers) and ``stem.md`` (one-line caption + GitHub-markdown table);
+    returns both paths. The caption defaults to :func:`caption`."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = stem.with_name(stem.name + ".csv"), stem.with_name(stem.name + ".md")
+    df.to_csv(csv_path, index=False)
+    text = df.astype(object).map(_fmt) if not df.empty else df.astype(str)
+    if "sigma" in df and not df.empty:
+        text["sigma"] = [f"{float(v):g}" for v in df["sigma"]]
+        text = text.rename(columns={"sigma": "sigma (eq. 8)"})
+    body = text.to_markdown(index=False, tablefmt="github", disable_numparse=True)
+    md_path.write_text(f"{caption_text or caption(df)}\n\n{body}\n")
+    return csv_path, md_path

@@ -1,0 +1,124 @@
+"""The Snakemake workflow: the paper config plans every job; the smoke config runs end to end."""
+
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_JOBS = {  # 7 experiments x 3 seeds; evaluations: 21 + Table 5's 5 noisy levels x 3 seeds
+    "train": 21,
+    "evaluate": 36,
+    "record": 16,  # 2 episodes of each of 7 methods + 2 more Figure 7 episodes of region + reuse
+    "table3": 1,
+    "table4": 1,
+    "table5": 1,
+    "fig5_single_reward": 1,
+    "fig6_multi_reward": 1,
+    "fig7_sample_paths": 1,
+    "fig_success_rates": 1,
+    "fig_noise": 1,
+    "report": 1,
+    "all": 1,
+}
+
+
+def _workdir(tmp_path: Path) -> Path:
+    work = tmp_path / "work"
+    shutil.copytree(ROOT / "config", work / "config")
+    return work
+
+
+def _snakemake(work: Path, *args: str, timeout: int = 1200) -> subprocess.CompletedProcess:
+    cmd = ["snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(work), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def _planned(output: str) -> dict[str, int]:
+    table = output[output.index("Job stats:") :].split("total")[0].splitlines()
+    return {
+        m.group(1): int(m.group(2)) for line in table if (m := re.match(r"^(\w+)\s+(\d+)$", line.strip()))
+    }
+
+
+def test_paper_config_plans_every_job(tmp_path):
+    result = _snakemake(_workdir(tmp_path), "-n", "--cores", "2")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert _planned(result.stdout) == PAPER_JOBS
+
+
+def test_slurm_profile_plans_the_same_jobs(tmp_path):
+    profile = ROOT / "profiles" / "slurm"
+    result = _snakemake(_workdir(tmp_path), "-n", "--profile", str(profile))
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert _planned(result.stdout) == PAPER_JOBS
+
+
+def test_a_bad_config_value_fails_before_any_job_naming_the_key(tmp_path):
+    work = _workdir(tmp_path)
+    result = _snakemake(work, "-n", "--cores", "1", "--config", "source=elsewhere")
+    assert result.returncode != 0 and "key source: 'elsewhere' is not one of" in result.stdout + result.stderr
+    assert not (work / "data").exists()
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    work = _workdir(tmp_path_factory.mktemp("smoke"))
+    result = _snakemake(work, "--cores", "2", "--configfile", str(work / "config" / "smoke.yaml"))
+    assert result.returncode == 0, result.stderr[-5000:]
+    return work
+
+
+def test_smoke_workflow_writes_the_data_contract(smoke):
+    for experiment in (
+        "single_none",
+        "single_region",
+        "multi_iql",
+        "multi_dqn",
+        "multi_region",
+        "multi_reuse",
+    ):
+        run = smoke / "data" / "runs" / experiment / "seed0"
+        assert (run / "model.pt").stat().st_size > 0
+        episodes = pd.read_csv(run / "episodes.csv")
+        assert len(episodes) == 8 and {"episode", "stage", "epsilon", "psi", "reward", "success"} <= set(
+            episodes
+        )
+        summary = json.loads((smoke / "data" / "eval" / experiment / "seed0_noise0.json").read_text())
+        assert {"success_rate", "successes", "episodes", "mean_steps_success", "mean_steps_all",
+                "mean_pallet_distance", "mean_robot_distance"} <= set(summary)  # fmt: skip
+        assert summary["episodes"] == 10
+    for sigma in ("0", "2"):
+        assert (smoke / "data" / "eval" / "multi_region_reuse" / f"seed0_noise{sigma}.json").exists()
+
+
+def test_smoke_tables_figures_and_report(smoke):
+    figures = smoke / "figures"
+    for n in (3, 4, 5):
+        table = pd.read_csv(figures / f"table{n}.csv")
+        assert {"mean", "ci_low", "ci_high", "paper", "paper_inside"} <= set(table.columns)
+        assert (figures / f"table{n}.md").read_text().strip()
+    for name in (
+        "fig5_single_reward",
+        "fig6_multi_reward",
+        "fig7_sample_paths",
+        "fig_success_rates",
+        "fig_noise",
+    ):
+        png = (figures / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+        assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+    report = (figures / "REPORT.md").read_text()
+    assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report
+
+
+def test_smoke_recordings_verify(smoke):
+    recordings = sorted((smoke / "data" / "recordings").glob("*.rrd"))
+    assert len(recordings) == 8  # 1 episode of each of 7 methods + 1 more Figure 7 episode
+    for path in recordings:
+        result = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr

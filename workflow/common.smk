@@ -1,0 +1,100 @@
+# Helpers of the Snakefile: which runs exist, where their files are, what each job needs.
+# Every input and parameter function of the rules lives here, named; the rules hold no logic.
+
+from pathlib import Path
+
+from paper_repro.config import resolve, validate_config
+
+validate_config(config, "snakemake config")  # a bad value fails before any job starts, naming the key
+
+CONFIG_FILE = config["workflow"]["config_file"]
+SEEDS = config["workflow"]["seeds"]
+EVAL_EPISODES = config["workflow"]["eval_episodes"]
+SIGMAS = config["workflow"]["noise_sigmas"]
+RECORD_EPISODES = config["workflow"]["record_episodes"]
+FIG7_EPISODES = config["workflow"]["fig7_episodes"]
+THREADS = config["workflow"]["threads_per_run"]
+REFERENCE = config.get("source", "train") == "reference"
+
+TABLE3 = ["single_none", "single_region"]
+TABLE4 = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
+FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
+NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
+EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
+
+
+def sigma_label(sigma) -> str:
+    """File-name form of a noise level: 0, 1, 2.5 (the same string the evaluate rule's wildcard gets)."""
+    return f"{float(sigma):g}"
+
+
+def run_dir(experiment, seed) -> str:
+    """A training run's directory: trained here, or the committed reference copy."""
+    root = "data/reference" if REFERENCE else "data/runs"
+    return f"{root}/{experiment}/seed{seed}"
+
+
+def eval_json(experiment, seed, sigma) -> str:
+    if REFERENCE:
+        return f"data/reference/{experiment}/seed{seed}/eval_noise{sigma_label(sigma)}.json"
+    return f"data/eval/{experiment}/seed{seed}_noise{sigma_label(sigma)}.json"
+
+
+def model_of(wildcards) -> str:
+    return f"{run_dir(wildcards.experiment, wildcards.seed)}/model.pt"
+
+
+def out_dir_of(wildcards) -> str:
+    return run_dir(wildcards.experiment, wildcards.seed)
+
+
+def train_inputs(wildcards) -> dict:
+    """Policy reuse (Algorithm 2) starts from the single_region run of the same seed."""
+    if EXPERIMENTS[wildcards.experiment].policy_reuse:
+        return {"q_single": f"data/runs/single_region/seed{wildcards.seed}/model.pt"}
+    return {}
+
+
+def reuse_argument(wildcards) -> str:
+    if EXPERIMENTS[wildcards.experiment].policy_reuse:
+        return f"--reuse-from data/runs/single_region/seed{wildcards.seed}"
+    return ""
+
+
+def train_mem_mb(wildcards) -> int:
+    """Replay memory grows with what is stored: M x T transitions of (2 x inputs + 3) floats at most."""
+    e = EXPERIMENTS[wildcards.experiment]
+    inputs = e.num_robots * e.frames * 6  # IQL keeps each robot's half in its own memory: the same total
+    rows = min(e.replay_capacity, e.episodes * e.max_steps)
+    return 1500 + rows * (2 * inputs + 3) * 4 * 2 // 2**20  # x2: a checkpoint copy while it is written
+
+
+def train_runtime(wildcards) -> int:
+    """Minutes, about 3x what a paper-scale single-robot run took on one core here (11 min), scaled by
+    episodes, gradient steps and robots."""
+    e = EXPERIMENTS[wildcards.experiment]
+    return 5 + int(30 * e.episodes / 2000 * e.iterations / 100 * e.num_robots)
+
+
+def table_evals(experiments, sigmas=(0,)) -> list:
+    return [eval_json(e, s, sigma) for e in experiments for s in SEEDS for sigma in sigmas]
+
+
+def episodes_csvs(experiments) -> list:
+    return [f"{run_dir(e, s)}/episodes.csv" for e in experiments for s in SEEDS]
+
+
+def recorded_episodes(experiment) -> list:
+    """Two evaluation episodes of each method, and the Figure 7 episodes of region + reuse."""
+    episodes = set(RECORD_EPISODES)
+    if experiment == NOISE_EXPERIMENT:
+        episodes |= set(FIG7_EPISODES)
+    return sorted(episodes)
+
+
+def recordings() -> list:
+    seed = SEEDS[0]
+    return [
+        f"data/recordings/{e}_seed{seed}_ep{k}.rrd" for e in TABLE3 + TABLE4 for k in recorded_episodes(e)
+    ]
+
