@@ -4,7 +4,6 @@
 defaults:
   # Table 2
   gamma: 0.999
-  lr: 0.001
   epsilon_initial: 1.0
   epsilon_final: 0.1
   batch_size: 512
@@ -12,16 +11,18 @@ defaults:
   target_update: 20          # K, episodes
   num_stages: 4              # H
   max_steps: 1000            # T
-  # eq. 4 as written; the learning issue calibrates these
-  loss: mse
-  double_dqn: false
-  grad_clip: null
+  # Calibrated where the paper is silent or eq. 4 as written collapses (README, "Calibration");
+  # the *_paper_as_written experiments below restore eq. 4 and Table 2 exactly.
+  loss: huber                # the DQN of the paper's ref. 22
+  double_dqn: true           # ref. 25
+  grad_clip: 10
+  lr: 0.0001                 # Table 2: 0.001
   replay_warmup: 0
   learner: dqn
   policy_reuse: false
   # open in the paper (ARCHITECTURE.md)
   hidden: [64, 64]
-  control_period: 0.2
+  control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
   num_envs: 16
   # instrumentation
@@ -29,7 +30,7 @@ defaults:
   eval_episodes: 20
   eval_epsilon: 0.0
   checkpoint_every: 100
-  select_best: false
+  select_best: true          # model.pt: the network best on the validation starts
 
 experiments:
   # Table 3: one robot, 0.1 kg pallet
@@ -39,9 +40,22 @@ experiments:
     curriculum: none
     episodes: 2000           # M
     iterations: 100          # L
-    frames: 1
+    frames: 3                # eq. 5 of the last 3 steps, as Q_multi (Fig. 3): a stuck robot sees it is stuck
   single_region:
     inherit: single_none
+    curriculum: region
+  # Eq. 4 and Table 2 exactly, with the paper's single frame and the 5 Hz control of ROBOTIS' DQN.
+  single_none_paper_as_written:
+    inherit: single_none
+    control_period: 0.2
+    loss: mse
+    double_dqn: false
+    grad_clip: null
+    lr: 0.001
+    frames: 1
+    select_best: false
+  single_region_paper_as_written:
+    inherit: single_none_paper_as_written
     curriculum: region
 
   # Table 4: two robots, 0.3 kg pallet, Q_multi on 3 frames of each robot and 36 joint actions (Fig. 3)

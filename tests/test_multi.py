@@ -44,7 +44,7 @@ def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run)
     q_single = load_q_single(single_run, experiment)
     training = DQNTraining(experiment, seed=0, q_single=q_single)
     training.start_episodes()
-    own_frames = training.frames.history[:, :, -1].reshape(4, 6)
+    own_frames = training.frames.history[:, :, -q_single[1] :].reshape(4, -1)
     expected = greedy(q_single[0], own_frames, "cpu").reshape(2, 2)
     np.testing.assert_array_equal(training.act(np.zeros(2), np.ones(2)), expected)
     # With psi 0 the actions are Q_multi's (epsilon 0: greedy over the 36 joint actions).
