@@ -10,6 +10,7 @@ from __future__ import annotations
 from dm_control import composer, mjcf
 
 from paper_repro import rules
+from paper_repro.scene.planar import add_planar_joints
 
 FLOOR_FRICTION = 2.0  # pallet-floor friction coefficient mu, calibrated with the robot's drive force
 #   (4 N, scene/turtlebot.py): the 0.3 kg pallet resists with 5.9 N, halfway between one robot (4 N) and
@@ -33,31 +34,11 @@ class Pallet(composer.Entity):
         lx, ly, lz = rules.PALLET_SIZE
         body = self._mjcf_root.worldbody.add("body", name="body", pos=[0, 0, 0])
         slide_friction = FLOOR_FRICTION * mass * GRAVITY
-        self._joints = (
-            body.add(
-                "joint",
-                name="x",
-                type="slide",
-                axis=[1, 0, 0],
-                frictionloss=slide_friction,
-                solreffriction=FRICTION_SOLREF,
-            ),
-            body.add(
-                "joint",
-                name="y",
-                type="slide",
-                axis=[0, 1, 0],
-                frictionloss=slide_friction,
-                solreffriction=FRICTION_SOLREF,
-            ),
-            body.add(
-                "joint",
-                name="yaw",
-                type="hinge",
-                axis=[0, 0, 1],
-                frictionloss=slide_friction * MEAN_RADIUS,
-                solreffriction=FRICTION_SOLREF,
-            ),
+        self._joints = add_planar_joints(
+            body,
+            frictionloss=slide_friction,
+            yaw_frictionloss=slide_friction * MEAN_RADIUS,
+            solreffriction=FRICTION_SOLREF,
         )
         izz = mass * (lx**2 + ly**2) / 12
         body.add("inertial", pos=[0, 0, lz / 2], mass=mass, diaginertia=[izz, izz, izz])

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dm_control import composer, mjcf
 
 from paper_repro import rules
+from paper_repro.scene.planar import add_planar_joints
 
 BASE_HEIGHT = 0.010  # base_footprint above the floor (URDF base_joint)
 MASS = 1.3729096 + 2 * 0.028498940 + 2 * 0.005 + 0.114  # kg, URDF links (see module docstring)
@@ -45,11 +46,7 @@ class Turtlebot(composer.Entity):
     def _build(self, name: str = "robot") -> None:
         self._mjcf_root = mjcf.RootElement(model=name)
         base = self._mjcf_root.worldbody.add("body", name="base", pos=[0, 0, BASE_HEIGHT])
-        self._joints = (
-            base.add("joint", name="x", type="slide", axis=[1, 0, 0]),
-            base.add("joint", name="y", type="slide", axis=[0, 1, 0]),
-            base.add("joint", name="yaw", type="hinge", axis=[0, 0, 1]),
-        )
+        self._joints = add_planar_joints(base)
         base.add("inertial", pos=[rules.ROBOT_BOX_OFFSET, 0, 0.047], mass=MASS, diaginertia=[IZZ, IZZ, IZZ])
         half = [rules.ROBOT_HALF[0], rules.ROBOT_HALF[1], rules.ROBOT_BOX[2] / 2]
         self._chassis = base.add(
@@ -97,34 +94,23 @@ class Turtlebot(composer.Entity):
             mass=0,
         )
         site = base.add("site", name="axle", pos=[0, 0, 0], size=[0.01])
-        self._drive = self._mjcf_root.actuator.add(
-            "velocity",
-            name="drive",
-            site=site,
-            gear=[1, 0, 0, 0, 0, 0],
-            kv=DRIVE_GAIN,
-            forcelimited=True,
-            forcerange=[-DRIVE_FORCE, DRIVE_FORCE],
-        )
-        self._turn = self._mjcf_root.actuator.add(
-            "velocity",
-            name="turn",
-            site=site,
-            gear=[0, 0, 0, 0, 0, 1],
-            kv=TURN_GAIN,
-            forcelimited=True,
-            forcerange=[-TURN_TORQUE, TURN_TORQUE],
-        )
-        lateral_limit = TYRE_FRICTION * MASS * GRAVITY
-        self._lateral = self._mjcf_root.actuator.add(
-            "velocity",
-            name="lateral",
-            site=site,
-            gear=[0, 1, 0, 0, 0, 0],
-            kv=LATERAL_GAIN,
-            forcelimited=True,
-            forcerange=[-lateral_limit, lateral_limit],  # ctrl stays 0: no slip
-        )
+        actuators = {  # velocity servos in the robot's frame: (gear, gain, force or torque limit)
+            "drive": ([1, 0, 0, 0, 0, 0], DRIVE_GAIN, DRIVE_FORCE),
+            "turn": ([0, 0, 0, 0, 0, 1], TURN_GAIN, TURN_TORQUE),
+            "lateral": ([0, 1, 0, 0, 0, 0], LATERAL_GAIN, TYRE_FRICTION * MASS * GRAVITY),  # ctrl stays 0
+        }
+        self._actuators = {
+            name: self._mjcf_root.actuator.add(
+                "velocity",
+                name=name,
+                site=site,
+                gear=gear,
+                kv=gain,
+                forcelimited=True,
+                forcerange=[-limit, limit],
+            )
+            for name, (gear, gain, limit) in actuators.items()
+        }
 
     @property
     def mjcf_model(self) -> mjcf.RootElement:
@@ -138,12 +124,12 @@ class Turtlebot(composer.Entity):
     @property
     def drive(self) -> mjcf.Element:
         """Forward-speed actuator (ctrl: v in m/s)."""
-        return self._drive
+        return self._actuators["drive"]
 
     @property
     def turn(self) -> mjcf.Element:
         """Yaw-rate actuator (ctrl: w in rad/s)."""
-        return self._turn
+        return self._actuators["turn"]
 
     @property
     def chassis(self) -> mjcf.Element:
