@@ -19,8 +19,8 @@ def _write(tmp_path, document: dict):
 
 def test_paper_as_written_holds_table2_and_eq4():
     e = load_experiment("config/paper.yaml", "single_region_paper_as_written")
-    table2 = (e.gamma, e.lr, e.epsilon_initial, e.epsilon_final, e.batch_size, e.replay_capacity, e.target_update)
-    assert table2 == (0.999, 0.001, 1.0, 0.1, 512, 10**7, 20)
+    assert (e.gamma, e.lr, e.epsilon_initial, e.epsilon_final, e.batch_size) == (0.999, 0.001, 1.0, 0.1, 512)
+    assert (e.replay_capacity, e.target_update) == (10**7, 20)
     assert (e.num_stages, e.episodes, e.max_steps, e.iterations) == (4, 2000, 1000, 100)
     assert (e.num_robots, e.pallet_mass, e.curriculum) == (1, 0.1, "region")
     assert (e.loss, e.double_dqn, e.grad_clip, e.frames, e.control_period) == ("mse", False, None, 1, 0.2)
@@ -31,7 +31,8 @@ def test_calibrated_default_changes_only_the_calibrated_keys():
     paper = load_experiment("config/paper.yaml", "single_region_paper_as_written").to_dict()
     calibrated = load_experiment("config/paper.yaml", "single_region").to_dict()
     changed = {k for k in paper if paper[k] != calibrated[k]}
-    assert changed == {"name", "control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "select_best"}
+    calibrated_keys = {"control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "select_best"}
+    assert changed == {"name"} | calibrated_keys
 
 
 def test_inheritance_changes_only_the_listed_keys():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import numpy as np
 from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
-from paper_repro.learn.policy import QPolicy, load_model, load_policy
+from paper_repro.learn.policy import QPolicy, load_model
 from paper_repro.sim import BatchedTransport
 
 TEST_SEED = 2022  # the fixed 200 test starts of Tables 3-5 (the paper's year)
@@ -41,15 +42,17 @@ def evaluate_policy(
     noise: float = 0.0,
     seed: int = TEST_SEED,
     nthread: int | None = None,
+    on_step: Callable[[np.ndarray, dict, np.ndarray], None] | None = None,
 ) -> list[dict]:
-    """One episode from each start with the experiment's pallet, drive and episode length."""
+    """One episode from each start with the experiment's pallet, drive and episode length
+    (``on_step``: see ``run_episodes``)."""
     e = experiment
     sim = BatchedTransport(
         len(starts[1]), num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
         nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
     )  # fmt: skip
     with sim:
-        return run_episodes(policy, sim, *starts, reset_policy=policy.reset)
+        return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -67,6 +70,28 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
+def evaluation_setup(
+    run: str | Path, episodes: int, epsilon: float | None = None
+) -> tuple[Experiment, dict, QPolicy, tuple[np.ndarray, np.ndarray]]:
+    """What an evaluation of a run needs (``evaluate_run`` and the recordings share it): its experiment,
+    the stored ``model.pt`` contents, its policy with the evaluation epsilon (the experiment's unless
+    given) and the ``episodes`` fixed whole-arena test starts."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    nets, stored = load_model(run)
+    experiment = Experiment.from_dict(stored["experiment"])
+    eps = experiment.eval_epsilon if epsilon is None else epsilon
+    rules.check_non_negative("epsilon", eps)
+    policy = QPolicy(nets, experiment.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED)
+    e = experiment
+    return (
+        experiment,
+        stored,
+        policy,
+        fixed_starts(e.num_robots, int(episodes), e.num_stages, e.num_stages, TEST_SEED),
+    )
+
+
 def evaluate_run(
     run: str | Path, episodes: int = 200, noise: float = 0.0, out: str | Path | None = None,
     epsilon: float | None = None, nthread: int | None = None,
@@ -74,16 +99,8 @@ def evaluate_run(
     """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
     writes ``out`` (JSON summary) and a per-episode CSV beside it."""
     rules.check_non_negative("noise", noise)
-    if not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    _, stored = load_model(run)  # validates the file before the policy is built
-    experiment = Experiment.from_dict(stored["experiment"])
-    eps = experiment.eval_epsilon if epsilon is None else epsilon
-    rules.check_non_negative("epsilon", eps)
-    policy = load_policy(run, epsilon=eps, seed=TEST_SEED)
-    starts = fixed_starts(
-        experiment.num_robots, episodes, experiment.num_stages, experiment.num_stages, TEST_SEED
-    )
+    experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon)
+    eps = policy.epsilon
     rows = evaluate_policy(policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread)
     summary = {
         **summarize(rows),

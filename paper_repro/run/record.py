@@ -17,11 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from paper_repro import rules
-from paper_repro.config import Experiment
-from paper_repro.learn.episodes import run_episodes
-from paper_repro.learn.policy import load_model, load_policy
-from paper_repro.run.evaluate import TEST_SEED, fixed_starts
-from paper_repro.sim import BatchedTransport
+from paper_repro.run.evaluate import TEST_SEED, evaluate_policy, evaluation_setup
 
 APPLICATION_ID = "paper_repro"
 HEADING_LENGTH = 0.3  # m, length of a robot's heading arrow
@@ -134,16 +130,9 @@ def trace_episodes(
     rules.check_non_negative("noise", noise)
     total = _check_total(total)
     episodes = _check_episodes(episodes, total)
-    model = _model_path(run)
-    _, stored = load_model(model)
-    e = Experiment.from_dict(stored["experiment"])
-    eps = e.eval_epsilon if epsilon is None else epsilon
-    rules.check_non_negative("epsilon", eps)
-
-    # Exactly evaluate_run: fixed_starts draws all `total` starts at once (the first k starts of a
-    # smaller set differ), and the noise and exploration streams are drawn for the whole batch.
-    policy = load_policy(model, epsilon=eps, seed=TEST_SEED)
-    starts = fixed_starts(e.num_robots, total, e.num_stages, e.num_stages, TEST_SEED)
+    # Exactly evaluate_run: all `total` starts are drawn at once (the first k starts of a smaller set
+    # differ), and the noise and exploration streams are drawn for the whole batch.
+    e, stored, policy, starts = evaluation_setup(_model_path(run), total, epsilon)
     wanted = sorted(set(episodes))
     robots = {k: [starts[0][k].copy()] for k in wanted}
     pallet = {k: [starts[1][k].copy()] for k in wanted}
@@ -156,12 +145,7 @@ def trace_episodes(
                 pallet[k].append(info["pallet_pose"][k].copy())
                 rewards[k].append(float(reward[k]))
 
-    sim = BatchedTransport(
-        total, num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=TEST_SEED,
-        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
-    )  # fmt: skip
-    with sim:
-        rows = run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
+    rows = evaluate_policy(policy, e, starts, noise=noise, seed=TEST_SEED, nthread=nthread, on_step=on_step)
     traces = {
         k: Trajectory(
             experiment=e.name,
@@ -173,7 +157,7 @@ def trace_episodes(
             reward=np.array(rewards[k]),
             success=bool(rows[k]["success"]),
             noise=float(noise),
-            epsilon=float(eps),
+            epsilon=float(policy.epsilon),
         )
         for k in wanted
     }
