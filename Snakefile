@@ -21,13 +21,13 @@ rule all:
 
 
 rule train:
-    """One experiment, one seed (Algorithms 1 and 2, IQL); resumes from its checkpoint when rerun."""
+    """One experiment, one seed (Algorithms 1 and 2, IQL); resumes from its checkpoint when rerun.
+    model.pt is its only declared output: Snakemake deletes a job's outputs before it runs it again, and
+    the episodes.csv / evals.csv written so far must stay for the resume."""
     input:
         unpack(train_inputs),
     output:
         model="data/runs/{experiment}/seed{seed}/model.pt",
-        episodes="data/runs/{experiment}/seed{seed}/episodes.csv",
-        evals="data/runs/{experiment}/seed{seed}/evals.csv",
     params:
         out=out_dir_of,
         reuse=reuse_argument,
@@ -117,7 +117,7 @@ rule table5:
 
 rule fig5_single_reward:
     input:
-        episodes_csvs(TABLE3),
+        run_models(TABLE3),
     output:
         "figures/fig5_single_reward.png",
         "figures/fig5_single_reward.pdf",
@@ -134,7 +134,7 @@ rule fig5_single_reward:
 
 rule fig6_multi_reward:
     input:
-        episodes_csvs(FIG6),
+        run_models(FIG6),
     output:
         "figures/fig6_multi_reward.png",
         "figures/fig6_multi_reward.pdf",

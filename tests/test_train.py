@@ -210,3 +210,11 @@ def test_select_best_keeps_the_best_validated_network(tmp_path):
     last = train(_small(), seed=0, out_dir=tmp_path / "last", device="cpu", quiet=True, nthread=1)
     for a, b in zip(_weights(run / "model_last.pt"), _weights(last), strict=True):
         assert torch.equal(a, b)  # selection only chooses what is saved: training is the same
+
+
+def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
+    out = train(_small(), seed=0, out_dir=tmp_path / "run", device="cpu", quiet=True, nthread=1)
+    (out / "model.pt").unlink()  # as if it died after its last checkpoint
+    (out / "episodes.csv").unlink()  # and its log was removed
+    with pytest.raises(ConfigError, match="episodes.csv is shorter than its checkpoint says"):
+        train(_small(), seed=0, out_dir=out, device="cpu", quiet=True, nthread=1)

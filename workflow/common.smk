@@ -80,8 +80,9 @@ def table_evals(experiments, sigmas=(0,)) -> list:
     return [eval_json(e, s, sigma) for e in experiments for s in SEEDS for sigma in sigmas]
 
 
-def episodes_csvs(experiments) -> list:
-    return [f"{run_dir(e, s)}/episodes.csv" for e in experiments for s in SEEDS]
+def run_models(experiments) -> list:
+    """The runs' model.pt files: a run is finished (episodes.csv complete) when its model.pt exists."""
+    return [f"{run_dir(e, s)}/model.pt" for e in experiments for s in SEEDS]
 
 
 def recorded_episodes(experiment) -> list:

@@ -113,10 +113,11 @@ def _evals_by(paths: list[str], key: str) -> dict:
 
 
 def _runs_by_experiment(paths: list[str]) -> dict[str, list[Path]]:
-    """``{root}/{experiment}/seed{seed}/episodes.csv`` files grouped by experiment (the data contract)."""
+    """Run directories ``{root}/{experiment}/seed{seed}/`` of the given files in them (``model.pt``,
+    ``episodes.csv``), grouped by experiment (the data contract)."""
     groups: dict[str, list[Path]] = {}
     for path in map(Path, paths):
-        groups.setdefault(path.parent.parent.name, []).append(path)
+        groups.setdefault(path.parent.parent.name, []).append(path.parent)
     return groups
 
 

@@ -63,7 +63,13 @@ class CsvLog:
         return self._file.tell()
 
     def truncate(self, size: int) -> None:
+        """Drop what was written after a checkpoint that recorded ``size`` bytes."""
         self._file.flush()
+        if self._file.tell() < size:
+            raise ConfigError(
+                f"{self.path} is shorter than its checkpoint says ({self._file.tell()} < {size} bytes): "
+                "it was removed or cut; delete the checkpoint to start the run from zero"
+            )
         self._file.truncate(size)
         self._file.seek(size)
 
