@@ -231,15 +231,17 @@ rule report:
             name=["fig5_single_reward", "fig6_multi_reward", "fig7_sample_paths", "fig_success_rates", "fig_noise"],
         ),
         recordings=recordings(),
+        runs=run_models(TABLE3 + TABLE4),
     output:
         "figures/REPORT.md",
     params:
         config=CONFIG_FILE,
+        source=SOURCE,
     log:
         "logs/report/report.log",
     resources:
         mem_mb=500,
         runtime=5,
     shell:
-        "python -m paper_repro report markdown {input.tables} {input.figures} {input.recordings} "
-        "--config {params.config} --benchmarks benchmarks --out {output} > {log} 2>&1"
+        "python -m paper_repro report markdown {input.tables} {input.figures} {input.recordings} {input.runs} "
+        "--config {params.config} --source {params.source} --benchmarks benchmarks --out {output} > {log} 2>&1"

@@ -20,10 +20,12 @@ defaults:
   replay_warmup: 0
   learner: dqn
   policy_reuse: false
+  reuse_epsilon: 0.0         # Algorithm 2 as printed: Q_single acts greedily
   # open in the paper (ARCHITECTURE.md)
   hidden: [64, 64]
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
+  wall_penalty: replace
   num_envs: 16
   # instrumentation
   eval_every: 100
@@ -47,13 +49,14 @@ experiments:
   # Eq. 4 and Table 2 exactly, with the paper's single frame and the 5 Hz control of ROBOTIS' DQN.
   single_none_paper_as_written:
     inherit: single_none
-    control_period: 0.2
-    loss: mse
-    double_dqn: false
-    grad_clip: null
-    lr: 0.001
+    <<: &paper_as_written
+      control_period: 0.2
+      loss: mse
+      double_dqn: false
+      grad_clip: null
+      lr: 0.001
+      select_best: false
     frames: 1
-    select_best: false
   single_region_paper_as_written:
     inherit: single_none_paper_as_written
     curriculum: region
@@ -66,6 +69,8 @@ experiments:
     episodes: 4000           # M
     iterations: 200          # L
     frames: 3
+    eval_every: 200          # 20 validation points over M, as the single runs; keeps them < 15% of the run
+    checkpoint_every: 200
   multi_region:
     inherit: multi_dqn
     curriculum: region
@@ -77,6 +82,23 @@ experiments:
     policy_reuse: true
   multi_iql:                 # one DQN per robot on its own 3 frames and 6 actions (ref. 41)
     inherit: multi_dqn
+    learner: iql
+  # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
+  # same seed's single_region_paper_as_written run (same 0.2 s control period).
+  multi_dqn_paper_as_written:
+    inherit: multi_dqn
+    <<: *paper_as_written
+  multi_region_paper_as_written:
+    inherit: multi_dqn_paper_as_written
+    curriculum: region
+  multi_reuse_paper_as_written:
+    inherit: multi_dqn_paper_as_written
+    policy_reuse: true
+  multi_region_reuse_paper_as_written:
+    inherit: multi_region_paper_as_written
+    policy_reuse: true
+  multi_iql_paper_as_written:
+    inherit: multi_dqn_paper_as_written
     learner: iql
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.

@@ -43,6 +43,7 @@ $defs:
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}
+      reuse_epsilon: {type: number, minimum: 0, maximum: 1, description: per-robot exploration of the Q_single actions}
       episodes: {type: integer, minimum: 1, description: M in Table 2}
       max_steps: {type: integer, minimum: 1, description: T in Table 2}
       iterations: {type: integer, minimum: 0, description: L in Table 2, gradient steps per finished episode}
@@ -63,6 +64,7 @@ $defs:
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
+      wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}
       eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
       eval_epsilon: {type: number, minimum: 0, maximum: 1, description: epsilon of evaluation episodes}
@@ -70,7 +72,7 @@ $defs:
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
-    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, episodes, max_steps, iterations, num_envs, control_period,
+    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
                epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
-               eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]
+               wall_penalty, eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]

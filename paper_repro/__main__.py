@@ -76,7 +76,7 @@ def _report(args: argparse.Namespace) -> int:
 
     paths = report.build(
         args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
-        config=args.config, benchmarks=args.benchmarks,
+        config=args.config, benchmarks=args.benchmarks, source=args.source,
     )  # fmt: skip
     for path in paths:
         print(path)
@@ -171,6 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     report.add_argument("--total", type=int, default=200, help="fig7: episodes of the evaluation")
     report.add_argument("--config", help="markdown: the config file of the workflow")
     report.add_argument("--benchmarks", default="benchmarks", help="markdown: Snakemake benchmark folder")
+    report.add_argument(
+        "--source", choices=["train", "reference"], default="train", help="markdown: where the runs came from"
+    )
     report.set_defaults(handler=_report)
 
     bench = commands.add_parser("bench", help="speed benchmarks (ratios measured in one run)")

@@ -24,6 +24,10 @@ class ConfigError(ValueError):
     """A config file that cannot be used; the message names the file and the key."""
 
 
+# Keys added after runs were stored, with the value those runs used (model.pt and config.json of older runs).
+KEYS_ADDED_LATER = {"wall_penalty": "replace", "reuse_epsilon": 0.0}
+
+
 @dataclass(frozen=True)
 class Experiment:
     """Everything one training run needs (Table 2 plus what the paper leaves open)."""
@@ -42,6 +46,9 @@ class Experiment:
     policy_reuse: bool
     """Single- to multi-robot curriculum (Algorithm 2): with probability psi both robots act greedily by a
     pretrained Q_single (``train --reuse-from``)."""
+    reuse_epsilon: float
+    """Per-robot exploration of the Q_single branch: each robot's Q_single action is replaced by a random
+    one with this probability (0: Algorithm 2, lines 12-15, as printed: greedy)."""
     episodes: int
     """M: training episodes (Table 2: 2000 single, 4000 multi)."""
     max_steps: int
@@ -82,6 +89,8 @@ class Experiment:
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float
     """Eq. 8 sigma on v and w during training (0 in the paper)."""
+    wall_penalty: str
+    """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
     eval_every: int
     """Finished episodes between greedy evaluations logged to ``evals.csv``."""
     eval_episodes: int
@@ -105,6 +114,7 @@ class Experiment:
         """Inverse of :meth:`to_dict`, validated against the schema."""
         values = dict(values)
         name = values.pop("name")
+        values = {**KEYS_ADDED_LATER, **values}
         _validate(values, _schema()["$defs"]["experiment"], f"experiment {name!r}")
         return cls(name=name, **{**values, "hidden": tuple(values["hidden"])})
 

@@ -38,6 +38,11 @@ REWARD_PALLET_WALL = -0.01
 REWARD_ROBOT_WALL = -0.005
 WEIGHT_APPROACH = 0.1  # on the decrease of d(r, o)
 WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
+# How a wall contact enters eq. 7. "replace" is eq. 7 as printed: the penalty replaces the distance terms,
+# so a step that undoes transport progress while touching a wall costs only 0.005-0.01 and a loop
+# (push towards the goal, slide back along a wall) earns reward without end. "add": distance terms plus
+# the penalty, so the distance terms telescope over an episode and no such loop pays.
+WALL_PENALTY_MODES = ("replace", "add")
 
 # A corner closer than this to a wall face counts as touching it: MuJoCo's soft contacts rest at
 # sub-millimetre penetration, so a body pressed against a wall is always caught.
@@ -66,6 +71,12 @@ def check_num_robots(num_robots: int) -> int:
     if num_robots not in NUM_ROBOTS_ALLOWED:
         raise ValueError(f"num_robots must be one of {NUM_ROBOTS_ALLOWED}, got {num_robots!r}")
     return int(num_robots)
+
+
+def check_wall_penalty(wall_penalty: str) -> str:
+    if wall_penalty not in WALL_PENALTY_MODES:
+        raise ValueError(f"wall_penalty must be one of {WALL_PENALTY_MODES}, got {wall_penalty!r}")
+    return wall_penalty
 
 
 def check_non_negative(name: str, value: float) -> float:
@@ -190,11 +201,13 @@ def reward(
     pallet_pose: np.ndarray,
     pallet_touched_wall: np.ndarray,
     robot_touched_wall: np.ndarray,
+    wall_penalty: str = "replace",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 7 over one control step: returns ``(reward (...), success (...))``.
 
     ``pallet_touched_wall (...)`` and ``robot_touched_wall (..., R)`` say whether the body touched a wall
     at any physics substep of the step. For two robots the approach term averages over the robots.
+    ``wall_penalty``: see ``WALL_PENALTY_MODES`` (a pallet contact outranks a robot contact in both).
     """
     approach = (
         robot_pallet_distance(prev_robot_poses, prev_pallet_pose)
@@ -202,9 +215,16 @@ def reward(
     ).mean(axis=-1)
     transport = pallet_goal_distance(prev_pallet_pose) - pallet_goal_distance(pallet_pose)
     done = success(pallet_pose)
-    r = WEIGHT_APPROACH * approach + WEIGHT_TRANSPORT * transport
-    r = np.where(np.asarray(robot_touched_wall).any(axis=-1), REWARD_ROBOT_WALL, r)
-    r = np.where(pallet_touched_wall, REWARD_PALLET_WALL, r)
+    shaping = WEIGHT_APPROACH * approach + WEIGHT_TRANSPORT * transport
+    penalty = np.where(
+        pallet_touched_wall,
+        REWARD_PALLET_WALL,
+        np.where(np.asarray(robot_touched_wall).any(axis=-1), REWARD_ROBOT_WALL, 0.0),
+    )
+    if check_wall_penalty(wall_penalty) == "add":
+        r = shaping + penalty
+    else:
+        r = np.where(penalty != 0.0, penalty, shaping)
     r = np.where(done, REWARD_SUCCESS, r)
     return r, done
 

@@ -42,6 +42,7 @@ class BatchedTransport:
         max_steps: int = DEFAULT_MAX_STEPS,
         control_period: float = DEFAULT_CONTROL_PERIOD,
         stage: int = rules.NUM_STAGES,
+        wall_penalty: str = "replace",
     ) -> None:
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -51,6 +52,7 @@ class BatchedTransport:
             action_noise=action_noise,
             control_period=control_period,
             max_steps=max_steps,
+            wall_penalty=wall_penalty,
         )
         self._physics = mjcf.Physics.from_mjcf_model(self.task.root_entity.mjcf_model)
         self.model: mujoco.MjModel = self._physics.model.ptr
@@ -193,7 +195,9 @@ class BatchedTransport:
 
         # Eq. 7 over the whole control step.
         robots, pallet = self.poses()
-        reward, terminated = rules.reward(prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall)
+        reward, terminated = rules.reward(
+            prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.task.wall_penalty
+        )
         reward = np.where(moving, reward, 0.0)
         terminated &= moving
         self._steps[idx] += 1

@@ -57,6 +57,19 @@ def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run)
     np.testing.assert_array_equal(encode_joint_actions(actions), index)
 
 
+def test_reuse_epsilon_explores_each_robot_in_the_q_single_branch(single_run):
+    experiment = _tiny("multi_reuse", num_envs=64, reuse_epsilon=1.0)
+    q_single = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=q_single)
+    training.start_episodes()
+    own_frames = training.frames.history[:, :, -q_single[1] :].reshape(128, -1)
+    greedy_actions = greedy(q_single[0], own_frames, "cpu").reshape(64, 2)
+    actions = training.act(np.zeros(64), np.ones(64))
+    # Every robot draws uniformly: about 5/6 of them differ from Q_single's greedy action.
+    assert 0.7 < (actions != greedy_actions).mean() < 0.95
+    assert set(np.unique(actions)) == set(range(6))
+
+
 def test_reuse_errors_name_the_problem(single_run, tmp_path):
     with pytest.raises(ValueError, match="give --reuse-from"):
         train(_tiny("multi_reuse"), 0, tmp_path / "a", device="cpu", quiet=True)

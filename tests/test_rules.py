@@ -27,10 +27,10 @@ def test_observation_batches_over_envs_and_robots():
     np.testing.assert_allclose(obs[0, 1, 3:], [2.0, 1.0, 0.0], atol=1e-12)  # goal straight ahead
 
 
-def _reward(prev_r, prev_p, r, p, pallet_wall=False, robot_wall=None):
+def _reward(prev_r, prev_p, r, p, pallet_wall=False, robot_wall=None, wall_penalty="replace"):
     robot_wall = np.zeros(len(r), dtype=bool) if robot_wall is None else np.asarray(robot_wall)
     out, done = rules.reward(
-        np.array(prev_r), np.array(prev_p), np.array(r), np.array(p), pallet_wall, robot_wall
+        np.array(prev_r), np.array(prev_p), np.array(r), np.array(p), pallet_wall, robot_wall, wall_penalty
     )
     return float(out), bool(done)
 
@@ -62,6 +62,25 @@ def test_reward_eq7_events_and_their_precedence():
     at_goal = [4.8, 0.1, 0.0]  # 0.224 m from the goal: success beats every other case
     assert _reward(r, p, r, at_goal, pallet_wall=True, robot_wall=[True]) == (1.0, True)
     assert not rules.success(np.array([4.69, 0.0, 0.0]))  # 0.31 m away: outside the goal
+
+
+def test_reward_eq7_wall_penalty_replaces_or_adds_to_the_distance_terms():
+    # The pallet slides 0.2 m away from the goal along a wall, the robot follows it (0 approach).
+    prev_robot, prev_pallet = [[0.0, 0.0, 0.0]], [2.0, 0.0, 0.0]
+    robot, pallet = [[-0.2, 0.0, 0.0]], [1.8, 0.0, 0.0]
+    away = -0.5 * 0.2
+    assert _reward(prev_robot, prev_pallet, robot, pallet, pallet_wall=True)[0] == pytest.approx(-0.01)
+    added = _reward(prev_robot, prev_pallet, robot, pallet, pallet_wall=True, wall_penalty="add")[0]
+    assert added == pytest.approx(away - 0.01)
+    both = _reward(prev_robot, prev_pallet, robot, pallet, True, [True], wall_penalty="add")[0]
+    assert both == pytest.approx(away - 0.01)  # the pallet's penalty outranks the robot's, as printed
+    robot_only = _reward(prev_robot, prev_pallet, robot, pallet, robot_wall=[True], wall_penalty="add")[0]
+    assert robot_only == pytest.approx(away - 0.005)
+    assert _reward(prev_robot, prev_pallet, robot, pallet, wall_penalty="add")[0] == pytest.approx(away)
+    # A success is 1 in both modes; an unknown mode names the argument.
+    assert _reward(prev_robot, prev_pallet, robot, [4.8, 0.1, 0.0], True, wall_penalty="add") == (1.0, True)
+    with pytest.raises(ValueError, match="wall_penalty must be one of"):
+        _reward(prev_robot, prev_pallet, robot, pallet, wall_penalty="sum")
 
 
 def test_wall_contacts_use_the_footprints():

@@ -13,15 +13,18 @@ PUSH_INTO_WALL = {
 }
 
 
+@pytest.mark.parametrize("wall_penalty", rules.WALL_PENALTY_MODES)
 @pytest.mark.parametrize("case", PUSH_INTO_WALL)
-def test_batched_equals_composer_over_300_steps_with_contacts(case):
+def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     actions = np.random.default_rng(0).integers(0, 6, (300, num_robots))
     actions[:40] = 0  # push straight into the wall first
-    env = scene.load(num_robots=num_robots, pallet_mass=mass, max_steps=1000)
+    env = scene.load(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty)
     env.reset()
     env.task.set_poses(env.physics, robots, pallet)
-    sim = BatchedTransport(1, num_robots=num_robots, pallet_mass=mass, max_steps=1000, nthread=1)
+    sim = BatchedTransport(
+        1, num_robots=num_robots, pallet_mass=mass, max_steps=1000, nthread=1, wall_penalty=wall_penalty
+    )
     sim.set_poses(np.array([robots]), np.array([pallet]))
     pallet_walls = robot_walls = 0
     for a in actions:

@@ -65,6 +65,25 @@ def test_a_bad_config_value_fails_before_any_job_naming_the_key(tmp_path):
     assert not (work / "data").exists()
 
 
+def test_reference_source_plans_no_training_and_uses_the_committed_seeds(tmp_path):
+    work = _workdir(tmp_path)
+    shutil.copytree(ROOT / "data" / "reference", work / "data" / "reference")
+    result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
+    assert result.returncode == 0, result.stdout + result.stderr
+    planned = _planned(result.stdout)
+    assert "train" not in planned and "evaluate" not in planned
+    assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
+
+
+def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path):
+    work = _workdir(tmp_path)
+    only = Path("data", "reference", "single_region")
+    shutil.copytree(ROOT / only, work / only)
+    result = _snakemake(work, "-n", "--cores", "1", "--config", "source=reference")
+    assert result.returncode != 0
+    assert "data/reference/single_none holds no run of seeds [0, 1, 2]" in result.stdout + result.stderr
+
+
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     work = _workdir(tmp_path_factory.mktemp("smoke"))
@@ -114,6 +133,7 @@ def test_smoke_tables_figures_and_report(smoke):
         assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     report = (figures / "REPORT.md").read_text()
     assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report
+    assert "Training runs: wall time" in report and "| multi_iql" in report and "source: train" in report
 
 
 def test_smoke_recordings_verify(smoke):

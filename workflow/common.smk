@@ -14,7 +14,8 @@ SIGMAS = config["workflow"]["noise_sigmas"]
 RECORD_EPISODES = config["workflow"]["record_episodes"]
 FIG7_EPISODES = config["workflow"]["fig7_episodes"]
 THREADS = config["workflow"]["threads_per_run"]
-REFERENCE = config.get("source", "train") == "reference"
+SOURCE = config.get("source", "train")
+REFERENCE = SOURCE == "reference"
 
 TABLE3 = ["single_none", "single_region"]
 TABLE4 = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
@@ -70,19 +71,30 @@ def train_mem_mb(wildcards) -> int:
 
 
 def train_runtime(wildcards) -> int:
-    """Minutes, about 3x what a paper-scale single-robot run took on one core here (11 min), scaled by
-    episodes, gradient steps and robots."""
+    """Minutes, about 3x what the paper-scale runs took on one core here (one robot: 11-13 min for 2000
+    episodes x 100 updates; two robots: 26-45 min for 4000 x 200), scaled by the gradient steps."""
     e = EXPERIMENTS[wildcards.experiment]
-    return 5 + int(30 * e.episodes / 2000 * e.iterations / 100 * e.num_robots)
+    return 5 + int(30 * e.episodes / 2000 * e.iterations / 100)
+
+
+def seeds_of(experiment) -> list:
+    """The seeds of an experiment: all configured ones when training; in reference mode those with a
+    committed run (a paper-scale multi-robot run is long, so fewer seeds may be committed)."""
+    if not REFERENCE:
+        return SEEDS
+    seeds = [s for s in SEEDS if Path(run_dir(experiment, s), "model.pt").exists()]
+    if not seeds:
+        raise ValueError(f"source=reference: data/reference/{experiment} holds no run of seeds {SEEDS}")
+    return seeds
 
 
 def table_evals(experiments, sigmas=(0,)) -> list:
-    return [eval_json(e, s, sigma) for e in experiments for s in SEEDS for sigma in sigmas]
+    return [eval_json(e, s, sigma) for e in experiments for s in seeds_of(e) for sigma in sigmas]
 
 
 def run_models(experiments) -> list:
     """The runs' model.pt files: a run is finished (episodes.csv complete) when its model.pt exists."""
-    return [f"{run_dir(e, s)}/model.pt" for e in experiments for s in SEEDS]
+    return [f"{run_dir(e, s)}/model.pt" for e in experiments for s in seeds_of(e)]
 
 
 def recorded_episodes(experiment) -> list:

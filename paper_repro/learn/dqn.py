@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
@@ -72,6 +73,7 @@ class DQNTraining:
         self.sim = BatchedTransport(
             e.num_envs, num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=e.action_noise,
             seed=int(sim_seed), nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
+            wall_penalty=e.wall_penalty,
         )  # fmt: skip
         # Algorithm 1 (2), lines 1-3: replay memory, online network, target network = online network;
         # one of each over the joint action, or one per robot over its own (IQL).
@@ -160,6 +162,9 @@ class DQNTraining:
         use_single = self.act_rng.random(len(actions)) < psi
         own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
         single = greedy(self.q_single, own, self.device).reshape(actions.shape)
+        if self.experiment.reuse_epsilon > 0:  # off by default: the random stream of Algorithm 2 as printed
+            explore = self.act_rng.random(single.shape) < self.experiment.reuse_epsilon
+            single = np.where(explore, self.act_rng.integers(0, rules.NUM_ACTIONS, single.shape), single)
         return np.where(use_single[:, None], single, actions)
 
     def _inputs(self) -> list[np.ndarray]:

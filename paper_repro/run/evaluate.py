@@ -49,7 +49,7 @@ def evaluate_policy(
     e = experiment
     sim = BatchedTransport(
         len(starts[1]), num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
-        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
+        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period, wall_penalty=e.wall_penalty,
     )  # fmt: skip
     with sim:
         return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)

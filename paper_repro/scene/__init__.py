@@ -21,6 +21,7 @@ def load(
     seed: int | None = None,
     control_period: float = DEFAULT_CONTROL_PERIOD,
     max_steps: int = DEFAULT_MAX_STEPS,
+    wall_penalty: str = "replace",
 ) -> composer.Environment:
     """The transport task as a ``composer.Environment`` (observation ``state``: eq. 5, ``(R, 6)``)."""
     task = TransportTask(
@@ -30,5 +31,6 @@ def load(
         action_noise=action_noise,
         control_period=control_period,
         max_steps=max_steps,
+        wall_penalty=wall_penalty,
     )
     return composer.Environment(task, random_state=seed, strip_singleton_obs_buffer_dim=True)

@@ -44,8 +44,10 @@ class TransportTask(composer.Task):
         action_noise: float = 0.0,
         control_period: float = DEFAULT_CONTROL_PERIOD,
         max_steps: int = DEFAULT_MAX_STEPS,
+        wall_penalty: str = "replace",
     ) -> None:
         self._num_robots = rules.check_num_robots(num_robots)
+        self.wall_penalty = rules.check_wall_penalty(wall_penalty)
         self._action_noise = rules.check_non_negative("action_noise", action_noise)
         self.stage = stage
         check_control_period(control_period)
@@ -181,7 +183,7 @@ class TransportTask(composer.Task):
 
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         reward, success = rules.reward(
-            *self._prev_poses, *self.poses(physics), self._pallet_wall, self._robot_wall
+            *self._prev_poses, *self.poses(physics), self._pallet_wall, self._robot_wall, self.wall_penalty
         )
         self._reward, self._success = float(reward), bool(success)
         self._steps += 1
