@@ -17,6 +17,8 @@ from typing import Any
 import jsonschema
 import yaml
 
+from paper_repro import rules
+
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "config" / "schema.yaml"
 
 
@@ -25,7 +27,7 @@ class ConfigError(ValueError):
 
 
 # Keys added after runs were stored, with the value those runs used (model.pt and config.json of older runs).
-KEYS_ADDED_LATER = {"wall_penalty": "replace", "reuse_epsilon": 0.0}
+KEYS_ADDED_LATER = {"wall_penalty": rules.DEFAULT_WALL_PENALTY, "reuse_epsilon": 0.0}
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
 # (push towards the goal, slide back along a wall) earns reward without end. "add": distance terms plus
 # the penalty, so the distance terms telescope over an episode and no such loop pays.
 WALL_PENALTY_MODES = ("replace", "add")
+DEFAULT_WALL_PENALTY = "replace"
 
 # A corner closer than this to a wall face counts as touching it: MuJoCo's soft contacts rest at
 # sub-millimetre penetration, so a body pressed against a wall is always caught.
@@ -201,7 +202,7 @@ def reward(
     pallet_pose: np.ndarray,
     pallet_touched_wall: np.ndarray,
     robot_touched_wall: np.ndarray,
-    wall_penalty: str = "replace",
+    wall_penalty: str = DEFAULT_WALL_PENALTY,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 7 over one control step: returns ``(reward (...), success (...))``.
 

@@ -42,7 +42,7 @@ class BatchedTransport:
         max_steps: int = DEFAULT_MAX_STEPS,
         control_period: float = DEFAULT_CONTROL_PERIOD,
         stage: int = rules.NUM_STAGES,
-        wall_penalty: str = "replace",
+        wall_penalty: str = rules.DEFAULT_WALL_PENALTY,
     ) -> None:
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")

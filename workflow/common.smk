@@ -72,7 +72,7 @@ def train_mem_mb(wildcards) -> int:
 
 def train_runtime(wildcards) -> int:
     """Minutes, about 3x what the paper-scale runs took on one core here (one robot: 11-13 min for 2000
-    episodes x 100 updates; two robots: 26-45 min for 4000 x 200), scaled by the gradient steps."""
+    episodes x 100 updates; two robots: 26-60 min for 4000 x 200), scaled by the gradient steps."""
     e = EXPERIMENTS[wildcards.experiment]
     return 5 + int(30 * e.episodes / 2000 * e.iterations / 100)
 

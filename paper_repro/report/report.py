@@ -84,11 +84,11 @@ def write_report(
     tables = [Path(f) for f in files if str(f).endswith(".md")]
     figures = [Path(f) for f in files if str(f).endswith(".png")]
     recordings = [Path(f) for f in files if str(f).endswith(".rrd")]
-    runs = [Path(f).parent for f in files if str(f).endswith(".pt")]
-    seeds = _runs_by_experiment([run / "model.pt" for run in runs])
+    runs_by_experiment = _runs_by_experiment([str(f) for f in files if str(f).endswith(".pt")])
+    runs = [run for group in runs_by_experiment.values() for run in group]
     seed_list = "; ".join(
         f"{name} {', '.join(sorted(run.name.removeprefix('seed') for run in group))}"
-        for name, group in seeds.items()
+        for name, group in runs_by_experiment.items()
     )
     lines = [
         "# Reproduction report: cooperative object transportation with curriculum-based DQN",

@@ -21,7 +21,7 @@ def load(
     seed: int | None = None,
     control_period: float = DEFAULT_CONTROL_PERIOD,
     max_steps: int = DEFAULT_MAX_STEPS,
-    wall_penalty: str = "replace",
+    wall_penalty: str = rules.DEFAULT_WALL_PENALTY,
 ) -> composer.Environment:
     """The transport task as a ``composer.Environment`` (observation ``state``: eq. 5, ``(R, 6)``)."""
     task = TransportTask(

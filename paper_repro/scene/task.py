@@ -44,7 +44,7 @@ class TransportTask(composer.Task):
         action_noise: float = 0.0,
         control_period: float = DEFAULT_CONTROL_PERIOD,
         max_steps: int = DEFAULT_MAX_STEPS,
-        wall_penalty: str = "replace",
+        wall_penalty: str = rules.DEFAULT_WALL_PENALTY,
     ) -> None:
         self._num_robots = rules.check_num_robots(num_robots)
         self.wall_penalty = rules.check_wall_penalty(wall_penalty)
