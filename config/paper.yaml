@@ -20,6 +20,7 @@ defaults:
   replay_warmup: 0
   learner: dqn
   policy_reuse: false
+  reuse_choice: step         # Algorithm 2 as printed: the psi coin at every control step
   reuse_epsilon: 0.0         # Algorithm 2 as printed: Q_single acts greedily
   # open in the paper (ARCHITECTURE.md)
   hidden: [64, 64]
@@ -69,7 +70,7 @@ experiments:
     episodes: 4000           # M
     iterations: 200          # L
     frames: 3
-    eval_every: 200          # 20 validation points over M, as the single runs; keeps them < 15% of the run
+    eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (README)
     checkpoint_every: 200
   multi_region:
     inherit: multi_dqn

@@ -43,6 +43,7 @@ $defs:
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}
+      reuse_choice: {enum: [step, episode], description: "Algorithm 2's psi coin, drawn every step (as printed) or once per episode"}
       reuse_epsilon: {type: number, minimum: 0, maximum: 1, description: per-robot exploration of the Q_single actions}
       episodes: {type: integer, minimum: 1, description: M in Table 2}
       max_steps: {type: integer, minimum: 1, description: T in Table 2}
@@ -72,7 +73,7 @@ $defs:
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
-    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
+    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
                epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
                wall_penalty, eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]

@@ -27,7 +27,7 @@ class ConfigError(ValueError):
 
 
 # Keys added after runs were stored, with the value those runs used (model.pt and config.json of older runs).
-KEYS_ADDED_LATER = {"wall_penalty": rules.DEFAULT_WALL_PENALTY, "reuse_epsilon": 0.0}
+KEYS_ADDED_LATER = {"wall_penalty": rules.DEFAULT_WALL_PENALTY, "reuse_epsilon": 0.0, "reuse_choice": "step"}
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,9 @@ class Experiment:
     policy_reuse: bool
     """Single- to multi-robot curriculum (Algorithm 2): with probability psi both robots act greedily by a
     pretrained Q_single (``train --reuse-from``)."""
+    reuse_choice: str
+    """Who draws the psi coin of Algorithm 2: ``step`` (line 12 as printed: every control step), or
+    ``episode`` (once per episode: Q_single drives the whole episode, or Q_multi does)."""
     reuse_epsilon: float
     """Per-robot exploration of the Q_single branch: each robot's Q_single action is replaced by a random
     one with this probability (0: Algorithm 2, lines 12-15, as printed: greedy)."""

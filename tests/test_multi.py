@@ -70,6 +70,22 @@ def test_reuse_epsilon_explores_each_robot_in_the_q_single_branch(single_run):
     assert set(np.unique(actions)) == set(range(6))
 
 
+def test_reuse_choice_episode_keeps_one_driver_for_a_whole_episode(single_run):
+    experiment = _tiny("multi_reuse", num_envs=64, reuse_choice="episode")
+    q_single = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=q_single)
+    training.start_episodes()  # episodes 0-5 (psi 1.0 ... 0.0) in envs 0-5, the other envs idle
+    drivers = training.env_single.copy()
+    assert drivers[0] and not drivers[5]  # psi 1 always draws Q_single, psi 0 never
+    for _ in range(3):  # the same driver at every step of the episode, whatever psi says now
+        own = training.frames.history[:, :, -q_single[1] :].reshape(128, -1)
+        by_single = greedy(q_single[0], own, "cpu").reshape(64, 2)
+        actions = training.act(np.zeros(64), np.full(64, 0.5))
+        np.testing.assert_array_equal(actions[drivers], by_single[drivers])
+        training.step()
+    assert np.array_equal(training.env_single, drivers)
+
+
 def test_reuse_errors_name_the_problem(single_run, tmp_path):
     with pytest.raises(ValueError, match="give --reuse-from"):
         train(_tiny("multi_reuse"), 0, tmp_path / "a", device="cpu", quiet=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from paper_repro.learn.replay import CHUNK, ReplayMemory
+from paper_repro.learn.replay import CHUNK, ReplayMemory, remove_unlisted
 
 DIM = 36
 
@@ -36,14 +36,13 @@ def test_ring_overwrites_the_oldest() -> None:
     memory.add(*transitions(0, 3, dim=2))
     memory.add(*transitions(3, 4, dim=2))
     assert len(memory) == 5
-    sd = memory.state_dict()
-    np.testing.assert_array_equal(sd["obs"][:, 0], [5, 6, 2, 3, 4])  # storage order
-    np.testing.assert_array_equal(sd["actions"], np.array([5, 6, 2, 3, 4]) % 7)
-    assert sd["pos"] == 2  # the oldest row (2) is the next one overwritten
-    memory.add(*transitions(7, 1, dim=2))
-    np.testing.assert_array_equal(memory.state_dict()["obs"][:, 0], [5, 6, 7, 3, 4])
+    obs, actions = memory.contents()[:2]
+    np.testing.assert_array_equal(obs[:, 0], [5, 6, 2, 3, 4])  # storage order
+    np.testing.assert_array_equal(actions, np.array([5, 6, 2, 3, 4]) % 7)
+    memory.add(*transitions(7, 1, dim=2))  # the oldest row (2) is the next one overwritten
+    np.testing.assert_array_equal(memory.contents()[0][:, 0], [5, 6, 7, 3, 4])
     memory.add(*transitions(100, 12, dim=2))  # more than the capacity at once: the newest 5 stay
-    assert sorted(memory.state_dict()["obs"][:, 0]) == [107, 108, 109, 110, 111]
+    assert sorted(memory.contents()[0][:, 0]) == [107, 108, 109, 110, 111]
 
 
 def test_sampling_is_reproducible_and_consistent() -> None:
@@ -73,32 +72,57 @@ def test_sampling_is_reproducible_and_consistent() -> None:
     assert not torch.equal(c[0], a[0])
 
 
-def test_state_dict_round_trip() -> None:
+def _same_samples(a: ReplayMemory, b: ReplayMemory) -> None:
+    rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
+    for x, y in zip(a.sample(32, rng_a), b.sample(32, rng_b), strict=True):
+        assert torch.equal(x, y)
+
+
+def test_save_load_round_trip(tmp_path) -> None:
     memory = ReplayMemory(100, DIM)
     memory.add(*transitions(0, 130))  # wrapped
-    sd = memory.state_dict()
-    assert len(sd["obs"]) == 100 and sd["obs"].dtype == np.float32
+    manifest = memory.save(tmp_path, "replay0")
     restored = ReplayMemory(100, DIM)
-    restored.load_state_dict(sd)
+    restored.load(tmp_path, manifest)
     assert len(restored) == 100
-    for x, y in zip(
-        memory.sample(32, np.random.default_rng(5)),
-        restored.sample(32, np.random.default_rng(5)),
-        strict=True,
-    ):
-        assert torch.equal(x, y)
+    _same_samples(memory, restored)
     memory.add(*transitions(500, 3))
-    restored.add(*transitions(500, 3))
-    for key, value in memory.state_dict().items():
-        np.testing.assert_array_equal(value, restored.state_dict()[key])
+    restored.add(*transitions(500, 3))  # the ring continues at the same position
+    for x, y in zip(memory.contents(), restored.contents(), strict=True):
+        np.testing.assert_array_equal(x, y)
 
     partial = ReplayMemory(100, DIM)
     partial.add(*transitions(0, 7))
     again = ReplayMemory(100, DIM)
-    again.load_state_dict(partial.state_dict())
+    again.load(tmp_path, partial.save(tmp_path, "partial"))
     assert len(again) == 7 and again.nbytes <= partial.nbytes
     with pytest.raises(ValueError, match="capacity"):
-        ReplayMemory(50, DIM).load_state_dict(sd)
+        ReplayMemory(50, DIM).load(tmp_path, manifest)
+
+
+def test_save_writes_only_the_changed_chunks(tmp_path) -> None:
+    dim = 2
+    memory = ReplayMemory(3 * CHUNK, dim)
+    memory.add(*transitions(0, 2 * CHUNK + 10, dim=dim))
+    first = memory.save(tmp_path, "replay0")
+    assert len(first["chunks"]) == 3
+    memory.add(*transitions(2 * CHUNK + 10, 5, dim=dim))  # only the last chunk changes
+    second = memory.save(tmp_path, "replay0")
+    assert second["chunks"][:2] == first["chunks"][:2] and second["chunks"][2] != first["chunks"][2]
+    assert len(list(tmp_path.glob("*.npy"))) == 4  # the superseded file stays until it is unlisted
+    remove_unlisted(tmp_path, [second])
+    assert sorted(p.name for p in tmp_path.glob("*.npy")) == sorted(second["chunks"])
+    memory.add(*transitions(10**6, CHUNK, dim=dim))  # fills the last chunk and wraps into the first
+    third = memory.save(tmp_path, "replay0")
+    assert third["chunks"][1] == second["chunks"][1]
+    assert third["chunks"][0] != second["chunks"][0] and third["chunks"][2] != second["chunks"][2]
+    restored = ReplayMemory(3 * CHUNK, dim)
+    restored.load(tmp_path, third)
+    for x, y in zip(memory.contents(), restored.contents(), strict=True):
+        np.testing.assert_array_equal(x, y)
+    (tmp_path / third["chunks"][1]).unlink()
+    with pytest.raises(ValueError, match=f"replay chunk .*{third['chunks'][1]}"):
+        ReplayMemory(3 * CHUNK, dim).load(tmp_path, third)
 
 
 def test_shape_errors() -> None:

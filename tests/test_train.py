@@ -160,6 +160,14 @@ def test_a_bad_checkpoint_is_an_error_not_a_restart(tmp_path):
     (out2 / "model.pt").unlink()
     result = subprocess.run(_cli_train(out2, "--set", "lr=0.5"), capture_output=True, text=True)
     assert result.returncode == 2 and "was written for another config (differs in:" in result.stderr
+    # So is one whose replay chunk files are gone; superseded chunk files were removed at each save.
+    chunks = sorted((out2 / "checkpoint").glob("*.npy"))
+    assert len(chunks) == 1 and chunks[0].name.startswith("replay0.0.")  # one chunk, its latest version
+    chunks[0].unlink()
+    result = subprocess.run(
+        _cli_train(out2, "--set", "checkpoint_every=1", "--episodes", "40"), capture_output=True, text=True
+    )
+    assert result.returncode == 2 and "is damaged" in result.stderr and chunks[0].name in result.stderr
 
 
 def test_evaluate_writes_table3_rows_and_is_reproducible(run_dir, tmp_path):

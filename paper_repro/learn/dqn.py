@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -106,6 +107,7 @@ class DQNTraining:
         self.finished = 0  # episodes finished so far
         self.updates = 0  # gradient iterations so far (each steps every learner once)
         self.env_episode = np.full(e.num_envs, -1)  # episode index of each env; -1: idle (all M started)
+        self.env_single = np.zeros(e.num_envs, dtype=bool)  # reuse_choice episode: Q_single drives the env
         self.timers = Timers()
         self.update_rows: list[dict] = []  # updates.csv rows not yet written by the caller
 
@@ -146,6 +148,9 @@ class DQNTraining:
                 self.started += 1
             else:
                 self.env_episode[env] = -1
+        if self.q_single is not None and self.experiment.reuse_choice == "episode":
+            psi = np.array([self._psi(ep) for ep in self.env_episode])
+            self.env_single = np.where(mask, self.act_rng.random(len(mask)) < psi, self.env_single)
         stages = np.array([self._stage(ep) for ep in self.env_episode])
         start = time.perf_counter()
         obs = self.sim.reset(stage=stages, mask=mask)
@@ -155,11 +160,15 @@ class DQNTraining:
 
     def act(self, epsilon: np.ndarray, psi: np.ndarray) -> np.ndarray:
         """Actions ``(E, R)``: epsilon-greedy by the learners (Algorithm 1 line 10, Algorithm 2 lines
-        17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14)."""
+        17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14), the coin
+        drawn at this step or at the start of the episode (``reuse_choice``)."""
         actions = epsilon_greedy(self.online_networks, self.frames, epsilon, self.act_rng, self.device)
         if self.q_single is None:
             return actions
-        use_single = self.act_rng.random(len(actions)) < psi
+        if self.experiment.reuse_choice == "episode":
+            use_single = self.env_single
+        else:
+            use_single = self.act_rng.random(len(actions)) < psi
         own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
         single = greedy(self.q_single, own, self.device).reshape(actions.shape)
         if self.experiment.reuse_epsilon > 0:  # off by default: the random stream of Algorithm 2 as printed
@@ -240,11 +249,12 @@ class DQNTraining:
                 learner.sync_target()
 
     # --- checkpoints -------------------------------------------------------------------------------
-    def state_dict(self) -> dict:
-        """Everything that fixes the rest of the run (networks, optimizer, replay, RNGs, counters)."""
+    def state_dict(self, replay_dir: Path) -> dict:
+        """Everything that fixes the rest of the run (networks, optimizer, replay, RNGs, counters); the
+        replay memories write their changed chunks to ``replay_dir`` and appear as manifests."""
         return {
             "learners": [learner.state_dict() for learner in self.learners],
-            "replays": [replay.state_dict() for replay in self.replays],
+            "replays": [replay.save(replay_dir, f"replay{k}") for k, replay in enumerate(self.replays)],
             "sim": self.sim.state_dict(),
             "frames": self.frames.state_dict(),
             "stats": self.stats.state_dict(),
@@ -252,14 +262,16 @@ class DQNTraining:
             "replay_rng": self.replay_rng.bit_generator.state,
             "counters": {"started": self.started, "finished": self.finished, "updates": self.updates},
             "env_episode": self.env_episode.copy(),
+            "env_single": self.env_single.copy(),
             "timers": dataclasses.asdict(self.timers),
         }
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, state: dict, replay_dir: Path) -> None:
+        """Restore what :meth:`state_dict` returned (the replay chunks from ``replay_dir``)."""
         for learner, learner_state in zip(self.learners, state["learners"], strict=True):
             learner.load_state_dict(learner_state)
-        for replay, replay_state in zip(self.replays, state["replays"], strict=True):
-            replay.load_state_dict(replay_state)
+        for replay, manifest in zip(self.replays, state["replays"], strict=True):
+            replay.load(replay_dir, manifest)
         self.sim.load_state_dict(state["sim"])
         self.frames.load_state_dict(state["frames"])
         self.stats.load_state_dict(state["stats"])
@@ -269,4 +281,5 @@ class DQNTraining:
         self.finished = state["counters"]["finished"]
         self.updates = state["counters"]["updates"]
         self.env_episode[...] = state["env_episode"]
+        self.env_single[...] = state["env_single"]
         self.timers = Timers(**state["timers"])

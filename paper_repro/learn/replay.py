@@ -6,9 +6,15 @@ memory access. The matrix starts at one chunk (65536 rows) and grows by whole ch
 quarter of its size each time (``ndarray.resize``: glibc moves large blocks with mremap, so growing
 seldom copies), up to ``capacity``: RAM follows what is stored, not the capacity. Once full, new rows
 overwrite the oldest.
+
+Checkpoints are incremental (:meth:`ReplayMemory.save`): each chunk is one ``.npy`` file, and a save
+writes only the chunks changed since the previous one (a two-robot replay grows to 1.2 GB, of which
+200 episodes change a few chunks of 20 MB).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -32,13 +38,16 @@ class ReplayMemory:
         self._rows = np.zeros((0, 2 * d + 3), np.float32)
         self._size = 0  # rows stored
         self._pos = 0  # next row to write (the oldest row once full)
+        self._saved: list[str] = []  # the chunk files of the last save (or load), by chunk index
+        self._dirty: set[int] = set()  # chunks written since then
+        self._saves = 0  # saves so far (makes every chunk file name new)
 
     def _reserve(self, rows: int) -> None:
         """Make room for ``rows`` rows (at most the capacity), growing by whole chunks."""
         have = len(self._rows)
         if rows > have:
             want = min(self.capacity, -(-max(rows, have + have // 4) // CHUNK) * CHUNK)
-            # The matrix is never shared (sample and state_dict copy), so an in-place resize is safe.
+            # The matrix is never shared (sample and contents copy), so an in-place resize is safe.
             self._rows.resize((want, self._rows.shape[1]), refcheck=False)
 
     def __len__(self) -> int:
@@ -83,6 +92,8 @@ class ReplayMemory:
         ):
             for name, col in self._cols.items():
                 self._rows[rows, col] = batch[name][part]
+            if rows.stop > rows.start:
+                self._dirty.update(range(rows.start // CHUNK, (rows.stop - 1) // CHUNK + 1))
         self._pos = (self._pos + n) % self.capacity
         self._size = min(self.capacity, self._size + n)
 
@@ -113,36 +124,63 @@ class ReplayMemory:
             rows[:, c["terminated"]] != 0,
         )
 
-    def state_dict(self) -> dict:
-        """The stored rows only (compact numpy copies per field, in storage order) and the ring position."""
-        fields = dict(
-            zip(
-                ("obs", "actions", "rewards", "next_obs", "terminated"),
-                self._split(self._rows[: self._size]),
-                strict=True,
-            )
-        )
-        return {
-            "capacity": self.capacity,
-            "obs_dim": self.obs_dim,
-            "size": self._size,
-            "pos": self._pos,
-            **fields,
-        }
+    def contents(self) -> tuple[np.ndarray, ...]:
+        """Every stored transition, in storage order: (obs, actions, rewards, next_obs, terminated)."""
+        return self._split(self._rows[: self._size])
 
-    def load_state_dict(self, sd: dict) -> None:
-        """Restore what :meth:`state_dict` returned (same capacity and obs_dim)."""
-        if sd["capacity"] != self.capacity or sd["obs_dim"] != self.obs_dim:
+    def save(self, directory: Path, name: str) -> dict:
+        """Write the chunks changed since the last save to ``directory`` as ``{name}.{chunk}.{save}.npy``
+        and return the manifest for :meth:`load`. No file the previous manifest lists is overwritten, so
+        it stays valid until the caller has stored the new one; :func:`remove_unlisted` then drops the
+        files that only the old one listed."""
+        self._saves += 1
+        chunks = -(-self._size // CHUNK)
+        files = self._saved[:chunks] + [""] * (chunks - len(self._saved))
+        for i in range(chunks):
+            if i in self._dirty or not files[i]:
+                files[i] = f"{name}.{i}.{self._saves}.npy"
+                np.save(directory / files[i], self._rows[i * CHUNK : min((i + 1) * CHUNK, self._size)])
+        self._saved, self._dirty = files, set()
+        return {
+            "capacity": self.capacity, "obs_dim": self.obs_dim, "size": self._size, "pos": self._pos,
+            "saves": self._saves, "chunks": files,
+        }  # fmt: skip
+
+    def load(self, directory: Path, manifest: dict) -> None:
+        """Restore what :meth:`save` wrote (same capacity and obs_dim); a missing or damaged chunk file is
+        a ``ValueError`` naming it."""
+        if manifest["capacity"] != self.capacity or manifest["obs_dim"] != self.obs_dim:
             raise ValueError(
-                f"state_dict has capacity {sd['capacity']}, obs_dim {sd['obs_dim']}; this memory has "
-                f"capacity {self.capacity}, obs_dim {self.obs_dim}"
+                f"the saved replay memory has capacity {manifest['capacity']}, obs_dim "
+                f"{manifest['obs_dim']}; this memory has capacity {self.capacity}, obs_dim {self.obs_dim}"
             )
-        size, pos = int(sd["size"]), int(sd["pos"])
+        size, pos, files = int(manifest["size"]), int(manifest["pos"]), list(manifest["chunks"])
         if not (
-            0 <= size <= self.capacity and 0 <= pos < self.capacity and (size == self.capacity or pos == size)
+            0 <= size <= self.capacity
+            and 0 <= pos < self.capacity
+            and (size == self.capacity or pos == size)
+            and len(files) == -(-size // CHUNK)
         ):
-            raise ValueError(f"state_dict has an inconsistent size {size} / pos {pos}")
+            raise ValueError(f"the saved replay memory has an inconsistent size {size} / pos {pos}")
         self._rows = np.zeros((0, self._rows.shape[1]), np.float32)
-        self._size = self._pos = 0
-        self.add(sd["obs"], sd["actions"], sd["rewards"], sd["next_obs"], sd["terminated"])
-        self._pos = pos
+        self._reserve(size)
+        for i, file in enumerate(files):
+            want = (min(CHUNK, size - i * CHUNK), self._rows.shape[1])
+            try:
+                rows = np.load(directory / file)
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"replay chunk {directory / file} is missing or damaged: {exc}") from None
+            if rows.shape != want or rows.dtype != np.float32:
+                raise ValueError(f"replay chunk {directory / file} holds {rows.shape}, expected {want}")
+            self._rows[i * CHUNK : i * CHUNK + want[0]] = rows
+        self._size, self._pos = size, pos
+        self._saved, self._dirty, self._saves = files, set(), int(manifest["saves"])
+
+
+def remove_unlisted(directory: Path, manifests: list[dict]) -> None:
+    """Delete the chunk files in ``directory`` that none of ``manifests`` lists (superseded by a save,
+    or left by a save that died before its manifest was stored)."""
+    keep = {file for manifest in manifests for file in manifest["chunks"]}
+    for path in directory.glob("*.npy"):
+        if path.name not in keep:
+            path.unlink()

@@ -25,12 +25,13 @@ from paper_repro.learn.dqn import UPDATE_STATS, DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
 from paper_repro.learn.policy import QPolicy, load_model, save_model
 from paper_repro.learn.qnet import QNetwork
+from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
 
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
 UPDATE_COLUMNS = ("update", "episode", *UPDATE_STATS)
 EVAL_COLUMNS = ("episode", "stage", "whole_success", "whole_mean_steps", "stage_success", "stage_mean_steps")
-CHECKPOINT_FORMAT = "paper_repro.checkpoint/1"
+CHECKPOINT_FORMAT = "paper_repro.checkpoint/2"  # /2: the replay memories as chunk files beside state.pt
 
 
 def resolve_device(device: str) -> str:
@@ -217,7 +218,13 @@ def train(
     }
     best = {"episode": -1, "whole_success": -1.0}  # the periodic evaluation model_best.pt comes from
     if state is not None:
-        training.load_state_dict(state["training"])
+        try:
+            training.load_state_dict(state["training"], checkpoint_path.parent)
+        except ValueError as exc:
+            raise ConfigError(
+                f"checkpoint {checkpoint_path.parent} is damaged ({exc}); delete it to start from zero"
+            ) from None
+        remove_unlisted(checkpoint_path.parent, state["training"]["replays"])
         best = state["best"]
         for name, size in state["csv_sizes"].items():
             logs[name].truncate(size)
@@ -307,15 +314,18 @@ def _save_model(path: Path, training: DQNTraining, experiment: Experiment, seed:
 
 
 def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict, best: dict) -> None:
+    """``state.pt`` plus the replay chunks changed since the last checkpoint; replacing ``state.pt`` is
+    the commit, so a kill at any point leaves the previous checkpoint whole."""
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {
         "format": CHECKPOINT_FORMAT,
         "config": config,
-        "training": training.state_dict(),
+        "training": training.state_dict(path.parent),
         "csv_sizes": {name: csv_log.size() for name, csv_log in logs.items()},
         "best": dict(best),
     }
     _atomic_save(state, path)
+    remove_unlisted(path.parent, state["training"]["replays"])
 
 
 def _load_checkpoint(path: Path, config: dict) -> dict:
