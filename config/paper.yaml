@@ -16,6 +16,7 @@ defaults:
   loss: huber                # the DQN of the paper's ref. 22
   double_dqn: true           # ref. 25
   grad_clip: 10
+  conservative_alpha: 0.0    # beyond the paper: the CQL(H) term of the *_conservative experiments
   lr: 0.0001                 # Table 2: 0.001
   replay_warmup: 0
   learner: dqn
@@ -84,6 +85,16 @@ experiments:
   multi_iql:                 # one DQN per robot on its own 3 frames and 6 actions (ref. 41)
     inherit: multi_dqn
     learner: iql
+  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (README).
+  multi_region_reuse_conservative:
+    inherit: multi_region_reuse
+    conservative_alpha: 1.0
+  multi_reuse_conservative:
+    inherit: multi_reuse
+    conservative_alpha: 1.0
+  multi_region_conservative:
+    inherit: multi_region
+    conservative_alpha: 1.0
   # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:

@@ -62,6 +62,7 @@ $defs:
       epsilon_final: {type: number, minimum: 0, maximum: 1}
       loss: {enum: [mse, huber], description: eq. 4 as written (mse) or Huber (Mnih et al. 2015)}
       double_dqn: {type: boolean, description: Double-DQN targets (van Hasselt et al. 2016)}
+      conservative_alpha: {type: number, minimum: 0, description: "weight of the CQL(H) term (beyond the paper; 0: off)"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
@@ -75,5 +76,5 @@ $defs:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
     required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
-               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, replay_warmup, action_noise,
+               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, replay_warmup, action_noise,
                wall_penalty, eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]

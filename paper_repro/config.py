@@ -27,7 +27,12 @@ class ConfigError(ValueError):
 
 
 # Keys added after runs were stored, with the value those runs used (model.pt and config.json of older runs).
-KEYS_ADDED_LATER = {"wall_penalty": rules.DEFAULT_WALL_PENALTY, "reuse_epsilon": 0.0, "reuse_choice": "step"}
+KEYS_ADDED_LATER = {
+    "wall_penalty": rules.DEFAULT_WALL_PENALTY,
+    "reuse_epsilon": 0.0,
+    "reuse_choice": "step",
+    "conservative_alpha": 0.0,
+}
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,9 @@ class Experiment:
     """Double-DQN targets (the paper's ref. 25) instead of eq. 4's max over the target network."""
     grad_clip: float | None
     """Maximum L2 norm of the gradient, ``None`` for no clipping."""
+    conservative_alpha: float
+    """Weight of the CQL(H) term added to the loss (Kumar et al. 2020; beyond the paper, 0: off):
+    keeps Q of the joint actions the data never took below those it took (README, policy reuse)."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float

@@ -86,6 +86,14 @@ def test_reuse_choice_episode_keeps_one_driver_for_a_whole_episode(single_run):
     assert np.array_equal(training.env_single, drivers)
 
 
+def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
+    experiment = _tiny("multi_region_reuse_conservative")
+    assert experiment.policy_reuse and experiment.conservative_alpha == 1.0
+    training = DQNTraining(experiment, seed=0, q_single=load_q_single(single_run, experiment))
+    assert training.learners[0].settings.conservative_alpha == 1.0
+    assert _tiny("multi_region_reuse").conservative_alpha == 0.0  # the paper's experiments: eq. 4 alone
+
+
 def test_reuse_errors_name_the_problem(single_run, tmp_path):
     with pytest.raises(ValueError, match="give --reuse-from"):
         train(_tiny("multi_reuse"), 0, tmp_path / "a", device="cpu", quiet=True)

@@ -53,10 +53,16 @@ def assert_nets_close(fast: torch.nn.Module, ref: torch.nn.Module) -> None:
 
 
 @pytest.mark.parametrize(
-    ("loss", "double_dqn", "grad_clip"), list(itertools.product(("mse", "huber"), (False, True), (None, 0.1)))
+    ("loss", "double_dqn", "grad_clip", "alpha"),
+    list(itertools.product(("mse", "huber"), (False, True), (None, 0.1), (0.0, 0.5))),
 )
-def test_fast_update_equals_reference(loss: str, double_dqn: bool, grad_clip: float | None) -> None:
-    settings = UpdateSettings(loss=loss, double_dqn=double_dqn, grad_clip=grad_clip, huber_delta=2.0)
+def test_fast_update_equals_reference(
+    loss: str, double_dqn: bool, grad_clip: float | None, alpha: float
+) -> None:
+    """Every combination of loss, target, clipping and the CQL(H) term (alpha > 0)."""
+    settings = UpdateSettings(
+        loss=loss, double_dqn=double_dqn, grad_clip=grad_clip, huber_delta=2.0, conservative_alpha=alpha
+    )
     torch.manual_seed(0)
     learner = DQNLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)

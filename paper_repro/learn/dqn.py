@@ -83,8 +83,9 @@ class DQNTraining:
         n_inputs = per_learner * e.frames * OBS_DIM
         n_actions = joint_action_count(per_learner)
         settings = UpdateSettings(
-            gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip
-        )
+            gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip,
+            conservative_alpha=e.conservative_alpha,
+        )  # fmt: skip
         n_learners = e.num_robots if self.independent else 1
         self.learners = [
             DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device) for _ in range(n_learners)

@@ -2,7 +2,10 @@
 
 eq. 4:  L(theta) = [ r + gamma * max_a' Q(s', a'; theta^-) - Q(s, a; theta) ]^2
 
-averaged over a minibatch (plain mean of the squared TD error, no 0.5 factor).
+averaged over a minibatch (plain mean of the squared TD error, no 0.5 factor). Optionally (beyond the
+paper) the conservative term of CQL(H) (Kumar et al. 2020) is added:
+alpha * mean_batch[ logsumexp_a Q(s, a; theta) - Q(s, a_data; theta) ], which keeps the actions the
+data never took from drifting above the ones it did.
 
 Two implementations of the same update live here:
 
@@ -69,6 +72,8 @@ class UpdateSettings:
     """Double DQN target (van Hasselt et al. 2016): argmax by the online net, value by the target net"""
     grad_clip: float | None = None
     """max global L2 norm of the gradient (``torch.nn.utils.clip_grad_norm_`` semantics); None: no clip"""
+    conservative_alpha: float = 0.0
+    """weight of the CQL(H) term (module docstring); 0: eq. 4 alone"""
     adam_betas: tuple[float, float] = (0.9, 0.999)
     """Adam (beta1, beta2) (torch defaults)"""
     adam_eps: float = 1e-8
@@ -85,6 +90,8 @@ class UpdateSettings:
             raise ValueError(f"huber_delta must be > 0, got {self.huber_delta!r}")
         if self.grad_clip is not None and not self.grad_clip > 0.0:
             raise ValueError(f"grad_clip must be None or > 0, got {self.grad_clip!r}")
+        if not self.conservative_alpha >= 0.0:
+            raise ValueError(f"conservative_alpha must be >= 0, got {self.conservative_alpha!r}")
         if len(self.adam_betas) != 2 or not all(0.0 <= b < 1.0 for b in self.adam_betas):
             raise ValueError(f"adam_betas must be two values in [0, 1), got {self.adam_betas!r}")
         if not self.adam_eps >= 0.0:
@@ -127,8 +134,9 @@ def reference_update(
         loss = F.mse_loss(q_sa, td_target)
     else:
         loss = F.huber_loss(q_sa, td_target, delta=settings.huber_delta)
+    conservative = settings.conservative_alpha * (torch.logsumexp(q, dim=1) - q_sa).mean()
     optimizer.zero_grad()
-    loss.backward()
+    (loss + conservative).backward()
     max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
     grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
     optimizer.step()
@@ -310,15 +318,21 @@ class DQNLearner:
 
         # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
         # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
-        # and the ReLU-masked gradient of the layer input.
-        self._backward[0][0].zero_().scatter_(1, a, self._dq_sa_col)
+        # and the ReLU-masked gradient of the layer input. The CQL(H) term adds alpha / b times
+        # softmax(Q(s, .)) - onehot(a) to every row of dL/dQ(s, .).
+        conservative = s.conservative_alpha > 0.0
+        if conservative:
+            torch.softmax(q, dim=1, out=self._backward[0][0]).mul_(s.conservative_alpha / b)
+            self._backward[0][0].scatter_add_(1, a, self._dq_sa_col - s.conservative_alpha / b)
+        else:
+            self._backward[0][0].zero_().scatter_(1, a, self._dq_sa_col)
         obs_rows = x[:b] if s.double_dqn else x
         for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
             torch.mm(g_t, obs_rows if h_in is None else h_in, out=dw)
             torch.sum(g, dim=0, out=db)
             if g_in is None:
                 break
-            if i == 0:
+            if i == 0 and not conservative:
                 torch.index_select(w, 0, actions, out=g_in).mul_(self._dq_sa_col)
             else:
                 torch.mm(g, w, out=g_in)
