@@ -94,6 +94,22 @@ def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
     assert _tiny("multi_region_reuse").conservative_alpha == 0.0  # the paper's experiments: eq. 4 alone
 
 
+@pytest.mark.parametrize("name", ["multi_region_reuse", "multi_iql"])
+def test_an_interrupted_multi_run_resumes_to_the_same_result(single_run, tmp_path, name):
+    # Q_single's coins (Algorithm 2) and IQL's two learners are part of the checkpoint.
+    reuse = single_run if name.endswith("reuse") else None
+    experiment = _tiny(name, episodes=8, checkpoint_every=3)
+    run = train(experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse)
+    finished = {f: (run / f).read_bytes() for f in ("episodes.csv", "updates.csv", "evals.csv")}
+    weights = [p.detach().clone() for net in load_model(run)[0] for p in net.parameters()]
+    (run / "model.pt").unlink()  # as if killed after the checkpoint at episode 6
+    train(experiment, 0, run, device="cpu", quiet=True, nthread=1, reuse_from=reuse)
+    assert f"resume {name} seed 0 at episode 6" in (run / "train.log").read_text()
+    assert {f: (run / f).read_bytes() for f in finished} == finished
+    resumed = [p for net in load_model(run)[0] for p in net.parameters()]
+    assert all(torch.equal(a, b) for a, b in zip(weights, resumed, strict=True))
+
+
 def test_reuse_errors_name_the_problem(single_run, tmp_path):
     with pytest.raises(ValueError, match="give --reuse-from"):
         train(_tiny("multi_reuse"), 0, tmp_path / "a", device="cpu", quiet=True)
