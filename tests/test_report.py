@@ -261,7 +261,7 @@ def test_write_table_single_seed_markdown(tmp_path):
     df = tables.table5({0.0: [write_eval(tmp_path, "multi_region_reuse", 0, 0.0, 0.7)]})
     _, md_path = tables.write_table(df, tmp_path / "table5")
     text = md_path.read_text()
-    assert "1 seeds" in text.splitlines()[0]
+    assert "mean over 1 seed," in text.splitlines()[0]
     assert "n/a" in text and "sigma (eq. 8)" in text
 
 

@@ -72,7 +72,8 @@ def train_mem_mb(wildcards) -> int:
 
 def train_runtime(wildcards) -> int:
     """Minutes, about 3x what the paper-scale runs took on one core here (one robot: 11-13 min for 2000
-    episodes x 100 updates; two robots: 26-60 min for 4000 x 200), scaled by the gradient steps."""
+    episodes x 100 updates; two robots: 20-37 min for 4000 x 200, up to 60 min with four runs sharing the
+    2 cores), scaled by the gradient steps."""
     e = EXPERIMENTS[wildcards.experiment]
     return 5 + int(30 * e.episodes / 2000 * e.iterations / 100)
 

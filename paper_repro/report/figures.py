@@ -20,6 +20,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from paper_repro.report import paper_values as pv  # noqa: E402
+from paper_repro.report.stats import seeds_phrase  # noqa: E402
 from paper_repro.report.tables import seed_columns  # noqa: E402
 
 MOVING_AVERAGE = 50  # episodes: the "average reward" of Fig. 5 and Fig. 6
@@ -125,7 +126,7 @@ def _reward_figure(
         reward = data[e][0]
         color = COLORS.get(e)
         n = reward.shape[1]
-        label = f"{pv.LABELS.get(e, e)} ({n} seed{'s' if n != 1 else ''})"
+        label = f"{pv.LABELS.get(e, e)} ({seeds_phrase(n)})"
         ax.plot(reward.index, reward.mean(axis=1), color=color, lw=1.6, label=label)
         if n > 1:
             ax.fill_between(
@@ -232,7 +233,8 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
 
     fig, ax = plt.subplots(figsize=(8.5, 5.0), layout="constrained")
     mean = df["mean"].to_numpy(dtype=float)
-    ax.bar(x, np.nan_to_num(mean), width=0.6, color=colors, alpha=0.75, label=f"ours: mean over {n} seeds")
+    ours = f"ours: mean over {seeds_phrase(n)}"
+    ax.bar(x, np.nan_to_num(mean), width=0.6, color=colors, alpha=0.75, label=ours)
     ax.errorbar(
         x,
         np.nan_to_num(mean),
@@ -267,7 +269,7 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
     )
     ax.grid(axis="y", alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
-    bar = labels.index(f"ours: mean over {n} seeds")
+    bar = labels.index(ours)
     handles[bar] = Patch(facecolor="0.6", alpha=0.75)  # the bars have one colour per method
     ax.legend(handles, labels, loc="upper left")
     return _save(fig, stem)
@@ -287,7 +289,12 @@ def fig_noise(table5_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     if ok.any():
         ax.fill_between(sigma, low, high, where=ok, color=color, alpha=0.2, lw=0, label="ours: 95% CI")
     ax.plot(
-        sigma, df["mean"].to_numpy(dtype=float), "o-", color=color, lw=1.8, label=f"ours: mean over {n} seeds"
+        sigma,
+        df["mean"].to_numpy(dtype=float),
+        "o-",
+        color=color,
+        lw=1.8,
+        label=f"ours: mean over {seeds_phrase(n)}",
     )
     step = np.min(np.diff(sigma)) if len(sigma) > 1 else 1.0
     _seed_dots(ax, sigma, df, 0.06 * step, "ours: per seed")

@@ -35,6 +35,11 @@ def finite_values(values: Iterable[float | None]) -> np.ndarray:
     return out[np.isfinite(out)]
 
 
+def seeds_phrase(count: int | str) -> str:
+    """``"1 seed"``, ``"3 seeds"``, ``"2-3 seeds"``: how many seeds a mean is over (captions, legends)."""
+    return f"{count} seed" if str(count) == "1" else f"{count} seeds"
+
+
 def mean_ci(
     values: Iterable[float | None], confidence: float = CONFIDENCE, seed: int = 0
 ) -> tuple[float, float, float]:

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from paper_repro.report import paper_values as pv
-from paper_repro.report.stats import CI_METHOD, CONFIDENCE, N_RESAMPLES, mean_ci, paper_inside
+from paper_repro.report.stats import CI_METHOD, CONFIDENCE, N_RESAMPLES, mean_ci, paper_inside, seeds_phrase
 
 STAT_COLUMNS = ["n_seeds", "mean", "ci_low", "ci_high", "paper", "paper_inside"]
 _SEED_COLUMN = re.compile(r"^seed(\d+)$")
@@ -169,7 +169,7 @@ def caption(df: pd.DataFrame) -> str:
     n = df["n_seeds"].dropna().astype(int) if "n_seeds" in df else pd.Series(dtype=int)
     count = "no" if n.empty else (str(n.max()) if n.min() == n.max() else f"{n.min()}-{n.max()}")
     return (
-        f"**{title}.** Per-seed values, mean over {count} seeds, and [ci_low, ci_high] = "
+        f"**{title}.** Per-seed values, mean over {seeds_phrase(count)}, and [ci_low, ci_high] = "
         f"{CONFIDENCE:.0%} {CI_METHOD} bootstrap CI of the mean over seeds (scipy.stats.bootstrap, "
         f"{N_RESAMPLES} resamples; n/a with one seed); paper = the value the paper reports, "
         "paper_inside = paper value within the CI; each seed is evaluated on the same fixed test episodes."
