@@ -39,7 +39,7 @@ $defs:
     properties:
       inherit: {type: string, description: name of the experiment this one starts from}
       num_robots: {enum: [1, 2], description: robots pushing the pallet}
-      pallet_mass: {type: number, exclusiveMinimum: 0, description: kg (0.1 single, 0.3 multi; Sec. 7.2-7.3)}
+      pallet_mass: {enum: [0.1, 0.3], description: "the paper's kg, naming its two pallets: 0.1 light (one robot), 0.3 heavy (two; Sec. 7.2-7.3)"}
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}

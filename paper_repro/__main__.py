@@ -4,6 +4,7 @@ python -m paper_repro train --config config/paper.yaml --experiment single_regio
 python -m paper_repro evaluate --run DIR --episodes 200 --noise SIGMA --out FILE.json
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
+python -m paper_repro probe-pallet [--json]
 """
 
 from __future__ import annotations
@@ -47,8 +48,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     from paper_repro.run.evaluate import evaluate_run
 
     summary = evaluate_run(
-        args.run, episodes=args.episodes, noise=args.noise, out=args.out, epsilon=args.epsilon
-    )
+        args.run, episodes=args.episodes, noise=args.noise, out=args.out, epsilon=args.epsilon,
+        pallet_mass=args.pallet_mass, num_robots=args.robots, name=args.name,
+    )  # fmt: skip
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -104,6 +106,23 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _probe_pallet(args: argparse.Namespace) -> int:
+    from paper_repro.config import load_experiment
+    from paper_repro.probes import probe_report
+
+    experiment = load_experiment(args.config, args.experiment)
+    rows = probe_report(experiment.control_period, experiment.pallet_mass)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    e = experiment
+    print(f"one robot, pallet {e.pallet_mass} (paper kg), control period {e.control_period} s:")
+    print(f"{'probe':<80} {'max m':>7} {'net m':>7}")
+    for row in rows:
+        print(f"{row['probe']:<80} {row['max_m']:7.3f} {row['net_m']:7.3f}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m paper_repro", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -138,6 +157,13 @@ def main(argv: list[str] | None = None) -> int:
     evaluate.add_argument(
         "--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon"
     )
+    evaluate.add_argument(
+        "--pallet-mass", type=float, help="the pallet (paper kg, 0.1 or 0.3) instead of the run's"
+    )
+    evaluate.add_argument(
+        "--robots", type=int, help="2 for a one-robot run: its Q_single on each robot, on its own frames"
+    )
+    evaluate.add_argument("--name", help="the evaluation's name in the tables (default: the experiment)")
     evaluate.add_argument("--out", help="summary JSON (a per-episode CSV is written beside it)")
     evaluate.set_defaults(handler=_evaluate)
 
@@ -184,6 +210,20 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--device", default="cpu", help="learn: torch device (cpu or cuda)")
     bench.add_argument("--torch-threads", type=int, default=1, help="learn: torch threads (training uses 1)")
     bench.set_defaults(handler=_bench)
+
+    probe = commands.add_parser(
+        "probe-pallet", help="how far one robot moves a pallet: pushes, pivots, rams, walls, random search"
+    )
+    probe.add_argument(
+        "--config", default="config/paper.yaml", help="config file (default: config/paper.yaml)"
+    )
+    probe.add_argument(
+        "--experiment",
+        default="multi_region_reuse",
+        help="its pallet and control period (default: the heavy one)",
+    )
+    probe.add_argument("--json", action="store_true", help="print the rows as JSON")
+    probe.set_defaults(handler=_probe_pallet)
 
     args = parser.parse_args(argv)
     try:

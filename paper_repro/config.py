@@ -44,7 +44,9 @@ class Experiment:
     num_robots: int
     """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
     pallet_mass: float
-    """Pallet mass in kg: 0.1 for one robot, 0.3 for two."""
+    """Pallet mass as the paper gives it, in kg: 0.1 (light, one robot) or 0.3 (heavy, two). It names one
+    of the two simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; README,
+    "Modelling decisions")."""
     curriculum: str
     """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
     learner: str

@@ -1,13 +1,23 @@
-"""Drive calibration (issue: 'Drive and calibration'): the numbers the scene constants were chosen for."""
+"""Drive calibration: the numbers the scene constants were chosen for (README, "Modelling decisions").
+
+The heavy pallet against one robot (Sec. 7.1, 7.3: "a single robot ... cannot push a heavyweight pallet")
+is checked over 60 s at the configured control period against every probe of ``paper_repro.probes``:
+steady pushes, pivots, ramming, walls, corners and a random search. Net and largest displacement of the
+pallet's centre stay under 0.10 m for each (measured worst: 0.067 m, ramming back 1 / forward 2).
+"""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 from dm_control import mjcf
 
-from paper_repro import rules
+from paper_repro import probes, rules
+from paper_repro.config import load_experiment
 from paper_repro.scene import turtlebot
 from paper_repro.scene.task import TransportTask
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP
+from paper_repro.sim import BatchedTransport
 
 FREE_ROBOT = [[1.0, 0.0, 0.0]]  # 2.5 m of free floor in every direction
 FAR_PALLET = [4.5, -2.2, 0.0]
@@ -78,9 +88,69 @@ def test_one_robot_pushes_the_light_pallet_at_0_6_mps_or_more():
     assert _push(1, 0.1) / 5.0 >= 0.6
 
 
-def test_one_robot_cannot_push_the_heavy_pallet():
-    assert abs(_push(1, 0.3)) < 0.05
-
-
 def test_two_robots_push_the_heavy_pallet_a_metre_in_5_s():
     assert _push(2, 0.3) >= 1.0
+
+
+# --- one robot and the heavy pallet, 60 s at the configured control period ------------------------------
+HEAVY = load_experiment(Path(__file__).parents[1] / "config" / "paper.yaml", "multi_region_reuse")
+LIMIT = 0.10  # m, net and largest displacement of the pallet's centre
+
+
+@pytest.fixture(scope="module")
+def named_displacements() -> dict[str, tuple[float, float]]:
+    named = probes.named_probes(HEAVY.control_period)
+    largest, net = probes.pallet_displacements(named, HEAVY.control_period, HEAVY.pallet_mass)
+    return {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
+
+
+def _worst(displacements: dict, prefix: str) -> dict:
+    chosen = {name: d for name, d in displacements.items() if name.startswith(prefix)}
+    assert chosen, prefix
+    return chosen
+
+
+@pytest.mark.parametrize(
+    "prefix", ["push -x face", "push -y face", "pivot", "along the wall", "into the corner"]
+)
+def test_one_robot_cannot_move_the_heavy_pallet(named_displacements, prefix):
+    for name, (largest, net) in _worst(named_displacements, prefix).items():
+        assert largest < LIMIT and net < LIMIT, (name, largest, net)
+
+
+@pytest.mark.parametrize("backoff", probes.RAM_BACKOFFS)
+def test_ramming_does_not_move_the_heavy_pallet(named_displacements, backoff):
+    rams = _worst(named_displacements, f"ram: back {backoff} /")
+    assert len(rams) == 2 * (backoff + 3)  # forward runs backoff .. 2 * backoff + 2, centred and at one end
+    for name, (largest, net) in rams.items():
+        assert largest < LIMIT and net < LIMIT, (name, largest, net)
+
+
+def test_no_random_sequence_moves_the_heavy_pallet():
+    search = probes.search_probes()
+    assert len(search) >= 256 and all(len(p.actions) == 120 for p in search)
+    largest, net = probes.pallet_displacements(search, HEAVY.control_period, HEAVY.pallet_mass)
+    worst = int(np.argmax(largest))
+    assert largest[worst] < LIMIT and net.max() < LIMIT, (search[worst].name, largest[worst])
+
+
+def test_the_probes_do_move_the_light_pallet():
+    """The probes would notice a pallet that moves: the same starts move the light pallet by metres."""
+    named = probes.named_probes(HEAVY.control_period)
+    push = [p for p in named if p.name == "push -x face centred"]
+    largest, _ = probes.pallet_displacements(push, HEAVY.control_period, pallet_mass=0.1)
+    assert largest[0] > 1.0
+
+
+def test_one_robot_steers_while_pushing_the_light_pallet():
+    """Forward left / right for 3 s from contact: the robot turns with the pallet, 0.80 rad (0.9 rad free).
+    A light pallet of 7.6 N friction held it to 0.32 rad, and to 0.001 rad with a 0.576 N m yaw limit."""
+    pallet = probes.OPEN_FLOOR
+    start = probes.contact_pose(pallet, "-x", 0.0)
+    with BatchedTransport(2, pallet_mass=0.1, control_period=0.5, nthread=1) as sim:
+        sim.set_poses(np.stack([start, start])[:, None], np.stack([pallet, pallet]))
+        for _ in range(6):
+            sim.step(np.array([[probes.FORWARD_LEFT], [probes.FORWARD_RIGHT]]))
+        robots, pallets = sim.poses()
+    assert robots[0, 0, 2] > 0.6 and robots[1, 0, 2] < -0.6, robots[:, 0, 2]
+    assert np.all(pallets[:, 0] - pallet[0] > 1.0)  # ... while pushing the pallet along

@@ -142,3 +142,37 @@ def test_iql_keeps_one_network_per_robot(tmp_path):
         np.testing.assert_array_equal(actions[:, k], greedy(nets[k], own[:, k], "cpu"))
     again = train(_tiny("multi_iql"), 0, tmp_path / "iql2", device="cpu", quiet=True, nthread=1)
     assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes()
+
+
+def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(single_run, tmp_path):
+    """The Table 4 baseline (``evaluate --robots 2``): no Q_multi, each robot greedy by Q_single."""
+    from paper_repro.run.evaluate import evaluation_setup
+
+    experiment, _, policy, starts = evaluation_setup(single_run, 4, pallet_mass=0.3, num_robots=2)
+    assert (experiment.num_robots, experiment.pallet_mass) == (2, 0.3)
+    assert starts[0].shape == (4, 2, 3)
+    (q_single,), _ = load_model(single_run)
+    obs = np.random.default_rng(0).normal(size=(4, 2, 6)).astype(np.float32)
+    frames = np.repeat(obs[:, :, None, :], experiment.frames, axis=2)  # a new episode repeats its frame
+    expected = np.stack([greedy(q_single, frames[:, k].reshape(4, -1), "cpu") for k in range(2)], axis=1)
+    np.testing.assert_array_equal(policy(obs), expected)
+    summary = evaluate_run(
+        single_run, episodes=4, pallet_mass=0.3, num_robots=2, name="q_single_each", out=tmp_path / "e.json"
+    )
+    assert {k: summary[k] for k in ("evaluation", "experiment", "num_robots", "pallet_mass")} == {
+        "evaluation": "q_single_each", "experiment": "single_region", "num_robots": 2, "pallet_mass": 0.3,
+    }  # fmt: skip
+    assert (tmp_path / "e.csv").exists()
+
+
+def test_evaluation_overrides_name_what_is_wrong(single_run, tmp_path):
+    from paper_repro.run.evaluate import evaluation_setup
+
+    with pytest.raises(ValueError, match="pallet_mass must be one of 0.1 .light. or 0.3 .heavy."):
+        evaluation_setup(single_run, 4, pallet_mass=0.2)
+    with pytest.raises(ValueError, match="num_robots must be one of"):
+        evaluation_setup(single_run, 4, num_robots=3)
+    multi = train(_tiny("multi_dqn", episodes=2), 0, tmp_path / "m", device="cpu", quiet=True, nthread=1)
+    with pytest.raises(ValueError, match="num_robots=1: .* is a 2-robot run"):
+        evaluation_setup(multi, 4, num_robots=1)
+    assert evaluation_setup(multi, 4, num_robots=2)[0].num_robots == 2  # its own count is fine

@@ -16,7 +16,13 @@ def test_load_returns_a_composer_environment_with_the_paper_specs():
     assert ts.observation["state"].shape == (2, 6)
     robots, pallet = env.task.poses(env.physics)
     np.testing.assert_allclose(ts.observation["state"], rules.observation(robots, pallet))
-    assert env.physics.model.body("pallet/body").mass[0] == pytest.approx(0.3)
+    # The paper's 0.3 kg pallet is the heavy one: 60 kg, 22.9 N of floor friction (scene/pallet.py).
+    assert env.physics.model.body("pallet/body").mass[0] == pytest.approx(60.0)
+    assert env.physics.model.joint("pallet/x").frictionloss[0] == pytest.approx(22.86, abs=0.01)
+    light_env = scene.load(num_robots=1, pallet_mass=0.1, seed=0)
+    light = light_env.physics.model
+    assert light.body("pallet/body").mass[0] == pytest.approx(0.1)
+    assert light.joint("pallet/x").frictionloss[0] == pytest.approx(1.962)
 
 
 def test_reset_spawns_in_the_stage_region():
@@ -59,12 +65,12 @@ def test_truncation_after_max_steps_with_discount_one():
 
 
 def test_wall_contact_inside_the_control_step_is_penalised():
-    """The robot starts with its back pressed 1 mm into the west wall and drives away: it touches the wall
+    """The robot starts with its back pressed 3 mm into the west wall and drives away: it touches the wall
     only at the first substep, yet the step earns eq. 7's robot-wall penalty."""
     env = scene.load(seed=0, control_period=0.5)
     env.reset()
     back = rules.ROBOT_HALF[0] - rules.ROBOT_BOX_OFFSET
-    env.task.set_poses(env.physics, [[rules.ARENA_X[0] + back - 0.001, 0.0, 0.0]], [3.0, 0.0, 0.0])
+    env.task.set_poses(env.physics, [[rules.ARENA_X[0] + back - 0.003, 0.0, 0.0]], [3.0, 0.0, 0.0])
     ts = env.step(np.array([0]))
     robots, pallet = env.task.poses(env.physics)
     assert not rules.wall_contacts(robots, pallet)[1].any()  # clear of the wall at the end of the step

@@ -17,7 +17,7 @@ PUSH_INTO_WALL = {
 @pytest.mark.parametrize("case", PUSH_INTO_WALL)
 def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
-    actions = np.random.default_rng(0).integers(0, 6, (300, num_robots))
+    actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
     env = scene.load(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty)
     env.reset()

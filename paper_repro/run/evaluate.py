@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -13,6 +14,7 @@ from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
 from paper_repro.learn.policy import QPolicy, load_model
+from paper_repro.scene.pallet import pallet_physics
 from paper_repro.sim import BatchedTransport
 
 TEST_SEED = 2022  # the fixed 200 test starts of Tables 3-5 (the paper's year)
@@ -71,17 +73,37 @@ def summarize(rows: list[dict]) -> dict:
 
 
 def evaluation_setup(
-    run: str | Path, episodes: int, epsilon: float | None = None
+    run: str | Path,
+    episodes: int,
+    epsilon: float | None = None,
+    pallet_mass: float | None = None,
+    num_robots: int | None = None,
 ) -> tuple[Experiment, dict, QPolicy, tuple[np.ndarray, np.ndarray]]:
     """What an evaluation of a run needs (``evaluate_run`` and the recordings share it): its experiment,
     the stored ``model.pt`` contents, its policy with the evaluation epsilon (the experiment's unless
-    given) and the ``episodes`` fixed whole-arena test starts."""
+    given) and the ``episodes`` fixed whole-arena test starts.
+
+    ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?).
+    ``num_robots=2`` for a one-robot run puts its Q_single on each of two robots, each acting on its own
+    eq. 5 frames (the zero-shot reuse a trained Q_multi has to beat); a two-robot run needs its own 2."""
     if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     nets, stored = load_model(run)
     experiment = Experiment.from_dict(stored["experiment"])
     eps = experiment.eval_epsilon if epsilon is None else epsilon
     rules.check_non_negative("epsilon", eps)
+    if pallet_mass is not None:
+        pallet_physics(pallet_mass)  # one of the paper's two pallets, or an error naming pallet_mass
+        experiment = dataclasses.replace(experiment, pallet_mass=float(pallet_mass))
+    if num_robots is not None and num_robots != experiment.num_robots:
+        rules.check_num_robots(num_robots)
+        if experiment.num_robots != 1:
+            raise ValueError(
+                f"num_robots={num_robots}: {run} is a {experiment.num_robots}-robot run; only a one-robot "
+                "run's Q_single can drive each of several robots"
+            )
+        nets = nets * num_robots  # one network per robot, each on its own frames (as IQL acts)
+        experiment = dataclasses.replace(experiment, num_robots=int(num_robots))
     policy = QPolicy(nets, experiment.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED)
     e = experiment
     return (
@@ -94,20 +116,25 @@ def evaluation_setup(
 
 def evaluate_run(
     run: str | Path, episodes: int = 200, noise: float = 0.0, out: str | Path | None = None,
-    epsilon: float | None = None, nthread: int | None = None,
+    epsilon: float | None = None, nthread: int | None = None, pallet_mass: float | None = None,
+    num_robots: int | None = None, name: str | None = None,
 ) -> dict:  # fmt: skip
     """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
-    writes ``out`` (JSON summary) and a per-episode CSV beside it."""
+    writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass`` and ``num_robots``: see
+    :func:`evaluation_setup`; ``name``: what the tables call this evaluation (default: the experiment)."""
     rules.check_non_negative("noise", noise)
-    experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon)
+    experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
     eps = policy.epsilon
     rows = evaluate_policy(policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread)
     summary = {
         **summarize(rows),
+        "evaluation": experiment.name if name is None else name,
         "experiment": experiment.name,
         "seed": stored["seed"],
         "noise": noise,
         "epsilon": eps,
+        "pallet_mass": experiment.pallet_mass,
+        "num_robots": experiment.num_robots,
         "test_seed": TEST_SEED,
     }
     if out is not None:

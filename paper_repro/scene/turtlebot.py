@@ -30,12 +30,18 @@ WHEEL_Y = 0.144  # half the wheel separation (URDF wheel joints)
 GRAVITY = 9.81
 
 # Drive calibration (tests/test_drive.py checks each number named in the docstrings):
-DRIVE_FORCE = 4.0  # N. Reaches 0.95 m/s in < 0.5 s (needs > 1.554 kg * 1.9 m/s^2 = 3.0 N); pushes the
-#   0.1 kg pallet (floor friction 2.0 N) but not the 0.3 kg one (5.9 N); two robots (8 N) push 0.3 kg.
-DRIVE_GAIN = 40.0  # N per m/s of speed error: 39 ms velocity time constant at this mass.
-TURN_TORQUE = DRIVE_FORCE * WHEEL_Y  # N m: the drive force split over the wheels at +-0.144 m.
-TURN_GAIN = 10.0  # N m per rad/s of yaw-rate error: steady turning error under 1% at v = 1 m/s.
-TYRE_FRICTION = 1.0  # rubber on concrete: the lateral force limit is mu * m * g = 15.2 N.
+TYRE_FRICTION = 1.0  # rubber on concrete: the tyres hold mu * m * g = 15.2 N, forwards and sideways.
+DRIVE_FORCE = TYRE_FRICTION * MASS * GRAVITY  # N. Traction-limited: the two XM430 wheel motors could
+#   give far more (3 N m stall torque at r = 0.033 m), so the tyres set the push. At the tyre limit the
+#   robot's push is as large as it can be against the momentum it carries into a ram (1.55 N s at 1 m/s,
+#   the same for any drive), which is what lets a heavy pallet resist one robot by any sequence of actions
+#   (scene/pallet.py) while two push it.
+DRIVE_GAIN = 100.0  # N per m/s of speed error: 10 ms time constant, and the robot holds 0.98 m/s
+#   while pushing the light pallet; the implicitfast integrator keeps it stable at the 0.02 s step.
+TURN_TORQUE = DRIVE_FORCE * WHEEL_Y  # N m, 2.19: the drive force split over the wheels at +-0.144 m.
+#   Pushing the light pallet forward-left for 3 s turns the robot 0.80 rad (0.9 rad free): it steers.
+TURN_GAIN = 6.0  # N m per rad/s of yaw-rate error: steady turning error under 2% at v = +-1 m/s; from 8
+#   on, this servo oscillates when reversing and turning at the 0.02 s physics step.
 LATERAL_GAIN = 1000.0  # N per m/s of sideways slip: under 12 N it creeps 12 mm/s, i.e. it holds; 2000 is
 #   unstable at the 0.02 s physics step when turning.
 

@@ -8,6 +8,7 @@ from paper_repro import rules
 
 WALL_THICKNESS = 0.1
 WALL_HEIGHT = 0.5
+WALL_SOLMIX = 1e6  # walls keep MuJoCo's stiff default contact against everything, the soft pallet included
 PHYSICS_TIMESTEP = 0.02  # s: the largest step at which the drive servos stay stable (README, physics)
 
 
@@ -55,7 +56,13 @@ class Warehouse(composer.Arena):
         }
         self._walls = [
             root.worldbody.add(
-                "geom", name=f"wall_{side}", type="box", pos=pos, size=size, rgba=[0.35, 0.35, 0.4, 1]
+                "geom",
+                name=f"wall_{side}",
+                type="box",
+                pos=pos,
+                size=size,
+                rgba=[0.35, 0.35, 0.4, 1],
+                solmix=WALL_SOLMIX,
             )
             for side, (pos, size) in walls.items()
         ]
