@@ -46,6 +46,8 @@ rule train:
 
 rule evaluate:
     """The greedy policy on the fixed test starts, with eq. 8 noise sigma (Tables 3-5)."""
+    wildcard_constraints:
+        experiment=EXPERIMENT_PATTERN,
     input:
         model=model_of,
     output:
@@ -62,6 +64,49 @@ rule evaluate:
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
         "--noise {wildcards.sigma} --out {output.summary} > {log} 2>&1"
+
+
+rule evaluate_single_on_heavy:
+    """The premise of Sec. 7.3 with a learned policy: the seed's Q_single driving one robot on the heavy
+    pallet from the test starts (REPORT.md: it has to fail)."""
+    input:
+        model=q_single_model,
+    output:
+        summary=f"data/eval/{SINGLE_ON_HEAVY}/seed{{seed}}_noise0.json",
+        episodes=f"data/eval/{SINGLE_ON_HEAVY}/seed{{seed}}_noise0.csv",
+    log:
+        f"logs/evaluate/{SINGLE_ON_HEAVY}_seed{{seed}}.log",
+    benchmark:
+        f"benchmarks/evaluate/{SINGLE_ON_HEAVY}_seed{{seed}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    shell:
+        "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
+        "--pallet-mass {HEAVY_PALLET} --name {SINGLE_ON_HEAVY} --out {output.summary} > {log} 2>&1"
+
+
+rule evaluate_q_single_each:
+    """Table 4's zero-shot baseline: the seed's Q_single on each of two robots, each acting on its own
+    eq. 5 frames, no Q_multi, no training; with eq. 8 noise sigma (Table 5)."""
+    input:
+        model=q_single_model,
+    output:
+        summary=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_noise{{sigma}}.json",
+        episodes=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_noise{{sigma}}.csv",
+    log:
+        f"logs/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_noise{{sigma}}.log",
+    benchmark:
+        f"benchmarks/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_noise{{sigma}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    shell:
+        "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --robots 2 "
+        "--pallet-mass {HEAVY_PALLET} --noise {wildcards.sigma} --name {Q_SINGLE_EACH} "
+        "--out {output.summary} > {log} 2>&1"
 
 
 rule table3:
@@ -83,7 +128,7 @@ rule table3:
 
 rule table4:
     input:
-        table_evals(TABLE4),
+        table4_evals(),
     output:
         "figures/table4.csv",
         "figures/table4.md",
@@ -100,7 +145,7 @@ rule table4:
 
 rule table5:
     input:
-        table_evals([NOISE_EXPERIMENT], SIGMAS),
+        table5_evals(),
     output:
         "figures/table5.csv",
         "figures/table5.md",
@@ -232,6 +277,7 @@ rule report:
         ),
         recordings=recordings(),
         runs=run_models(TABLE3 + TABLE4),
+        single_on_heavy=q_single_evals(SINGLE_ON_HEAVY),
     output:
         "figures/REPORT.md",
     params:
@@ -244,4 +290,5 @@ rule report:
         runtime=5,
     shell:
         "python -m paper_repro report markdown {input.tables} {input.figures} {input.recordings} {input.runs} "
+        "{input.single_on_heavy} "
         "--config {params.config} --source {params.source} --benchmarks benchmarks --out {output} > {log} 2>&1"

@@ -92,9 +92,9 @@ def eval_set(root: Path, experiments: list[str], seeds: int = 3) -> dict[str, li
     return {e: [write_eval(root, e, s, success_rate=RATES[e][s]) for s in range(seeds)] for e in experiments}
 
 
-def noise_set(root: Path) -> dict[float, list[Path]]:
+def noise_set(root: Path, experiment: str = "multi_region_reuse") -> dict[float, list[Path]]:
     return {
-        sigma: [write_eval(root, "multi_region_reuse", s, sigma, r) for s, r in enumerate(rates)]
+        sigma: [write_eval(root, experiment, s, sigma, r) for s, r in enumerate(rates)]
         for sigma, rates in NOISE.items()
     }
 
@@ -203,6 +203,14 @@ def test_table4_single_seed_has_no_interval(tmp_path):
 def test_table4_all_methods(tmp_path):
     df = tables.table4(eval_set(tmp_path, list(paper_values.TABLE4)))
     assert list(df["experiment"]) == list(paper_values.TABLE4)
+    baseline = paper_values.Q_SINGLE_EACH
+    evals = eval_set(tmp_path, list(paper_values.TABLE4)) | {
+        baseline: [write_eval(tmp_path, baseline, s, success_rate=0.6) for s in range(3)]
+    }
+    with_baseline = tables.table4({k: evals[k] for k in reversed(list(evals))})  # any order in
+    assert list(with_baseline["experiment"]) == [*paper_values.TABLE4, baseline]  # ours after the paper's
+    row = with_baseline.iloc[-1]
+    assert row["mean"] == 0.6 and math.isnan(row.paper) and row.paper_inside is None
     iql = df.iloc[0]
     assert (iql["mean"], iql.ci_low, iql.ci_high) == (0.0, 0.0, 0.0)  # every seed at 0: point interval
     assert iql.paper_inside is False  # the paper's 0.01 is not 0
@@ -211,18 +219,29 @@ def test_table4_all_methods(tmp_path):
 
 def test_table5_sigma_rows(tmp_path):
     evals = noise_set(tmp_path)
-    df = tables.table5({k: evals[k] for k in [3.0, 0.0, 2.0, 1.0]})  # any order in
+    df = tables.table5({"multi_region_reuse": {k: evals[k] for k in [3.0, 0.0, 2.0, 1.0]}})  # any order in
     assert list(df["sigma"]) == [0.0, 1.0, 2.0, 3.0]
     assert list(df["paper"]) == [0.77, 0.62, 0.14, 0.045]
     assert df.loc[0, "mean"] == pytest.approx(0.75)
-    assert list(df.columns[:4]) == ["sigma", "seed0", "seed1", "seed2"]
-    unknown = tables.table5({0.5: [write_eval(tmp_path, "multi_region_reuse", 0, 0.5, 0.7)]})
+    assert list(df.columns[:5]) == ["experiment", "sigma", "seed0", "seed1", "seed2"]
+    reuse = {0.5: [write_eval(tmp_path, "multi_region_reuse", 0, 0.5, 0.7)]}
+    unknown = tables.table5({"multi_region_reuse": reuse})
     assert math.isnan(unknown.loc[0, "paper"]) and unknown.loc[0, "paper_inside"] is None
+
+
+def test_table5_has_the_baseline_beside_the_paper_row(tmp_path):
+    baseline = paper_values.Q_SINGLE_EACH
+    df = tables.table5({baseline: noise_set(tmp_path, baseline), "multi_region_reuse": noise_set(tmp_path)})
+    assert list(df["experiment"]) == ["multi_region_reuse"] * 4 + [baseline] * 4
+    ours = df[df["experiment"] == baseline]
+    assert ours["paper"].isna().all() and all(v is None for v in ours["paper_inside"])
 
 
 def test_tables_reject_mislabelled_inputs(tmp_path):
     with pytest.raises(ValueError, match="noise"):
-        tables.table5({1.0: [write_eval(tmp_path, "multi_region_reuse", 0, 0.0)]})
+        tables.table5({"multi_region_reuse": {1.0: [write_eval(tmp_path, "multi_region_reuse", 0, 0.0)]}})
+    with pytest.raises(ValueError, match="Table 5"):
+        tables.table5({"multi_dqn": {0.0: [write_eval(tmp_path, "multi_dqn", 0)]}})
     with pytest.raises(ValueError, match="multi_dqn"):
         tables.table4({"multi_reuse": [write_eval(tmp_path, "multi_dqn", 0)]})
     with pytest.raises(ValueError, match="twice"):
@@ -258,7 +277,8 @@ def test_write_table_csv_and_markdown(tmp_path):
 
 
 def test_write_table_single_seed_markdown(tmp_path):
-    df = tables.table5({0.0: [write_eval(tmp_path, "multi_region_reuse", 0, 0.0, 0.7)]})
+    reuse = {0.0: [write_eval(tmp_path, "multi_region_reuse", 0, 0.0, 0.7)]}
+    df = tables.table5({"multi_region_reuse": reuse})
     _, md_path = tables.write_table(df, tmp_path / "table5")
     text = md_path.read_text()
     assert "mean over 1 seed," in text.splitlines()[0]
@@ -296,7 +316,8 @@ def test_table_figures(tmp_path):
     png, pdf = figures.fig_success_rates(t4, tmp_path / "fig_success_rates")
     check_png(png)
     check_pdf(pdf)
-    t5 = tables.table5(noise_set(tmp_path))
+    baseline = paper_values.Q_SINGLE_EACH
+    t5 = tables.table5({"multi_region_reuse": noise_set(tmp_path), baseline: noise_set(tmp_path, baseline)})
     png, pdf = figures.fig_noise(t5, tmp_path / "fig_noise")
     check_png(png)
     check_pdf(pdf)
@@ -305,5 +326,20 @@ def test_table_figures(tmp_path):
     # the figures also take a table read back from its CSV
     csv_path, _ = tables.write_table(t5, tmp_path / "table5")
     check_png(figures.fig_noise(pd.read_csv(csv_path), tmp_path / "fig_noise_csv")[0])
+    old = pd.read_csv(csv_path)  # a Table 5 written before it had an experiment column: the paper's row
+    old = old[old["experiment"] == "multi_region_reuse"].drop(columns="experiment")
+    check_png(figures.fig_noise(old, tmp_path / "fig_noise_old")[0])
     csv_path, _ = tables.write_table(t4, tmp_path / "table4")
     check_png(figures.fig_success_rates(pd.read_csv(csv_path), tmp_path / "fig_success_rates_csv")[0])
+
+
+def test_an_evaluation_is_tabled_under_its_name_not_its_experiment(tmp_path):
+    """``evaluate --name q_single_each`` of a single_region run is the baseline row, not single_region."""
+    from paper_repro.report.report import _evals_by_evaluation
+
+    baseline = paper_values.Q_SINGLE_EACH
+    paths = [write_eval(tmp_path, "single_region", s, 0.0, 0.4, evaluation=baseline) for s in range(2)]
+    groups = _evals_by_evaluation([str(p) for p in paths])
+    assert list(groups) == [baseline]
+    df = tables.table4(groups)
+    assert list(df["experiment"]) == [baseline] and df["mean"].iloc[0] == 0.4

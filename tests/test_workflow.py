@@ -13,6 +13,8 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER_JOBS = {  # 7 experiments x 3 seeds; evaluations: 21 + Table 5's 5 noisy levels x 3 seeds
     "train": 21,
     "evaluate": 36,
+    "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
+    "evaluate_q_single_each": 18,  # Q_single on each robot: 3 seeds x Table 5's 6 noise levels
     "record": 16,  # 2 episodes of each of 7 methods + 2 more Figure 7 episodes of region + reuse
     "table3": 1,
     "table4": 1,
@@ -73,6 +75,9 @@ def test_reference_source_plans_no_training_and_uses_the_committed_seeds(tmp_pat
     planned = _planned(result.stdout)
     assert "train" not in planned and "evaluate" not in planned
     assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
+    # The Q_single evaluations beyond its experiment are made from the committed networks, on this scene.
+    assert planned["evaluate_single_on_heavy"] == 3 and planned["evaluate_q_single_each"] == 18
+    assert "data/reference/single_region/seed2/model.pt" in result.stdout
 
 
 def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path):
@@ -113,6 +118,14 @@ def test_smoke_workflow_writes_the_data_contract(smoke):
         assert summary["episodes"] == 10
     for sigma in ("0", "2"):
         assert (smoke / "data" / "eval" / "multi_region_reuse" / f"seed0_noise{sigma}.json").exists()
+        each = json.loads(
+            (smoke / "data" / "eval" / "q_single_each" / f"seed0_noise{sigma}.json").read_text()
+        )
+        assert (each["evaluation"], each["experiment"], each["num_robots"]) == (
+            "q_single_each", "single_region", 2,
+        )  # fmt: skip
+    alone = json.loads((smoke / "data" / "eval" / "single_region_heavy" / "seed0_noise0.json").read_text())
+    assert (alone["num_robots"], alone["pallet_mass"]) == (1, 0.3)
 
 
 def test_smoke_tables_figures_and_report(smoke):
@@ -131,7 +144,10 @@ def test_smoke_tables_figures_and_report(smoke):
         png = (figures / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
         assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+    assert list(pd.read_csv(figures / "table4.csv")["experiment"])[-1] == "q_single_each"
+    assert set(pd.read_csv(figures / "table5.csv")["experiment"]) == {"multi_region_reuse", "q_single_each"}
     report = (figures / "REPORT.md").read_text()
+    assert "One robot, heavy pallet" in report and "| at most 2%" in report
     assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report
     assert "Training runs: wall time" in report and "| multi_iql" in report and "source: train" in report
 

@@ -1,9 +1,11 @@
 # Helpers of the Snakefile: which runs exist, where their files are, what each job needs.
 # Every input and parameter function of the rules lives here, named; the rules hold no logic.
 
+import re
 from pathlib import Path
 
 from paper_repro.config import resolve, validate_config
+from paper_repro.report import paper_values as pv
 
 validate_config(config, "snakemake config")  # a bad value fails before any job starts, naming the key
 
@@ -21,7 +23,13 @@ TABLE3 = ["single_none", "single_region"]
 TABLE4 = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
+Q_SINGLE_SOURCE = "single_region"  # the runs whose Q_single Algorithm 2 reuses
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
+EXPERIMENT_PATTERN = "|".join(map(re.escape, EXPERIMENTS))  # the evaluate rule's trained experiments
+HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
+# Evaluations of the Q_single runs beyond their own experiment (computed from model.pt in both modes):
+SINGLE_ON_HEAVY = pv.SINGLE_ON_HEAVY  # one robot alone on the heavy pallet: must fail (Sec. 7.3)
+Q_SINGLE_EACH = pv.Q_SINGLE_EACH  # Q_single on each of two robots: Table 4's zero-shot baseline
 
 
 def sigma_label(sigma) -> str:
@@ -45,6 +53,17 @@ def model_of(wildcards) -> str:
     return f"{run_dir(wildcards.experiment, wildcards.seed)}/model.pt"
 
 
+def q_single_model(wildcards) -> str:
+    """The Q_single of a seed (the single_region run that policy reuse starts from)."""
+    return f"{run_dir(Q_SINGLE_SOURCE, wildcards.seed)}/model.pt"
+
+
+def q_single_eval_json(name, seed, sigma) -> str:
+    """An evaluation of a seed's Q_single beyond its own experiment: always evaluated here, also in
+    reference mode (from the committed model.pt), so it is never older than the scene."""
+    return f"data/eval/{name}/seed{seed}_noise{sigma_label(sigma)}.json"
+
+
 def out_dir_of(wildcards) -> str:
     return run_dir(wildcards.experiment, wildcards.seed)
 
@@ -52,13 +71,13 @@ def out_dir_of(wildcards) -> str:
 def train_inputs(wildcards) -> dict:
     """Policy reuse (Algorithm 2) starts from the single_region run of the same seed."""
     if EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return {"q_single": f"data/runs/single_region/seed{wildcards.seed}/model.pt"}
+        return {"q_single": f"data/runs/{Q_SINGLE_SOURCE}/seed{wildcards.seed}/model.pt"}
     return {}
 
 
 def reuse_argument(wildcards) -> str:
     if EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return f"--reuse-from data/runs/single_region/seed{wildcards.seed}"
+        return f"--reuse-from data/runs/{Q_SINGLE_SOURCE}/seed{wildcards.seed}"
     return ""
 
 
@@ -91,6 +110,20 @@ def seeds_of(experiment) -> list:
 
 def table_evals(experiments, sigmas=(0,)) -> list:
     return [eval_json(e, s, sigma) for e in experiments for s in seeds_of(e) for sigma in sigmas]
+
+
+def q_single_evals(name, sigmas=(0,)) -> list:
+    return [q_single_eval_json(name, s, sigma) for s in seeds_of(Q_SINGLE_SOURCE) for sigma in sigmas]
+
+
+def table4_evals() -> list:
+    """Table 4's five methods, then Q_single on each robot."""
+    return table_evals(TABLE4) + q_single_evals(Q_SINGLE_EACH)
+
+
+def table5_evals() -> list:
+    """Table 5's noise sweep of region growing + reuse, and of Q_single on each robot beside it."""
+    return table_evals([NOISE_EXPERIMENT], SIGMAS) + q_single_evals(Q_SINGLE_EACH, SIGMAS)
 
 
 def run_models(experiments) -> list:

@@ -34,6 +34,7 @@ COLORS = {
     "multi_reuse": "tab:purple",
     "multi_region_reuse": "tab:red",
     "multi_iql": "tab:brown",
+    pv.Q_SINGLE_EACH: "tab:olive",
 }
 SHORT = {  # names in the narrow schedule strip
     "single_none": "no curriculum",
@@ -204,7 +205,7 @@ def _ci_err(df: pd.DataFrame) -> np.ndarray:
     return np.nan_to_num(np.clip(np.vstack([low, high]), 0.0, None))
 
 
-def _seed_dots(ax: plt.Axes, x: np.ndarray, df: pd.DataFrame, jitter: float, label: str) -> None:
+def _seed_dots(ax: plt.Axes, x: np.ndarray, df: pd.DataFrame, jitter: float, label: str | None) -> None:
     cols = seed_columns(df)
     offsets = np.linspace(-jitter, jitter, len(cols)) if len(cols) > 1 else np.zeros(1)
     for k, (col, dx) in enumerate(zip(cols, offsets, strict=True)):
@@ -276,39 +277,40 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
 
 
 def fig_noise(table5_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
-    """Table 5 as a curve: success rate of ``multi_region_reuse`` against the action-noise sigma of eq. 8,
-    mean over seeds with its bootstrap CI band, the seeds as dots and the paper's curve."""
+    """Table 5 as curves: success rate against the action-noise sigma of eq. 8 of each evaluation in the
+    table (``multi_region_reuse``, and ``q_single_each`` beside it), mean over seeds with its bootstrap CI
+    band, the seeds as dots and the paper's curve."""
     df = table5_df.sort_values("sigma").reset_index(drop=True)
-    sigma = df["sigma"].to_numpy(dtype=float)
+    if "experiment" not in df:  # tables written before Table 5 had an experiment column
+        df["experiment"] = pv.TABLE5_EXPERIMENT
     n = int(df["n_seeds"].max()) if "n_seeds" in df and len(df) else len(seed_columns(df))
 
     fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
-    color = COLORS[pv.TABLE5_EXPERIMENT]
-    low, high = df["ci_low"].to_numpy(dtype=float), df["ci_high"].to_numpy(dtype=float)
-    ok = np.isfinite(low) & np.isfinite(high)
-    if ok.any():
-        ax.fill_between(sigma, low, high, where=ok, color=color, alpha=0.2, lw=0, label="ours: 95% CI")
-    ax.plot(
-        sigma,
-        df["mean"].to_numpy(dtype=float),
-        "o-",
-        color=color,
-        lw=1.8,
-        label=f"ours: mean over {seeds_phrase(n)}",
-    )
-    step = np.min(np.diff(sigma)) if len(sigma) > 1 else 1.0
-    _seed_dots(ax, sigma, df, 0.06 * step, "ours: per seed")
+    all_sigmas = set(df["sigma"].astype(float))
+    step = np.min(np.diff(sorted(all_sigmas))) if len(all_sigmas) > 1 else 1.0
+    for k, (experiment, rows) in enumerate(df.groupby("experiment", sort=False)):
+        rows = rows.reset_index(drop=True)
+        sigma = rows["sigma"].to_numpy(dtype=float)
+        color = COLORS.get(experiment, "tab:blue")
+        name = pv.LABELS.get(experiment, experiment)
+        low, high = rows["ci_low"].to_numpy(dtype=float), rows["ci_high"].to_numpy(dtype=float)
+        ok = np.isfinite(low) & np.isfinite(high)
+        if ok.any():
+            ax.fill_between(sigma, low, high, where=ok, color=color, alpha=0.2, lw=0, label=f"{name}: 95% CI")
+        ax.plot(sigma, rows["mean"].to_numpy(dtype=float), "o-", color=color, lw=1.8,
+                label=f"{name}: mean over {seeds_phrase(n)}")  # fmt: skip
+        _seed_dots(ax, sigma, rows, 0.06 * step, "ours: per seed" if k == 0 else None)
     paper = pd.Series(pv.TABLE5)
     ax.plot(paper.index, paper.to_numpy(), "D--", color="k", ms=6, lw=1.2, label="paper (Table 5)")
     ax.set(
         xlabel=SIGMA_LABEL,
         ylabel="success rate (successful / test episodes)",
         ylim=(-0.02, 1.02),
-        title=f"Table 5 (reproduced): {pv.LABELS[pv.TABLE5_EXPERIMENT].lower()} under action noise",
+        title="Table 5 (reproduced): success rate under action noise",
     )
-    ax.set_xticks(sorted(set(sigma) | set(paper.index)))
+    ax.set_xticks(sorted(all_sigmas | set(paper.index)))
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper right", fontsize=8)
     return _save(fig, stem)
 
 

@@ -65,6 +65,14 @@ TABLE5: dict[float, float] = {
 }
 TABLE5_SUCCESSES: dict[float, int] = {0.0: 154, 1.0: 124, 2.0: 28, 3.0: 9, 4.0: 8, 5.0: 2}  # Table 5
 
+# Evaluations of ours beside the paper's (not in the paper): the seed's single_region network driving one
+# robot on the heavy pallet (the premise of Sec. 7.3: it must fail), and on each of two robots, each on its
+# own eq. 5 frames with no Q_multi and no training (a Table 4 row: the zero-shot reuse Q_multi must beat).
+SINGLE_ON_HEAVY = "single_region_heavy"
+Q_SINGLE_EACH = "q_single_each"
+TABLE4_ROWS = (*TABLE4, Q_SINGLE_EACH)  # Table 4's order, then ours
+TABLE5_ROWS = (TABLE5_EXPERIMENT, Q_SINGLE_EACH)
+
 # Method names as the paper prints them (Table 3 columns, Table 4 rows, Fig. 5 and Fig. 6 legends).
 LABELS: dict[str, str] = {
     "single_none": "No curriculum",  # Table 3, Fig. 5
@@ -74,4 +82,6 @@ LABELS: dict[str, str] = {
     "multi_region": "Region-growing curriculum",  # Table 4, Fig. 6
     "multi_reuse": "Single- to multi-robot curriculum",  # Table 4, Fig. 6
     "multi_region_reuse": "Region-growing and single- to multi-robot curricula",  # Table 4, Fig. 6
+    SINGLE_ON_HEAVY: "Q_single alone on the heavy pallet (ours)",
+    Q_SINGLE_EACH: "Q_single on each robot, no Q_multi (ours)",
 }

@@ -26,10 +26,11 @@ PACKAGES = (
     "rerun-sdk",
     "snakemake",
 )
+SINGLE_ON_HEAVY_LIMIT = 0.02  # success rate of one robot on the heavy pallet that the premise allows
 CAPTIONS = {
     "table3": "Table 3: one robot, 0.1 kg pallet, no curriculum vs region growing",
     "table4": "Table 4: two robots, 0.3 kg pallet, success rate of each method",
-    "table5": "Table 5: region growing + policy reuse under eq. 8 action noise",
+    "table5": "Table 5: region growing + policy reuse (and Q_single on each robot) under eq. 8 action noise",
     "fig5_single_reward": "Figure 5: average reward per episode of one robot, and epsilon",
     "fig6_multi_reward": "Figure 6: average reward per episode of the multi-robot curriculum combinations",
     "fig7_sample_paths": "Figure 7: sample paths of region growing + policy reuse",
@@ -73,6 +74,32 @@ def _training_times(runs: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _single_on_heavy(paths: list[Path]) -> list[str]:
+    """The premise of Sec. 7.3 checked with a learned policy: each seed's single_region network driving
+    one robot on the heavy pallet over the test starts (it has to fail: at most 2% of them)."""
+    rows = []
+    for path in paths:
+        summary = tables.load_eval(path)
+        rows.append({
+            "seed": summary["seed"],
+            "pallet (paper kg)": summary.get("pallet_mass"),
+            "success rate": summary["success_rate"],
+            "successes": f"{summary['successes']} / {summary['episodes']}",
+            "pallet travel per episode, m": summary["mean_pallet_distance"],
+            "at most 2%": "yes" if summary["success_rate"] <= SINGLE_ON_HEAVY_LIMIT else "**no**",
+        })  # fmt: skip
+    return [
+        "## One robot, heavy pallet: the single_region network of each seed alone",
+        "",
+        'The premise of Sec. 7.3 ("a single robot ... cannot push a heavyweight pallet"), checked with a '
+        "learned policy: each seed's Q_single drives one robot on the two-robot experiments' pallet from the "
+        f"same test starts. It has to fail: success in at most {SINGLE_ON_HEAVY_LIMIT:.0%} of them.",
+        "",
+        pd.DataFrame(rows).sort_values("seed").to_markdown(index=False, floatfmt=".3f"),
+        "",
+    ]
+
+
 def write_report(
     config_file: str | Path, benchmarks: str | Path, files: list[str | Path], out: str | Path, source: str
 ) -> Path:
@@ -84,6 +111,7 @@ def write_report(
     tables = [Path(f) for f in files if str(f).endswith(".md")]
     figures = [Path(f) for f in files if str(f).endswith(".png")]
     recordings = [Path(f) for f in files if str(f).endswith(".rrd")]
+    alone = [Path(f) for f in files if str(f).endswith(".json")]
     runs_by_experiment = _runs_by_experiment([str(f) for f in files if str(f).endswith(".pt")])
     runs = [run for group in runs_by_experiment.values() for run in group]
     seed_list = "; ".join(
@@ -101,6 +129,8 @@ def write_report(
     ]
     for table in tables:
         lines += [f"## {CAPTIONS.get(table.stem, table.stem)}", "", table.read_text().strip(), ""]
+    if alone:
+        lines += _single_on_heavy(alone)
     for figure in figures:
         relative = os.path.relpath(figure, out.parent)
         lines += [f"## {CAPTIONS.get(figure.stem, figure.stem)}", "", f"![{figure.stem}]({relative})", ""]
@@ -139,12 +169,18 @@ def write_report(
     return out
 
 
-def _evals_by(paths: list[str], key: str) -> dict:
-    """Evaluation JSONs grouped by their ``experiment`` or ``noise`` (their own contents say which)."""
-    groups: dict = {}
+def _evals_by_evaluation(paths: list[str]) -> dict[str, list[Path]]:
+    """Evaluation JSONs grouped by what they evaluated (their own contents say which)."""
+    groups: dict[str, list[Path]] = {}
     for path in paths:
-        value = tables.load_eval(path)[key]
-        groups.setdefault(float(value) if key == "noise" else value, []).append(Path(path))
+        groups.setdefault(tables.evaluation_of(tables.load_eval(path)), []).append(Path(path))
+    return groups
+
+
+def _evals_by_noise(paths: list[Path]) -> dict[float, list[Path]]:
+    groups: dict[float, list[Path]] = {}
+    for path in paths:
+        groups.setdefault(float(tables.load_eval(path)["noise"]), []).append(path)
     return groups
 
 
@@ -171,9 +207,11 @@ def build(
     """One output of the workflow's report rules (``python -m paper_repro report WHAT``)."""
     if what in ("table3", "table4"):
         build_table = tables.table3 if what == "table3" else tables.table4
-        return list(tables.write_table(build_table(_evals_by(inputs, "experiment")), out))
+        return list(tables.write_table(build_table(_evals_by_evaluation(inputs)), out))
     if what == "table5":
-        return list(tables.write_table(tables.table5(_evals_by(inputs, "noise")), out))
+        by_evaluation = _evals_by_evaluation(inputs)
+        evals = {name: _evals_by_noise(paths) for name, paths in by_evaluation.items()}
+        return list(tables.write_table(tables.table5(evals), out))
     if what in ("fig5", "fig6"):
         plot = figures.fig5_single_reward if what == "fig5" else figures.fig6_multi_reward
         return list(plot(_runs_by_experiment(inputs), out))

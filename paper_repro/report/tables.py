@@ -41,6 +41,12 @@ def load_eval(path: str | Path) -> dict:
     return summary
 
 
+def evaluation_of(summary: dict) -> str | None:
+    """What the tables call an evaluation: its ``evaluation`` name (``evaluate --name``), else the
+    experiment it evaluated (files written before the name existed)."""
+    return summary.get("evaluation") or summary.get("experiment")
+
+
 def seed_columns(df: pd.DataFrame) -> list[str]:
     """The per-seed columns (``seed0``, ``seed1``, ...) of a table, in seed order."""
     cols = [c for c in df.columns if _SEED_COLUMN.match(str(c))]
@@ -54,7 +60,7 @@ def _by_seed(
     out: dict[int, dict] = {}
     for path in paths:
         summary = load_eval(path)
-        got = summary.get("experiment")
+        got = evaluation_of(summary)
         if experiment is not None and got is not None and got != experiment:
             raise ValueError(f"{path} is an evaluation of {got!r}, listed under {experiment!r}")
         noise = summary.get("noise")
@@ -127,28 +133,31 @@ def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
 
 def table4(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
     """Table 4 (two robots, Sec. 7.3): success rate of ``multi_iql``, ``multi_dqn``, ``multi_region``,
-    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order."""
-    experiments = _ordered(list(evals), list(pv.TABLE4), "Table 4")
+    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order, then ours,
+    ``q_single_each`` (Q_single on each robot, no Q_multi: no paper value)."""
+    experiments = _ordered(list(evals), list(pv.TABLE4_ROWS), "Table 4")
     rows = []
     for e in experiments:
         values = {
             s: _value(summary, "success_rate") for s, summary in _by_seed(evals[e], experiment=e).items()
         }
-        rows.append({"experiment": e, "method": pv.LABELS[e]} | _stat_row(values, pv.TABLE4[e]))
+        rows.append({"experiment": e, "method": pv.LABELS[e]} | _stat_row(values, pv.TABLE4.get(e)))
     return _frame(rows, ["experiment", "method"], "Table 4. Success rate of two robots (Sec. 7.3)")
 
 
-def table5(evals: Mapping[float, Sequence[str | Path]]) -> pd.DataFrame:
-    """Table 5 (action noise, Sec. 7.4): success rate of ``multi_region_reuse`` at each eq. 8 noise level
-    sigma, one row per sigma in increasing order; ``paper`` is NaN for a sigma the paper did not test."""
+def table5(evals: Mapping[str, Mapping[float, Sequence[str | Path]]]) -> pd.DataFrame:
+    """Table 5 (action noise, Sec. 7.4): success rate at each eq. 8 noise level sigma of
+    ``multi_region_reuse`` (the paper's row) and of ``q_single_each`` (ours, beside it), one row per
+    (experiment, sigma) in increasing sigma; ``paper`` is NaN for a sigma the paper did not test and for
+    ``q_single_each``."""
     rows = []
-    for sigma in sorted(evals, key=float):
-        by_seed = _by_seed(evals[sigma], experiment=pv.TABLE5_EXPERIMENT, sigma=float(sigma))
-        values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
-        rows.append({"sigma": float(sigma)} | _stat_row(values, pv.TABLE5.get(float(sigma))))
-    return _frame(
-        rows, ["sigma"], f"Table 5. Success rate of {pv.TABLE5_EXPERIMENT} under action noise sigma (eq. 8)"
-    )
+    for e in _ordered(list(evals), list(pv.TABLE5_ROWS), "Table 5"):
+        for sigma in sorted(evals[e], key=float):
+            by_seed = _by_seed(evals[e][sigma], experiment=e, sigma=float(sigma))
+            values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
+            paper = pv.TABLE5.get(float(sigma)) if e == pv.TABLE5_EXPERIMENT else None
+            rows.append({"experiment": e, "sigma": float(sigma)} | _stat_row(values, paper))
+    return _frame(rows, ["experiment", "sigma"], "Table 5. Success rate under action noise sigma (eq. 8)")
 
 
 def _fmt(value: object) -> str:
