@@ -343,3 +343,12 @@ def test_an_evaluation_is_tabled_under_its_name_not_its_experiment(tmp_path):
     assert list(groups) == [baseline]
     df = tables.table4(groups)
     assert list(df["experiment"]) == [baseline] and df["mean"].iloc[0] == 0.4
+
+
+def test_figure_legends_count_the_seeds_of_their_rows(tmp_path):
+    """A Table 4 whose rows have 1 and 3 seeds says "1-3 seeds", not the largest count."""
+    evals = eval_set(tmp_path, ["multi_iql"], seeds=1) | {
+        paper_values.Q_SINGLE_EACH: [write_eval(tmp_path, paper_values.Q_SINGLE_EACH, s) for s in range(3)]
+    }
+    assert figures._seed_count(tables.table4(evals)) == "1-3"
+    assert figures._seed_count(tables.table4(eval_set(tmp_path / "all", list(paper_values.TABLE4)))) == "3"

@@ -223,6 +223,14 @@ def _seed_dots(ax: plt.Axes, x: np.ndarray, df: pd.DataFrame, jitter: float, lab
         )
 
 
+def _seed_count(df: pd.DataFrame) -> str:
+    """How many seeds the rows' means are over: ``"3"``, or ``"1-3"`` where rows differ."""
+    if "n_seeds" not in df or not len(df):
+        return str(len(seed_columns(df)))
+    low, high = int(df["n_seeds"].min()), int(df["n_seeds"].max())
+    return str(high) if low == high else f"{low}-{high}"
+
+
 def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     """Table 4 as bars: mean success rate over seeds with its bootstrap CI, the seeds as dots and the
     paper's Table 4 values as black diamonds."""
@@ -230,11 +238,10 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
     x = np.arange(len(df), dtype=float)
     names = df["method"] if "method" in df else df["experiment"].map(lambda e: pv.LABELS.get(e, e))
     colors = [COLORS.get(e, "tab:blue") for e in df.get("experiment", [""] * len(df))]
-    n = int(df["n_seeds"].max()) if "n_seeds" in df and len(df) else len(seed_columns(df))
 
-    fig, ax = plt.subplots(figsize=(8.5, 5.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(max(8.5, 1.6 * len(df) + 1), 5.0), layout="constrained")
     mean = df["mean"].to_numpy(dtype=float)
-    ours = f"ours: mean over {seeds_phrase(n)}"
+    ours = f"ours: mean over {seeds_phrase(_seed_count(df))}"
     ax.bar(x, np.nan_to_num(mean), width=0.6, color=colors, alpha=0.75, label=ours)
     ax.errorbar(
         x,
@@ -262,7 +269,7 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
             ax.annotate(
                 f"{m:.3f}", (xi, m), xytext=(-14, 3), textcoords="offset points", ha="right", fontsize=8
             )
-    ax.set_xticks(x, [textwrap.fill(str(s), 20) for s in names])
+    ax.set_xticks(x, [textwrap.fill(str(s), 18) for s in names])
     ax.set(
         ylim=(-0.015, 1.05),
         ylabel="success rate (successful / test episodes)",
@@ -283,7 +290,6 @@ def fig_noise(table5_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     df = table5_df.sort_values("sigma").reset_index(drop=True)
     if "experiment" not in df:  # tables written before Table 5 had an experiment column
         df["experiment"] = pv.TABLE5_EXPERIMENT
-    n = int(df["n_seeds"].max()) if "n_seeds" in df and len(df) else len(seed_columns(df))
 
     fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
     all_sigmas = set(df["sigma"].astype(float))
@@ -298,7 +304,7 @@ def fig_noise(table5_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
         if ok.any():
             ax.fill_between(sigma, low, high, where=ok, color=color, alpha=0.2, lw=0, label=f"{name}: 95% CI")
         ax.plot(sigma, rows["mean"].to_numpy(dtype=float), "o-", color=color, lw=1.8,
-                label=f"{name}: mean over {seeds_phrase(n)}")  # fmt: skip
+                label=f"{name}: mean over {seeds_phrase(_seed_count(rows))}")  # fmt: skip
         _seed_dots(ax, sigma, rows, 0.06 * step, "ours: per seed" if k == 0 else None)
     paper = pd.Series(pv.TABLE5)
     ax.plot(paper.index, paper.to_numpy(), "D--", color="k", ms=6, lw=1.2, label="paper (Table 5)")
