@@ -16,7 +16,11 @@ import numpy as np
 from paper_repro import rules
 from paper_repro.sim import BatchedTransport
 
-FORWARD, BACKWARD, FORWARD_LEFT, FORWARD_RIGHT = 0, 1, 2, 3  # Table 1 indices
+FORWARD, BACKWARD, FORWARD_LEFT, FORWARD_RIGHT = (
+    rules.ACTION_NAMES.index(name) for name in ("forward", "backward", "forward left", "forward right")
+)  # Table 1 indices
+BACKWARD_ACTIONS = np.flatnonzero(rules.ACTION_V < 0)  # backward, backward left / right
+FORWARD_ACTIONS = np.flatnonzero(rules.ACTION_V > 0)  # forward, forward left / right
 OPEN_FLOOR = np.array([2.0, 0.0, 0.0])  # pallet pose with >= 1.7 m of free floor on every side
 PROBE_SECONDS = 60.0
 SEARCH_SEQUENCES = 256
@@ -70,22 +74,21 @@ def named_probes(control_period: float, seconds: float = PROBE_SECONDS) -> list[
     back-off to two steps more than twice it, centred and at one end), and pushes and rams along a wall and
     into a corner; ``seconds`` long each."""
     steps = round(seconds / control_period)
-    open_floor = OPEN_FLOOR
-    out = []
+    out: list[Probe] = []
     for face, half in (("-x", END_OFFSET), ("-y", float(rules.PALLET_HALF[0] - rules.ROBOT_HALF[1]))):
         for where, offset in (("centred", 0.0), ("at one end", half), ("at the other end", -half)):
-            robot = contact_pose(open_floor, face, offset)
-            out.append(Probe(f"push {face} face {where}", robot, open_floor, _repeat([FORWARD], steps)))
+            robot = contact_pose(OPEN_FLOOR, face, offset)
+            out.append(Probe(f"push {face} face {where}", robot, OPEN_FLOOR, _repeat([FORWARD], steps)))
     for where, offset in (("one end", END_OFFSET), ("the other end", -END_OFFSET)):
         for turn_name, action in (("left", FORWARD_LEFT), ("right", FORWARD_RIGHT)):
-            robot = contact_pose(open_floor, "-x", offset)
-            out.append(Probe(f"pivot: push at {where}, turning {turn_name}", robot, open_floor,
+            robot = contact_pose(OPEN_FLOOR, "-x", offset)
+            out.append(Probe(f"pivot: push at {where}, turning {turn_name}", robot, OPEN_FLOOR,
                              _repeat([action], steps)))  # fmt: skip
     for backoff in RAM_BACKOFFS:
         for forward in range(backoff, 2 * backoff + 3):
             for where, offset in (("centred", 0.0), ("at one end", END_OFFSET)):
-                robot = contact_pose(open_floor, "-x", offset)
-                out.append(Probe(f"ram: back {backoff} / forward {forward}, {where}", robot, open_floor,
+                robot = contact_pose(OPEN_FLOOR, "-x", offset)
+                out.append(Probe(f"ram: back {backoff} / forward {forward}, {where}", robot, OPEN_FLOOR,
                                  ram_actions(backoff, forward, steps)))  # fmt: skip
     # Against the south wall (1 cm away), pushed along it, or into the south-east corner.
     wall_y = rules.ARENA_Y[0] + rules.PALLET_HALF[1] + CONTACT_GAP
@@ -122,8 +125,8 @@ def search_probes(sequences: int = SEARCH_SEQUENCES, steps: int = SEARCH_STEPS, 
         else:
             cycles = []
             while len(cycles) < steps:
-                back = rng.choice([1, 4, 5], rng.integers(1, 5))  # backward, backward left / right
-                ahead = rng.choice([0, 2, 3], rng.integers(1, 7))  # forward, forward left / right
+                back = rng.choice(BACKWARD_ACTIONS, rng.integers(1, 5))
+                ahead = rng.choice(FORWARD_ACTIONS, rng.integers(1, 7))
                 cycles.extend([*back, *ahead])
             actions, kind = np.asarray(cycles[:steps], dtype=np.int64), "random rams"
         out.append(Probe(f"search {i}: {kind}, face {face}", robot, pallet, actions))

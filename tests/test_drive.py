@@ -104,7 +104,7 @@ def named_displacements() -> dict[str, tuple[float, float]]:
     return {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
 
 
-def _worst(displacements: dict, prefix: str) -> dict:
+def _group(displacements: dict, prefix: str) -> dict:
     chosen = {name: d for name, d in displacements.items() if name.startswith(prefix)}
     assert chosen, prefix
     return chosen
@@ -114,13 +114,13 @@ def _worst(displacements: dict, prefix: str) -> dict:
     "prefix", ["push -x face", "push -y face", "pivot", "along the wall", "into the corner"]
 )
 def test_one_robot_cannot_move_the_heavy_pallet(named_displacements, prefix):
-    for name, (largest, net) in _worst(named_displacements, prefix).items():
+    for name, (largest, net) in _group(named_displacements, prefix).items():
         assert largest < LIMIT and net < LIMIT, (name, largest, net)
 
 
 @pytest.mark.parametrize("backoff", probes.RAM_BACKOFFS)
 def test_ramming_does_not_move_the_heavy_pallet(named_displacements, backoff):
-    rams = _worst(named_displacements, f"ram: back {backoff} /")
+    rams = _group(named_displacements, f"ram: back {backoff} /")
     assert len(rams) == 2 * (backoff + 3)  # forward runs backoff .. 2 * backoff + 2, centred and at one end
     for name, (largest, net) in rams.items():
         assert largest < LIMIT and net < LIMIT, (name, largest, net)

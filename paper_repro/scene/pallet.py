@@ -50,6 +50,8 @@ HEAVY_CONTACT = {
 class PalletPhysics:
     """A pallet of the paper as simulated."""
 
+    name: str
+    """``light`` or ``heavy``."""
     mass: float
     """kg."""
     friction: float
@@ -59,8 +61,8 @@ class PalletPhysics:
 
 
 PALLETS = {  # the paper's mass (kg, Sec. 7.1) -> the pallet it names here (module docstring)
-    0.1: PalletPhysics(mass=0.1, friction=2.0 * 0.1 * GRAVITY),
-    0.3: PalletPhysics(mass=60.0, friction=1.5 * DRIVE_FORCE, contact=HEAVY_CONTACT),
+    0.1: PalletPhysics("light", mass=0.1, friction=2.0 * 0.1 * GRAVITY),
+    0.3: PalletPhysics("heavy", mass=60.0, friction=1.5 * DRIVE_FORCE, contact=HEAVY_CONTACT),
 }
 
 
@@ -69,7 +71,7 @@ def pallet_physics(mass: float) -> PalletPhysics:
     for label, physics in PALLETS.items():
         if isinstance(mass, int | float) and math.isclose(mass, label):
             return physics
-    names = " or ".join(f"{label} ({'light' if label < 0.2 else 'heavy'})" for label in PALLETS)
+    names = " or ".join(f"{label} ({physics.name})" for label, physics in PALLETS.items())
     raise ValueError(f"pallet_mass must be one of {names}, the paper's two pallets; got {mass!r}")
 
 
