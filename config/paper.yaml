@@ -2,8 +2,8 @@
 # Validated against config/schema.yaml. An experiment lists what it changes; `inherit` starts from another.
 
 defaults:
-  # Table 2
-  gamma: 0.999
+  # Table 2, except gamma (0.999 in Table 2: the action gap vanishes and every run collapses, docs/findings.md)
+  gamma: 0.97
   epsilon_initial: 1.0
   epsilon_final: 0.1
   batch_size: 512
@@ -11,12 +11,15 @@ defaults:
   target_update: 20          # K, episodes
   num_stages: 4              # H
   max_steps: 1000            # T
-  # Calibrated where the paper is silent or eq. 4 as written collapses (README, "Calibration");
+  # Calibrated where the paper is silent or eq. 4 as written collapses (docs/results.md, docs/findings.md);
   # the *_paper_as_written experiments below restore eq. 4 and Table 2 exactly.
   loss: huber                # the DQN of the paper's ref. 22
   double_dqn: true           # ref. 25
   grad_clip: 10
   conservative_alpha: 0.0    # beyond the paper: the CQL(H) term of the *_conservative experiments
+  advantage_alpha: 0.0       # beyond the paper: the advantage-learning target (Bellemare et al. 2016)
+  n_step: 5                  # beyond the paper: n-step returns in the replay (1: eq. 4's one-step target)
+  dueling: false             # beyond the paper: a value and an advantage output (Wang et al. 2016)
   lr: 0.0001                 # Table 2: 0.001
   replay_warmup: 0
   learner: dqn
@@ -30,11 +33,12 @@ defaults:
   wall_penalty: replace
   num_envs: 16
   # instrumentation
-  eval_every: 100
+  eval_every: 200            # 10 validation points over M; with eval_max_steps, under 5% of a run
   eval_episodes: 20
+  eval_max_steps: 300        # a validation episode not done in 300 steps (150 s) counts as failed
   eval_epsilon: 0.0
   checkpoint_every: 100
-  select_best: true          # model.pt: the network best on the validation starts
+  select_best: false         # model.pt: the final network (model_best.pt: the best on validation)
 
 experiments:
   # Table 3: one robot, 0.1 kg pallet
@@ -52,6 +56,10 @@ experiments:
   single_none_paper_as_written:
     inherit: single_none
     <<: &paper_as_written
+      gamma: 0.999
+      advantage_alpha: 0.0
+      n_step: 1
+      dueling: false
       control_period: 0.2
       loss: mse
       double_dqn: false
@@ -59,6 +67,7 @@ experiments:
       lr: 0.001
       select_best: false
     frames: 1
+    eval_max_steps: 750      # the same 150 s as 300 steps at 0.5 s
   single_region_paper_as_written:
     inherit: single_none_paper_as_written
     curriculum: region
@@ -72,6 +81,7 @@ experiments:
     iterations: 200          # L
     frames: 3
     eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (README)
+    eval_max_steps: null     # T: two robots take longer (a success takes 200-800 steps)
     checkpoint_every: 200
   multi_region:
     inherit: multi_dqn
@@ -119,6 +129,7 @@ workflow:
   config_file: config/paper.yaml
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
+  table3_epsilons: [0.05]    # Table 3 beside greedy: the evaluation epsilon of the paper's ref. 22
   noise_sigmas: [0, 1, 2, 3, 4, 5]   # Table 5, eq. 8
   record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
   fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7

@@ -23,11 +23,12 @@ properties:
   workflow:
     type: object
     additionalProperties: false
-    required: [config_file, seeds, eval_episodes, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    required: [config_file, seeds, eval_episodes, table3_epsilons, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
     properties:
       config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
       seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
       eval_episodes: {type: integer, minimum: 1, description: fixed test starts per evaluation (200)}
+      table3_epsilons: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, uniqueItems: true, description: "Table 3 is also evaluated epsilon-greedy with each (ref. 22: 0.05)"}
       noise_sigmas: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: Table 5}
       record_episodes: {type: array, items: {type: integer, minimum: 0}, description: recorded per method}
       fig7_episodes: {type: array, items: {type: integer, minimum: 0}, minItems: 1, description: Figure 7 panels}
@@ -63,12 +64,16 @@ $defs:
       loss: {enum: [mse, huber], description: eq. 4 as written (mse) or Huber (Mnih et al. 2015)}
       double_dqn: {type: boolean, description: Double-DQN targets (van Hasselt et al. 2016)}
       conservative_alpha: {type: number, minimum: 0, description: "weight of the CQL(H) term (beyond the paper; 0: off)"}
+      advantage_alpha: {type: number, minimum: 0, exclusiveMaximum: 1, description: "alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper; 0: off)"}
+      n_step: {type: integer, minimum: 1, description: "n of the n-step returns in the replay (beyond the paper; 1: one-step, eq. 4)"}
+      dueling: {type: boolean, description: "a dueling head: value and advantage outputs after the hidden layers (Wang et al. 2016)"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}
       eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
+      eval_max_steps: {type: [integer, "null"], minimum: 1, description: "control steps of a validation episode during training (null: T)"}
       eval_epsilon: {type: number, minimum: 0, maximum: 1, description: epsilon of evaluation episodes}
       checkpoint_every: {type: integer, minimum: 1, description: finished episodes between checkpoints}
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
@@ -76,5 +81,5 @@ $defs:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
     required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
-               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, replay_warmup, action_noise,
-               wall_penalty, eval_every, eval_episodes, eval_epsilon, checkpoint_every, select_best]
+               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, advantage_alpha, n_step, dueling, replay_warmup, action_noise,
+               wall_penalty, eval_every, eval_episodes, eval_max_steps, eval_epsilon, checkpoint_every, select_best]

@@ -32,6 +32,10 @@ KEYS_ADDED_LATER = {
     "reuse_epsilon": 0.0,
     "reuse_choice": "step",
     "conservative_alpha": 0.0,
+    "advantage_alpha": 0.0,
+    "dueling": False,
+    "n_step": 1,
+    "eval_max_steps": None,
 }
 
 
@@ -100,6 +104,15 @@ class Experiment:
     conservative_alpha: float
     """Weight of the CQL(H) term added to the loss (Kumar et al. 2020; beyond the paper, 0: off):
     keeps Q of the joint actions the data never took below those it took (README, policy reuse)."""
+    advantage_alpha: float
+    """alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper, 0: off): the
+    target loses alpha (max_b Q^-(s, b) - Q^-(s, a)), which keeps the action gap open as Q converges."""
+    n_step: int
+    """n of the n-step returns stored in the replay (``learn.nstep``; beyond the paper, 1: eq. 4's
+    one-step target)."""
+    dueling: bool
+    """A dueling head (Wang et al. 2016; beyond the paper): the hidden layers feed a value output and an
+    advantage output, Q = V + A - mean A."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float
@@ -110,13 +123,18 @@ class Experiment:
     """Finished episodes between greedy evaluations logged to ``evals.csv``."""
     eval_episodes: int
     """Fixed starts in each evaluation set during training (whole arena, current stage)."""
+    eval_max_steps: int | None
+    """Control steps after which a validation episode during training counts as failed (``None``, or
+    more than T: T).
+    Fewer than T keep the validations cheap; the test evaluations (Tables 3-5) always run T steps."""
     eval_epsilon: float
     """Epsilon of evaluation episodes (0: greedy)."""
     checkpoint_every: int
     """Finished episodes between checkpoints."""
     select_best: bool
     """``model.pt`` is the network that scored best on the whole-arena validation starts of the periodic
-    evaluations (latest among equals; the final one is ``model_last.pt``); otherwise the final network."""
+    evaluations (latest among equals), otherwise the final network; both are kept, as ``model_best.pt``
+    and ``model_last.pt``."""
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the form stored in ``config.json`` and ``model.pt``)."""

@@ -31,8 +31,13 @@ def test_calibrated_default_changes_only_the_calibrated_keys():
     paper = load_experiment("config/paper.yaml", "single_region_paper_as_written").to_dict()
     calibrated = load_experiment("config/paper.yaml", "single_region").to_dict()
     changed = {k for k in paper if paper[k] != calibrated[k]}
-    calibrated_keys = {"control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "select_best"}
-    assert changed == {"name"} | calibrated_keys
+    calibrated_keys = {"control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "gamma", "n_step"}
+    # and the validation episode length, the same 150 s at either control period (300 x 0.5 s, 750 x 0.2 s)
+    assert changed == {"name", "eval_max_steps"} | calibrated_keys
+    assert (
+        paper["eval_max_steps"] * paper["control_period"]
+        == calibrated["eval_max_steps"] * calibrated["control_period"]
+    )
 
 
 def test_inheritance_changes_only_the_listed_keys():

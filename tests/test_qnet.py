@@ -12,6 +12,7 @@ from paper_repro.learn.qnet import (
     DQNLearner,
     QNetwork,
     UpdateSettings,
+    action_gaps,
     reference_optimizer,
     reference_update,
 )
@@ -41,7 +42,7 @@ def make_batch(gen: torch.Generator, batch: int = BATCH, float_terminal: bool = 
 
 
 def reference_copy(learner: DQNLearner, settings: UpdateSettings):
-    online = QNetwork(N_IN, N_ACT)
+    online = QNetwork(N_IN, N_ACT, dueling=learner.dueling)
     online.load_state_dict(learner.online.state_dict())
     target = copy.deepcopy(online)
     return online, target, reference_optimizer(online, settings)
@@ -53,18 +54,26 @@ def assert_nets_close(fast: torch.nn.Module, ref: torch.nn.Module) -> None:
 
 
 @pytest.mark.parametrize(
-    ("loss", "double_dqn", "grad_clip", "alpha"),
-    list(itertools.product(("mse", "huber"), (False, True), (None, 0.1), (0.0, 0.5))),
+    ("loss", "double_dqn", "grad_clip", "alpha", "advantage_alpha", "dueling"),
+    list(
+        itertools.product(("mse", "huber"), (False, True), (None, 0.1), (0.0, 0.5), (0.0, 0.9), (False, True))
+    ),
 )
 def test_fast_update_equals_reference(
-    loss: str, double_dqn: bool, grad_clip: float | None, alpha: float
+    loss: str, double_dqn: bool, grad_clip: float | None, alpha: float, advantage_alpha: float, dueling: bool
 ) -> None:
-    """Every combination of loss, target, clipping and the CQL(H) term (alpha > 0)."""
+    """Every combination of loss, target, clipping, the CQL(H) term (alpha > 0), the advantage-learning
+    target and the dueling head."""
     settings = UpdateSettings(
-        loss=loss, double_dqn=double_dqn, grad_clip=grad_clip, huber_delta=2.0, conservative_alpha=alpha
+        loss=loss,
+        double_dqn=double_dqn,
+        grad_clip=grad_clip,
+        huber_delta=2.0,
+        conservative_alpha=alpha,
+        advantage_alpha=advantage_alpha,
     )
     torch.manual_seed(0)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(1)
     for step in range(6):
@@ -81,6 +90,31 @@ def test_fast_update_equals_reference(
             assert stats[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
         assert_nets_close(learner.online, online)
         assert_nets_close(learner.target, target)
+
+
+@pytest.mark.parametrize("n_step", [2, 5])
+def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
+    """The bootstrap discount gamma^n (advantage learning and a dueling head beside it)."""
+    settings = UpdateSettings(gamma=0.9, n_step=n_step, double_dqn=True, advantage_alpha=0.5)
+    torch.manual_seed(22)
+    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=True)
+    online, target, optimizer = reference_copy(learner, settings)
+    gen = torch.Generator().manual_seed(23)
+    for _ in range(4):
+        batch = make_batch(gen)
+        ref_stats = reference_update(online, target, optimizer, batch, settings)
+        learner.update(*batch)
+        assert learner.pop_stats()["td_loss"] == pytest.approx(ref_stats["td_loss"], rel=1e-5)
+    assert_nets_close(learner.online, online)
+    one_step = UpdateSettings(gamma=0.9**n_step)  # gamma^n on the bootstrap is all that n changes
+    obs, actions, rewards, next_obs, terminated = make_batch(gen)
+    losses = []
+    for s in (UpdateSettings(gamma=0.9, n_step=n_step), one_step):
+        torch.manual_seed(24)
+        fresh = DQNLearner(N_IN, N_ACT, settings=s)
+        fresh.update(obs, actions, rewards, next_obs, terminated)
+        losses.append(fresh.pop_stats()["td_loss"])
+    assert losses[0] == pytest.approx(losses[1], rel=1e-6)
 
 
 def test_fast_update_equals_reference_over_many_steps() -> None:
@@ -148,6 +182,61 @@ def test_load_state_dict_rejects_other_architecture() -> None:
     sd = DQNLearner(N_IN, N_ACT).state_dict()
     with pytest.raises(ValueError, match="arch"):
         DQNLearner(N_IN, N_ACT, hidden=(32, 32)).load_state_dict(sd)
+    with pytest.raises(ValueError, match="arch"):
+        DQNLearner(N_IN, N_ACT, dueling=True).load_state_dict(sd)
+
+
+def hand_built(dueling: bool) -> QNetwork:
+    """A network whose Q(s, .) is the same for every s: 1, 3, 2.5, 0, 0, 0 (zero weights, set biases)."""
+    net = QNetwork(N_IN, 6, hidden=(4,), dueling=dueling)
+    with torch.no_grad():
+        for layer in net.linear_blocks():
+            layer.weight.zero_()
+            layer.bias.zero_()
+        advantage = torch.tensor([1.0, 3.0, 2.5, 0.0, 0.0, 0.0])
+        if dueling:  # V = 2, A = advantage + 5: Q = V + A - mean A = advantage + 2 - mean(advantage)
+            net.value.bias.fill_(2.0)
+            net.layers[-1].bias.copy_(advantage + 5.0)
+        else:
+            net.layers[-1].bias.copy_(advantage)
+    return net
+
+
+@pytest.mark.parametrize("dueling", [False, True])
+def test_action_gap_of_a_hand_built_network(dueling: bool) -> None:
+    """best - second best of Q(s, .) = 3 - 2.5 = 0.5 on every state; the learner logs the same."""
+    net = hand_built(dueling)
+    obs = torch.randn(8, N_IN, generator=torch.Generator().manual_seed(20))
+    q = net(obs)
+    expected = torch.tensor([1.0, 3.0, 2.5, 0.0, 0.0, 0.0]) + (2.0 - 6.5 / 6 if dueling else 0.0)
+    torch.testing.assert_close(q, expected.expand(8, 6))
+    torch.testing.assert_close(action_gaps(q), torch.full((8,), 0.5))
+    learner = DQNLearner(N_IN, 6, hidden=(4,), dueling=dueling)
+    learner.online.load_state_dict(net.state_dict())
+    learner.sync_target()
+    actions = torch.zeros(8, dtype=torch.int64)
+    learner.update(obs, actions, torch.zeros(8), obs, torch.zeros(8, dtype=torch.bool))
+    assert learner.pop_stats()["action_gap"] == pytest.approx(0.5, abs=1e-6)  # before the step
+    assert action_gaps(torch.tensor([[2.0, 2.0, 1.0]])).item() == 0.0  # a tie has no gap
+
+
+def test_advantage_learning_target_by_hand() -> None:
+    """Bellemare et al. 2016: the target loses alpha (max_b Q^-(s, b) - Q^-(s, a)); terminal rows too."""
+    net = hand_built(dueling=False)
+    obs = torch.randn(4, N_IN, generator=torch.Generator().manual_seed(21))
+    actions = torch.tensor([0, 1, 2, 3])  # gaps to the best (3.0): 2.0, 0.0, 0.5, 3.0
+    rewards = torch.tensor([0.5, -1.0, 0.0, 2.0])
+    terminated = torch.tensor([False, False, True, True])
+    for alpha in (0.0, 0.6):
+        settings = UpdateSettings(gamma=0.9, advantage_alpha=alpha, loss="mse", lr=1e-3)
+        online, target = copy.deepcopy(net), copy.deepcopy(net)
+        q_sa = online(obs).gather(1, actions[:, None]).squeeze(1).detach()
+        stats = reference_update(online, target, reference_optimizer(online, settings),
+                                 (obs, actions, rewards, obs, terminated), settings)  # fmt: skip
+        target_by_hand = (
+            rewards + 0.9 * torch.tensor([3.0, 3.0, 0.0, 0.0]) - alpha * torch.tensor([2.0, 0.0, 0.5, 3.0])
+        )
+        assert stats["td_loss"] == pytest.approx(((q_sa - target_by_hand) ** 2).mean().item(), rel=1e-6)
 
 
 def test_pop_stats_match_hand_computation() -> None:
@@ -228,6 +317,8 @@ def test_update_rejects_bad_shapes() -> None:
         ({"lr": 0.0}, "lr"),
         ({"huber_delta": -1.0}, "huber_delta"),
         ({"grad_clip": 0.0}, "grad_clip"),
+        ({"advantage_alpha": 1.0}, "advantage_alpha"),
+        ({"n_step": 0}, "n_step"),
         ({"adam_betas": (0.9, 1.0)}, "adam_betas"),
         ({"adam_eps": -1.0}, "adam_eps"),
     ],
@@ -244,12 +335,12 @@ def test_settings_defaults_are_table_2() -> None:
         UpdateSettings(loss="l2")
 
 
-@pytest.mark.parametrize("hidden", [(), (16,), (32, 16, 8)])
-def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...]) -> None:
+@pytest.mark.parametrize(("hidden", "dueling"), itertools.product([(), (16,), (32, 16, 8)], [False, True]))
+def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...], dueling: bool) -> None:
     settings = UpdateSettings(double_dqn=True)
     torch.manual_seed(15)
-    learner = DQNLearner(N_IN, N_ACT, hidden=hidden, settings=settings)
-    online = QNetwork(N_IN, N_ACT, hidden)
+    learner = DQNLearner(N_IN, N_ACT, hidden=hidden, settings=settings, dueling=dueling)
+    online = QNetwork(N_IN, N_ACT, hidden, dueling=dueling)
     online.load_state_dict(learner.online.state_dict())
     target = copy.deepcopy(online)
     optimizer = reference_optimizer(online, settings)

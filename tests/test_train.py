@@ -15,7 +15,7 @@ import torch
 import paper_repro
 from paper_repro.config import ConfigError, load_experiment
 from paper_repro.learn.policy import load_model
-from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_run
+from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_run, q_statistics
 from paper_repro.run.train import EPISODE_COLUMNS, EVAL_COLUMNS, UPDATE_COLUMNS, train
 
 SMALL = {
@@ -41,6 +41,10 @@ def _small(name="single_region", **changes):
 def _weights(run):
     nets, _ = load_model(run)
     return [p.detach().clone() for net in nets for p in net.parameters()]
+
+
+def _same_weights(a, b) -> bool:
+    return all(torch.equal(x, y) for x, y in zip(_weights(a), _weights(b), strict=True))
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +78,9 @@ def test_a_run_writes_the_data_contract(run_dir):
     assert tuple(updates.columns) == UPDATE_COLUMNS
     assert updates["update"].tolist() == [100, 200]  # 12 episodes x L = 20 steps, a row every 100
     assert np.isfinite(updates[["td_loss", "q_mean", "q_max", "grad_norm"]].to_numpy()).all()
+    assert (updates["action_gap"] >= 0).all() and (
+        updates["action_gap"] <= 2 * updates["q_max"].abs().max()
+    ).all()
     evals = pd.read_csv(run_dir / "evals.csv")
     # 3 envs of 25 steps finish together: the evaluations follow the steps that cross 4, 8 and 12 episodes.
     assert tuple(evals.columns) == EVAL_COLUMNS and evals["episode"].tolist() == [6, 9, 12]
@@ -121,12 +128,18 @@ def _cli_train(out, *extra):
     return [*cmd, "--out", str(out), "--quiet", "--threads", "1", "--device", "cpu", *CLI_SMALL, *extra]
 
 
-def test_killed_run_resumes_to_the_same_result(tmp_path):
+@pytest.mark.parametrize(
+    "learner", [(), ("--set", "n_step=3", "--set", "dueling=true", "--set", "advantage_alpha=0.5")]
+)
+def test_killed_run_resumes_to_the_same_result(tmp_path, learner):
+    """Also with the n-step windows of the envs (in the checkpoint), the dueling head and the AL target."""
     reference = tmp_path / "reference"
-    subprocess.run(_cli_train(reference), check=True, capture_output=True)
+    subprocess.run(_cli_train(reference, *learner), check=True, capture_output=True)
 
     killed = tmp_path / "killed"
-    process = subprocess.Popen(_cli_train(killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(
+        _cli_train(killed, *learner), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     checkpoint = killed / "checkpoint" / "state.pt"
     deadline = time.time() + 120
     while not checkpoint.exists() and process.poll() is None and time.time() < deadline:
@@ -137,7 +150,7 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     process.wait()
     assert not (killed / "model.pt").exists()
 
-    subprocess.run(_cli_train(killed), check=True, capture_output=True)
+    subprocess.run(_cli_train(killed, *learner), check=True, capture_output=True)
     assert "resume single_region seed 3 at episode" in (killed / "train.log").read_text()
     for name in ("episodes.csv", "updates.csv", "evals.csv"):
         assert (killed / name).read_bytes() == (reference / name).read_bytes(), name
@@ -179,10 +192,22 @@ def test_evaluate_writes_table3_rows_and_is_reproducible(run_dir, tmp_path):
     assert stored["success_rate"] == first["success_rate"] and stored["noise"] == 0.0
     rows = pd.read_csv(tmp_path / "eval.csv")
     assert len(rows) == 6 and rows["success"].mean() == pytest.approx(first["success_rate"])
+    q_stats = stored["q_statistics"]  # over every state an action was taken in
+    assert q_stats["visited_states"] == rows["steps"].sum() and q_stats == second["q_statistics"]
+    assert q_stats["action_gap_median"] >= 0 and 0 <= q_stats["small_gap_fraction"] <= 1
     noisy = evaluate_run(run_dir, episodes=6, noise=2.0)
     assert noisy["mean_robot_distance"] != first["mean_robot_distance"]
     with pytest.raises(ValueError, match="noise must be"):
         evaluate_run(run_dir, episodes=6, noise=-1.0)
+
+
+def test_q_statistics_by_hand():
+    q = np.array([[1.0, 3.0, 2.5], [0.0, 0.0, 1.0], [2.0, 2.0, 2.0]])  # gaps 0.5, 1, 0
+    stats = q_statistics(q)
+    assert stats["q_best_mean"] == pytest.approx(2.0)
+    assert stats["action_gap_median"] == pytest.approx(0.5)
+    assert stats["best_minus_mean_median"] == pytest.approx(2 / 3)  # of 3 - 6.5 / 3, 1 - 1 / 3, 0
+    assert stats["small_gap_fraction"] == pytest.approx(1 / 3) and stats["visited_states"] == 3
 
 
 def test_plot_run_draws_the_curves(run_dir):
@@ -213,11 +238,25 @@ def test_select_best_keeps_the_best_validated_network(tmp_path):
     run = train(best, seed=0, out_dir=tmp_path / "best", device="cpu", quiet=True, nthread=1)
     evals = pd.read_csv(run / "evals.csv")
     best_episode = int(evals["episode"][evals["whole_success"] == evals["whole_success"].max()].iloc[-1])
-    assert f"model.pt: the network of episode {best_episode}" in (run / "train.log").read_text()
-    assert (run / "model_last.pt").exists() and not (run / "model_best.pt").exists()
+    log = (run / "train.log").read_text()
+    assert f"model.pt = model_best.pt; model_best.pt: the network of episode {best_episode}" in log
     last = train(_small(), seed=0, out_dir=tmp_path / "last", device="cpu", quiet=True, nthread=1)
-    for a, b in zip(_weights(run / "model_last.pt"), _weights(last), strict=True):
-        assert torch.equal(a, b)  # selection only chooses what is saved: training is the same
+    same = _same_weights  # selection only picks what model.pt is: training and the kept networks are the same
+    assert same(run / "model_last.pt", last) and same(last / "model_last.pt", last)
+    assert same(run / "model.pt", run / "model_best.pt") and same(last / "model_best.pt", run / "model.pt")
+
+
+def test_validation_episodes_stop_at_eval_max_steps(tmp_path):
+    """A validation episode that has not succeeded by eval_max_steps counts as failed; the training
+    episodes (and so the network) are those of a run with full-length validations."""
+    short = _small(eval_max_steps=4, episodes=4, eval_every=4)
+    run = train(short, seed=0, out_dir=tmp_path / "short", device="cpu", quiet=True, nthread=1)
+    evals = pd.read_csv(run / "evals.csv")
+    assert evals["whole_mean_steps"].between(1, 4).all() and evals["stage_mean_steps"].between(1, 4).all()
+    full_length = _small(episodes=4, eval_every=4)
+    full = train(full_length, seed=0, out_dir=tmp_path / "full", device="cpu", quiet=True, nthread=1)
+    assert pd.read_csv(full / "evals.csv")["whole_mean_steps"].max() > 4
+    assert _same_weights(run, full)
 
 
 def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):

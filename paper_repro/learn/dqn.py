@@ -20,6 +20,7 @@ from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
+from paper_repro.learn.nstep import NStepReturns
 from paper_repro.learn.policy import (
     OBS_DIM,
     FrameStack,
@@ -28,12 +29,11 @@ from paper_repro.learn.policy import (
     greedy,
     joint_action_count,
 )
-from paper_repro.learn.qnet import DQNLearner, QNetwork, UpdateSettings
+from paper_repro.learn.qnet import UPDATE_STATS, DQNLearner, QNetwork, UpdateSettings
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv
-UPDATE_STATS = ("td_loss", "q_mean", "q_max", "grad_norm")  # means over those steps (and learners)
 
 
 @dataclass
@@ -84,15 +84,20 @@ class DQNTraining:
         n_actions = joint_action_count(per_learner)
         settings = UpdateSettings(
             gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip,
-            conservative_alpha=e.conservative_alpha,
+            conservative_alpha=e.conservative_alpha, advantage_alpha=e.advantage_alpha, n_step=e.n_step,
         )  # fmt: skip
         n_learners = e.num_robots if self.independent else 1
         self.learners = [
-            DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device) for _ in range(n_learners)
+            DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
+            for _ in range(n_learners)
         ]
         self.replays = [
             ReplayMemory(e.replay_capacity, n_inputs, device=self.device) for _ in range(n_learners)
         ]
+        # n-step returns (beyond the paper): each memory receives its transitions through a window of n
+        self.n_step_returns = (
+            [NStepReturns(e.num_envs, e.n_step, e.gamma) for _ in range(n_learners)] if e.n_step > 1 else None
+        )
         # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
         self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
         self.q_single_frames = 0 if q_single is None else q_single[1]
@@ -208,8 +213,11 @@ class DQNTraining:
             if self.independent
             else [encode_joint_actions(actions)]
         )
-        for replay, s, a, s1 in zip(self.replays, s_t, stored, s_next, strict=True):
-            replay.add(s[active], a[active], reward[active], s1[active], terminated[active])
+        for k, (replay, s, a, s1) in enumerate(zip(self.replays, s_t, stored, s_next, strict=True)):
+            if self.n_step_returns is None:
+                replay.add(s[active], a[active], reward[active], s1[active], terminated[active])
+            else:
+                replay.add(*self.n_step_returns[k].push(s, a, reward, s1, terminated, truncated, active))
 
         finished = active & (terminated | truncated)
         rows = []
@@ -264,6 +272,7 @@ class DQNTraining:
             "counters": {"started": self.started, "finished": self.finished, "updates": self.updates},
             "env_episode": self.env_episode.copy(),
             "env_single": self.env_single.copy(),
+            "n_step_returns": [w.state_dict() for w in self.n_step_returns or []],
             "timers": dataclasses.asdict(self.timers),
         }
 
@@ -283,4 +292,6 @@ class DQNTraining:
         self.updates = state["counters"]["updates"]
         self.env_episode[...] = state["env_episode"]
         self.env_single[...] = state["env_single"]
+        for windows, windows_state in zip(self.n_step_returns or [], state["n_step_returns"], strict=True):
+            windows.load_state_dict(windows_state)
         self.timers = Timers(**state["timers"])

@@ -132,6 +132,21 @@ class QPolicy:
         else:
             self._fresh |= np.asarray(mask, dtype=bool)
 
+    def q_values(self) -> np.ndarray:
+        """Q(s, .) of the states the last call acted on, ``(E, networks, actions)``: the joint network's
+        on the joint frames, or each robot's network on the robot's own (IQL)."""
+        if self._stack is None:
+            raise ValueError("q_values: the policy has not acted yet")
+        inputs = (
+            [self._stack.joint()] if len(self.nets) == 1 else list(np.moveaxis(self._stack.per_robot(), 1, 0))
+        )
+        with torch.no_grad():
+            q = [
+                net(torch.as_tensor(x, device=self.device)).cpu().numpy()
+                for net, x in zip(self.nets, inputs, strict=True)
+            ]
+        return np.stack(q, axis=1)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim != 3 or obs.shape[1:] != (self.num_robots, OBS_DIM):
@@ -173,9 +188,14 @@ def load_model(path: str | Path) -> tuple[list[QNetwork], dict[str, Any]]:
         raise ValueError(f"{path} is not a readable model.pt: {exc}") from None
     if not isinstance(stored, dict) or stored.get("format") != MODEL_FORMAT:
         raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
-    nets = []
+    nets, experiment = [], stored["experiment"]
     for weights in stored["networks"]:
-        net = QNetwork(stored["n_inputs"], stored["n_actions"], tuple(stored["experiment"]["hidden"]))
+        net = QNetwork(
+            stored["n_inputs"],
+            stored["n_actions"],
+            tuple(experiment["hidden"]),
+            experiment.get("dueling", False),
+        )
         net.load_state_dict(weights)
         nets.append(net)
     return nets, stored

@@ -5,7 +5,14 @@ eq. 4:  L(theta) = [ r + gamma * max_a' Q(s', a'; theta^-) - Q(s, a; theta) ]^2
 averaged over a minibatch (plain mean of the squared TD error, no 0.5 factor). Optionally (beyond the
 paper) the conservative term of CQL(H) (Kumar et al. 2020) is added:
 alpha * mean_batch[ logsumexp_a Q(s, a; theta) - Q(s, a_data; theta) ], which keeps the actions the
-data never took from drifting above the ones it did.
+data never took from drifting above the ones it did. Also beyond the paper, against the vanishing action
+gap (``docs``: the collapse of the single-robot runs):
+
+* the advantage-learning operator (Bellemare et al. 2016): the target loses
+  alpha_AL * [ max_b Q(s, b; theta^-) - Q(s, a; theta^-) ], which widens the gap between the best
+  action and the others by a factor of about 1 / (1 - alpha_AL);
+* a dueling head (Wang et al. 2016): the hidden layers end in a value output V(s) and an advantage output
+  A(s, .), and Q(s, a) = V(s) + A(s, a) - mean_b A(s, b).
 
 Two implementations of the same update live here:
 
@@ -35,24 +42,46 @@ from torch import nn
 LOSSES = ("mse", "huber")
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
 _MEAN = 1  # aten loss reduction code for 'mean'
+# What one update reports (pop_stats, reference_update): means of the TD loss, Q(s, a), max Q(s, .) of the
+# batch, the gradient norm before clipping, and the action gap of the batch states (action_gaps).
+UPDATE_STATS = ("td_loss", "q_mean", "q_max", "grad_norm", "action_gap")
 
 
 class QNetwork(nn.Module):
-    """MLP ``obs -> Q(obs, .)``: Linear layers with ReLU in between (default torch init)."""
+    """MLP ``obs -> Q(obs, .)``: Linear layers with ReLU in between (default torch init); with
+    ``dueling`` the last hidden layer also feeds a value output ``value`` (module docstring)."""
 
-    def __init__(self, n_inputs: int, n_actions: int, hidden: tuple[int, ...] = (64, 64)) -> None:
+    def __init__(
+        self, n_inputs: int, n_actions: int, hidden: tuple[int, ...] = (64, 64), dueling: bool = False
+    ) -> None:
         super().__init__()
         sizes = (n_inputs, *hidden, n_actions)
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+        self.value = nn.Linear(sizes[-2], 1) if dueling else None
+
+    @property
+    def dueling(self) -> bool:
+        return self.value is not None
+
+    def linear_blocks(self) -> list[nn.Linear]:
+        """Every Linear layer, input first, the value output (dueling) last."""
+        return [*self.layers, *([self.value] if self.value is not None else [])]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Return the Q-values, shape ``(B, n_actions)``."""
         h = obs
-        for i, layer in enumerate(self.layers):
-            h = layer(h)
-            if i < len(self.layers) - 1:
-                h = F.relu(h)
-        return h
+        for layer in self.layers[:-1]:
+            h = F.relu(layer(h))
+        q = self.layers[-1](h)
+        if self.value is not None:
+            q = self.value(h) + q - q.mean(dim=1, keepdim=True)
+        return q
+
+
+def action_gaps(q: torch.Tensor) -> torch.Tensor:
+    """Per row of ``Q(s, .)`` the action gap: best minus second-best value (>= 0)."""
+    top2 = torch.topk(q, 2, dim=-1).values
+    return top2[..., 0] - top2[..., 1]
 
 
 @dataclass(frozen=True)
@@ -74,6 +103,10 @@ class UpdateSettings:
     """max global L2 norm of the gradient (``torch.nn.utils.clip_grad_norm_`` semantics); None: no clip"""
     conservative_alpha: float = 0.0
     """weight of the CQL(H) term (module docstring); 0: eq. 4 alone"""
+    advantage_alpha: float = 0.0
+    """alpha_AL of the advantage-learning target (module docstring), in [0, 1); 0: eq. 4's target"""
+    n_step: int = 1
+    """n of the n-step returns in the batch (``learn.nstep``): the bootstrap is discounted by gamma^n"""
     adam_betas: tuple[float, float] = (0.9, 0.999)
     """Adam (beta1, beta2) (torch defaults)"""
     adam_eps: float = 1e-8
@@ -92,6 +125,10 @@ class UpdateSettings:
             raise ValueError(f"grad_clip must be None or > 0, got {self.grad_clip!r}")
         if not self.conservative_alpha >= 0.0:
             raise ValueError(f"conservative_alpha must be >= 0, got {self.conservative_alpha!r}")
+        if isinstance(self.n_step, bool) or not isinstance(self.n_step, int) or self.n_step < 1:
+            raise ValueError(f"n_step must be an integer >= 1, got {self.n_step!r}")
+        if not 0.0 <= self.advantage_alpha < 1.0:
+            raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
         if len(self.adam_betas) != 2 or not all(0.0 <= b < 1.0 for b in self.adam_betas):
             raise ValueError(f"adam_betas must be two values in [0, 1), got {self.adam_betas!r}")
         if not self.adam_eps >= 0.0:
@@ -127,7 +164,11 @@ def reference_update(
             q_next = q_next_target.gather(1, best).squeeze(1)
         else:
             q_next = q_next_target.max(dim=1).values
-        td_target = rewards + settings.gamma * (1.0 - terminated.float()) * q_next
+        td_target = rewards + settings.gamma**settings.n_step * (1.0 - terminated.float()) * q_next
+        if settings.advantage_alpha > 0.0:
+            q_target = target(obs)
+            gap_sa = q_target.max(dim=1).values - q_target.gather(1, actions.unsqueeze(1)).squeeze(1)
+            td_target = td_target - settings.advantage_alpha * gap_sa
     q = online(obs)
     q_sa = q.gather(1, actions.unsqueeze(1)).squeeze(1)
     if settings.loss == "mse":
@@ -145,12 +186,13 @@ def reference_update(
         "q_mean": q_sa.mean().item(),
         "q_max": q.max().item(),
         "grad_norm": grad_norm.item(),
+        "action_gap": action_gaps(q.detach()).mean().item(),
     }
 
 
 def _bind_flat(net: QNetwork, flat: torch.Tensor, offsets: list[tuple[int, int]]) -> None:
     """Make the parameters of ``net`` views into ``flat`` (after copying their values in)."""
-    for layer, (w_off, b_off) in zip(net.layers, offsets, strict=True):
+    for layer, (w_off, b_off) in zip(net.linear_blocks(), offsets, strict=True):
         for name, off in (("weight", w_off), ("bias", b_off)):
             p = getattr(layer, name)
             view = flat[off : off + p.numel()].view_as(p)
@@ -175,17 +217,21 @@ class DQNLearner:
         hidden: tuple[int, ...] = (64, 64),
         settings: UpdateSettings = UpdateSettings(),  # noqa: B008 (immutable)
         device: str | torch.device = "cpu",
+        dueling: bool = False,
     ) -> None:
+        if n_actions < 2:
+            raise ValueError(f"n_actions must be >= 2 (the action gap needs two actions), got {n_actions}")
         self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
+        self.dueling = dueling
         self.settings = settings
         self.device = torch.device(device)
         f32 = {"dtype": torch.float32, "device": self.device}
 
-        # Flat layout: [W_0 | b_0 | W_1 | b_1 | ...], each block 64-byte aligned (zero padding between).
-        online = QNetwork(n_inputs, n_actions, self.hidden)  # on the CPU: same init on every device
+        # Flat layout: [W_0 | b_0 | W_1 | b_1 | ... (| w_V | b_V)], each block 64-byte aligned.
+        online = QNetwork(n_inputs, n_actions, self.hidden, dueling)  # on the CPU: same init everywhere
         self._offsets: list[tuple[int, int]] = []
         size = 0
-        for layer in online.layers:
+        for layer in online.linear_blocks():
             w_off = size
             b_off = w_off + _round_up(layer.weight.numel())
             size = b_off + _round_up(layer.bias.numel())
@@ -195,49 +241,64 @@ class DQNLearner:
         self._adam_step = torch.zeros((), **f32)  # Adam step count (a tensor, as torch.optim keeps it)
         self.online = online.to(self.device)
         _bind_flat(self.online, self._theta, self._offsets)
-        self.target = QNetwork(n_inputs, n_actions, self.hidden).to(self.device)
+        self.target = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
         _bind_flat(self.target, self._theta_target, self._offsets)
         self.sync_target()
 
-        # Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db).
-        self._w = self._views(self._theta)
+        # Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db); the
+        # value output's (dueling) split off from the layers'.
+        self._w, self._w_value = self._split(self._views(self._theta))
         self._wt = [(w.t(), b) for w, b in self._w]
-        self._wt_target = [(w.t(), b) for w, b in self._views(self._theta_target)]
-        self._dw = self._views(self._grad)
+        target_w, target_value = self._split(self._views(self._theta_target))
+        self._wt_target = [(w.t(), b) for w, b in target_w]
+        self._wt_value = None if self._w_value is None else (self._w_value[0].t(), self._w_value[1])
+        self._wt_value_target = None if target_value is None else (target_value[0].t(), target_value[1])
+        self._dw, self._dw_value = self._split(self._views(self._grad))
         self._one = torch.ones((), **f32)  # dL/dL, fed to the loss backward ops
-        # Per-update stats [loss sum, Q(s,a) sum, max Q, grad norm], and their running sums.
-        self._stat_step = torch.zeros(4, **f32)
+        # Per-update stats [loss sum, Q(s,a) sum, max Q, grad norm, action gap sum], their running sums.
+        self._stat_step = torch.zeros(len(UPDATE_STATS), **f32)
         self._stat = list(self._stat_step)  # 0-dim views, written with out=
-        self._stat_sum = torch.zeros(4, **f32)
+        self._stat_sum = torch.zeros(len(UPDATE_STATS), **f32)
         self._n_updates = 0
         self._batch_size = -1
 
     def _views(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """(weight (out, in), bias (out,)) views of every layer in a flat buffer."""
+        """(weight (out, in), bias (out,)) views of every Linear block in a flat buffer."""
         out = []
-        for layer, (w_off, b_off) in zip(self.online.layers, self._offsets, strict=True):
+        for layer, (w_off, b_off) in zip(self.online.linear_blocks(), self._offsets, strict=True):
             w = flat[w_off : w_off + layer.weight.numel()].view(layer.weight.shape)
             out.append((w, flat[b_off : b_off + layer.bias.numel()]))
         return out
 
+    def _split(self, views: list) -> tuple[list, tuple | None]:
+        """The layers' views and the value output's (None without a dueling head)."""
+        return (views[:-1], views[-1]) if self.dueling else (views, None)
+
     def _alloc(self, b: int) -> None:
         """Allocate the work buffers for batch size ``b`` and the views the update walks through."""
         f32 = {"dtype": torch.float32, "device": self.device}
-        rows = 2 * b if self.settings.double_dqn else b  # the online net runs on [s; s'] for double DQN
+        s = self.settings
+        rows = 2 * b if s.double_dqn else b  # the online net runs on [s; s'] for double DQN
+        rows_target = 2 * b if s.advantage_alpha > 0.0 else b  # the target net on [s'; s] for AL
         widths = (*self.hidden, self.n_actions)
         self._x = torch.empty(rows, self.n_inputs, **f32)
+        self._x_target = torch.empty(rows_target, self.n_inputs, **f32)
         self._act = [torch.empty(rows, w, **f32) for w in widths]  # online net: post-ReLU, then Q
-        self._act_target = [torch.empty(b, w, **f32) for w in widths]
+        self._act_target = [torch.empty(rows_target, w, **f32) for w in widths]
+        self._v, self._v_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
+        self._a_mean, self._a_mean_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
-        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa = (
-            torch.empty(b, **f32) for _ in range(5)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa, self._gap = (
+            torch.empty(b, **f32) for _ in range(7)
         )
+        self._top2 = torch.empty(b, 2, **f32), torch.empty(b, 2, dtype=torch.int64, device=self.device)
+        self._dv = torch.empty(b, 1, **f32)
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
-        loss_scale = b / 4.0 if self.settings.loss == "mse" else 1.0 / b
-        self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0], **f32)
+        loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
+        self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
         self._q = self._act[-1][:b]
-        self._q_next_col, self._q_sa_col, self._dq_sa_col = (
-            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
+        self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col = (
+            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa)
         )
         # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
         # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
@@ -248,15 +309,20 @@ class DQNLearner:
             self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
         self._batch_size = b
 
-    @staticmethod
-    def _forward(weights: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor, acts: list) -> None:
-        """MLP forward into the activation buffers (ReLU in place; none after the last layer)."""
+    def _forward(self, weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
+        """MLP forward into the activation buffers (ReLU in place; none after the last layer); with a
+        dueling head Q = V + A - mean A in the last buffer (``v``, ``a_mean``: its work buffers)."""
         h = x
         for (w_t, b), out in zip(weights, acts, strict=True):
             torch.addmm(b, h, w_t, out=out)
-            if out is not acts[-1]:
-                out.relu_()
+            if out is acts[-1]:
+                break
+            out.relu_()
             h = out
+        if value is not None:
+            torch.addmm(value[1], h, value[0], out=v)
+            torch.mean(acts[-1], dim=1, keepdim=True, out=a_mean)
+            acts[-1].sub_(a_mean).add_(v)
 
     def update(
         self,
@@ -287,24 +353,36 @@ class DQNLearner:
         if b != self._batch_size:
             self._alloc(b)
         s, acts, stat = self.settings, self._act, self._stat
+        advantage_learning = s.advantage_alpha > 0.0
 
-        # Forward: online net on s (for double DQN on [s; s'], one 2B batch), target net on s'.
+        # Forward: online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for
+        # advantage learning on [s'; s]).
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
-        self._forward(self._wt, x, acts)
-        self._forward(self._wt_target, next_obs, self._act_target)
-        q, q_target = self._q, self._act_target[-1]
+        self._forward(self._wt, self._wt_value, x, acts, self._v, self._a_mean)
+        x_target = torch.cat((next_obs, obs), out=self._x_target) if advantage_learning else next_obs
+        self._forward(
+            self._wt_target, self._wt_value_target, x_target, self._act_target, self._v_target,
+            self._a_mean_target,
+        )  # fmt: skip
+        q, q_target = self._q, self._act_target[-1][:b]
 
-        # TD target y = r + gamma (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net.
+        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
+        # (n = 1 but with n-step returns).
         if s.double_dqn:
             torch.argmax(acts[-1][b:], dim=1, keepdim=True, out=self._best)
             torch.gather(q_target, 1, self._best, out=self._q_next_col)
         else:
             torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
         torch.logical_not(terminated, out=self._not_done)
-        y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma, out=self._y)
+        y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
+        a = actions.view(b, 1)
+        if advantage_learning:  # y -= alpha_AL (max_b Q_target(s, b) - Q_target(s, a))
+            q_target_s = self._act_target[-1][b:]
+            torch.amax(q_target_s, dim=1, keepdim=True, out=self._gap_sa_col)
+            self._gap_sa_col.sub_(q_target_s.gather(1, a))
+            y.sub_(self._gap_sa, alpha=s.advantage_alpha)
 
         # dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), and the loss itself.
-        a = actions.view(b, 1)
         torch.gather(q, 1, a, out=self._q_sa_col)
         q_sa, dq_sa = self._q_sa, self._dq_sa
         if s.loss == "mse":
@@ -315,27 +393,43 @@ class DQNLearner:
             stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
         torch.sum(q_sa, dim=0, out=stat[1])
         torch.amax(q, out=stat[2])
+        torch.topk(q, 2, dim=1, out=self._top2)  # the action gap: best minus second-best Q(s, .)
+        torch.sub(self._top2[0][:, 0], self._top2[0][:, 1], out=self._gap)
+        torch.sum(self._gap, dim=0, out=stat[4])
 
         # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
         # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
         # and the ReLU-masked gradient of the layer input. The CQL(H) term adds alpha / b times
-        # softmax(Q(s, .)) - onehot(a) to every row of dL/dQ(s, .).
+        # softmax(Q(s, .)) - onehot(a) to every row of dL/dQ(s, .). A dueling head turns dL/dQ into
+        # dL/dV = sum_a dL/dQ and dL/dA = dL/dQ - mean_a dL/dQ, and its input gradient gains dL/dV w_V.
         conservative = s.conservative_alpha > 0.0
+        g_q = self._backward[0][0]
         if conservative:
-            torch.softmax(q, dim=1, out=self._backward[0][0]).mul_(s.conservative_alpha / b)
-            self._backward[0][0].scatter_add_(1, a, self._dq_sa_col - s.conservative_alpha / b)
+            torch.softmax(q, dim=1, out=g_q).mul_(s.conservative_alpha / b)
+            g_q.scatter_add_(1, a, self._dq_sa_col - s.conservative_alpha / b)
         else:
-            self._backward[0][0].zero_().scatter_(1, a, self._dq_sa_col)
+            g_q.zero_().scatter_(1, a, self._dq_sa_col)
+        if self.dueling:
+            torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
+            g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
+        sparse = not (conservative or self.dueling)  # dL/dQ(s, .) nonzero only in column a
         obs_rows = x[:b] if s.double_dqn else x
         for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
-            torch.mm(g_t, obs_rows if h_in is None else h_in, out=dw)
+            h = obs_rows if h_in is None else h_in
+            torch.mm(g_t, h, out=dw)
             torch.sum(g, dim=0, out=db)
+            if i == 0 and self.dueling:
+                (dw_v, db_v), w_v = self._dw_value, self._w_value[0]
+                torch.mm(self._dv.t(), h, out=dw_v)
+                torch.sum(self._dv, dim=0, out=db_v)
             if g_in is None:
                 break
-            if i == 0 and not conservative:
+            if i == 0 and sparse:
                 torch.index_select(w, 0, actions, out=g_in).mul_(self._dq_sa_col)
             else:
                 torch.mm(g, w, out=g_in)
+            if i == 0 and self.dueling:
+                g_in.addmm_(self._dv, w_v)
             torch.ops.aten.threshold_backward.grad_input(g_in, h_in, 0.0, grad_input=g_in)
 
         # Global gradient norm (pre-clip, logged) and clip_grad_norm_ scaling; stats -> running sums.
@@ -364,15 +458,13 @@ class DQNLearner:
         return self.online(obs)
 
     def pop_stats(self) -> dict[str, float]:
-        """Means over the updates since the last call of td_loss, q_mean (of Q(s,a)), q_max (max of
-        Q(s, .) over the batch) and grad_norm (before clipping), and ``updates``: their number (NaN means
-        when 0). Resets them; the one host sync of the learner."""
+        """Means over the updates since the last call of :data:`UPDATE_STATS`, and ``updates``: their
+        number (NaN means when 0). Resets them; the one host sync of the learner."""
         n = self._n_updates
         sums = self._stat_sum.tolist()
         self._stat_sum.zero_()
         self._n_updates = 0
-        keys = ("td_loss", "q_mean", "q_max", "grad_norm")
-        out = {k: (v / n if n else math.nan) for k, v in zip(keys, sums, strict=True)}
+        out = {k: (v / n if n else math.nan) for k, v in zip(UPDATE_STATS, sums, strict=True)}
         out["updates"] = float(n)
         return out
 
@@ -380,7 +472,7 @@ class DQNLearner:
         """Both nets, Adam moments and step count, and the statistics since the last ``pop_stats``, as CPU
         tensors (a resume continues bit-identically)."""
         return {
-            "arch": [self.n_inputs, self.n_actions, list(self.hidden)],
+            "arch": [self.n_inputs, self.n_actions, list(self.hidden), self.dueling],
             "online": self._theta.cpu().clone(),
             "target": self._theta_target.cpu().clone(),
             "exp_avg": self._exp_avg.cpu().clone(),
@@ -392,8 +484,8 @@ class DQNLearner:
 
     def load_state_dict(self, sd: dict) -> None:
         """Restore what :meth:`state_dict` returned (same architecture required)."""
-        arch = [self.n_inputs, self.n_actions, list(self.hidden)]
-        if [sd["arch"][0], sd["arch"][1], list(sd["arch"][2])] != arch:
+        arch = [self.n_inputs, self.n_actions, list(self.hidden), self.dueling]
+        if [*sd["arch"][:2], list(sd["arch"][2]), *sd["arch"][3:]] != arch:
             raise ValueError(f"state_dict arch {sd['arch']} does not match the learner's {arch}")
         for key, buf in (
             ("online", self._theta),

@@ -14,7 +14,7 @@ SMOOTHING = 50  # episodes in the moving averages
 
 
 def plot_run(run: str | Path) -> Path:
-    """Reward, success, epsilon/psi, TD loss, Q and the periodic evaluations over training."""
+    """Reward, success, epsilon/psi, TD loss, Q with the action gap, and the periodic evaluations."""
     run = Path(run)
     path = run / "episodes.csv"
     if not path.exists():
@@ -56,7 +56,12 @@ def plot_run(run: str | Path) -> Path:
     ax = axes[1, 1]
     ax.plot(episodes["episode"], episodes["steps"].rolling(window, min_periods=1).mean(), label="training")
     if not evals.empty:
-        ax.plot(evals["episode"], evals["whole_mean_steps"], "o-", label="greedy, whole arena")
+        ax.plot(
+            evals["episode"],
+            evals["whole_mean_steps"],
+            "o-",
+            label="greedy, whole arena (cut at eval_max_steps)",
+        )
     ax.set(title="Steps per episode", xlabel="episode", ylabel="steps")
     ax.legend()
 
@@ -71,8 +76,15 @@ def plot_run(run: str | Path) -> Path:
     if not updates.empty:
         ax.plot(updates["update"], updates["q_mean"], label="mean Q(s, a)")
         ax.plot(updates["update"], updates["q_max"], label="max Q")
-        ax.legend()
-    ax.set(title="Q values of the mini-batches", xlabel="gradient step", ylabel="Q")
+        ax.legend(loc="upper left")
+        if "action_gap" in updates:  # runs before the action gap was logged lack the column
+            gap = ax.twinx()
+            gap.semilogy(
+                updates["update"], updates["action_gap"], color="tab:red", lw=0.8, label="action gap"
+            )
+            gap.set_ylabel("mean action gap (best - second-best Q)")
+            gap.legend(loc="lower right")
+    ax.set(title="Q values and action gap of the mini-batches", xlabel="gradient step", ylabel="Q")
 
     fig.suptitle(f"{run}")
     out = run / "curves.png"

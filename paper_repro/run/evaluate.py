@@ -9,16 +9,19 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
 from paper_repro.learn.policy import QPolicy, load_model
+from paper_repro.learn.qnet import action_gaps
 from paper_repro.scene.pallet import pallet_physics
 from paper_repro.sim import BatchedTransport
 
 TEST_SEED = 2022  # the fixed 200 test starts of Tables 3-5 (the paper's year)
 VALIDATION_SEED = 7  # starts of the periodic evaluations during training: never the test starts
+SMALL_GAP = 0.01  # an action gap below this counts as vanished (q_statistics)
 SUMMARY_KEYS = (
     "success_rate",
     "successes",
@@ -69,6 +72,22 @@ def summarize(rows: list[dict]) -> dict:
         "mean_steps_all": float(steps.mean()),
         "mean_pallet_distance": float(np.mean([r["pallet_distance"] for r in rows])),
         "mean_robot_distance": float(np.mean([r["robot_distance"] for r in rows])),
+    }
+
+
+def q_statistics(q: np.ndarray) -> dict:
+    """What separates the actions in the states a policy visited (``q``: their Q(s, .), ``(N, actions)``):
+    the mean of the best value, the median action gap (best minus second best), the median of best minus
+    the mean over actions, and the fraction of states whose gap is below :data:`SMALL_GAP`."""
+    q = np.asarray(q, dtype=np.float64)
+    best = q.max(axis=1)
+    gaps = action_gaps(torch.as_tensor(q)).numpy()
+    return {
+        "q_best_mean": float(best.mean()),
+        "action_gap_median": float(np.median(gaps)),
+        "best_minus_mean_median": float(np.median(best - q.mean(axis=1))),
+        "small_gap_fraction": float(np.mean(gaps < SMALL_GAP)),
+        "visited_states": len(q),
     }
 
 
@@ -125,9 +144,18 @@ def evaluate_run(
     rules.check_non_negative("noise", noise)
     experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
     eps = policy.epsilon
-    rows = evaluate_policy(policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread)
+    visited: list[np.ndarray] = []  # Q(s, .) of every state an action was taken in
+
+    def keep_q(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
+        q = policy.q_values()
+        visited.append(q[running].reshape(-1, q.shape[-1]))
+
+    rows = evaluate_policy(
+        policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread, on_step=keep_q
+    )
     summary = {
         **summarize(rows),
+        "q_statistics": q_statistics(np.concatenate(visited)),
         "evaluation": experiment.name if name is None else name,
         "experiment": experiment.name,
         "seed": stored["seed"],

@@ -1,8 +1,9 @@
 """``python -m paper_repro train``: one experiment, one seed, into one run directory (the data contract).
 
 Writes ``config.json``, ``episodes.csv``, ``updates.csv``, ``evals.csv``, ``train.log``, ``checkpoint/``
-while running and ``model.pt`` at the end. Running the same command again after the process died
-continues from the last checkpoint; a finished run is left as it is.
+while running and, at the end, ``model_last.pt`` (the final network), ``model_best.pt`` (the network best
+on the validation starts) and ``model.pt`` (a copy of one of them, per ``select_best``). Running the same
+command again after the process died continues from the last checkpoint; a finished run is left as it is.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import dataclasses
 import json
 import logging
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -21,17 +23,17 @@ import torch
 from tqdm import tqdm
 
 from paper_repro.config import ConfigError, Experiment
-from paper_repro.learn.dqn import UPDATE_STATS, DQNTraining
+from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
 from paper_repro.learn.policy import QPolicy, load_model, save_model
-from paper_repro.learn.qnet import QNetwork
+from paper_repro.learn.qnet import UPDATE_STATS, QNetwork
 from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
 
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
 UPDATE_COLUMNS = ("update", "episode", *UPDATE_STATS)
 EVAL_COLUMNS = ("episode", "stage", "whole_success", "whole_mean_steps", "stage_success", "stage_mean_steps")
-CHECKPOINT_FORMAT = "paper_repro.checkpoint/2"  # /2: the replay memories as chunk files beside state.pt
+CHECKPOINT_FORMAT = "paper_repro.checkpoint/3"  # /2: replay chunk files beside state.pt; /3: the action gap
 
 
 def resolve_device(device: str) -> str:
@@ -100,6 +102,9 @@ class _Evaluator:
 
     def __init__(self, experiment: Experiment, nthread: int | None) -> None:
         self.experiment = experiment
+        self.validation = dataclasses.replace(  # the experiment with the validation episode length
+            experiment, max_steps=min(experiment.eval_max_steps or experiment.max_steps, experiment.max_steps)
+        )
         self.nthread = nthread
         self._starts: dict[int, tuple] = {}
 
@@ -119,7 +124,9 @@ class _Evaluator:
         stage = training.current_stage
 
         def success_and_steps(region: int) -> dict:
-            rows = evaluate_policy(policy, e, self.starts(region), seed=VALIDATION_SEED, nthread=self.nthread)
+            rows = evaluate_policy(
+                policy, self.validation, self.starts(region), seed=VALIDATION_SEED, nthread=self.nthread
+            )
             return summarize(rows)
 
         whole = success_and_steps(e.num_stages)
@@ -265,7 +272,7 @@ def train(
                 start = time.perf_counter()
                 evaluation = evaluator(training)
                 logs["evals"].write(evaluation)
-                if experiment.select_best and evaluation["whole_success"] >= best["whole_success"]:
+                if evaluation["whole_success"] >= best["whole_success"]:
                     best.update(evaluation)
                     _save_model(out / "model_best.pt", training, experiment, seed)
                 timers.evaluation += time.perf_counter() - start
@@ -280,16 +287,16 @@ def train(
         for csv_log in logs.values():
             csv_log.close()
 
-    if experiment.select_best:
-        _save_model(out / "model_last.pt", training, experiment, seed)
-        os.replace(out / "model_best.pt", out / "model.pt")
-        log.info(
-            "model.pt: the network of episode %d (validation success %.2f)",
-            best["episode"],
-            best["whole_success"],
-        )
-    else:
-        _save_model(out / "model.pt", training, experiment, seed)
+    # model_last.pt: the final network; model_best.pt: the one best on the validation starts; model.pt
+    # (what the workflow evaluates): a copy of one of them, per select_best. Written last: it marks the end.
+    _save_model(out / "model_last.pt", training, experiment, seed)
+    chosen = "model_best.pt" if experiment.select_best else "model_last.pt"
+    shutil.copyfile(out / chosen, out / "model.pt.tmp")
+    os.replace(out / "model.pt.tmp", out / "model.pt")
+    log.info(
+        "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
+        chosen, best["episode"], best["whole_success"],
+    )  # fmt: skip
     timers.total = total_before + time.perf_counter() - session_start
     other = timers.total - timers.simulation - timers.updates
     log.info(
