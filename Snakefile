@@ -45,25 +45,29 @@ rule train:
 
 
 rule evaluate:
-    """The greedy policy on the fixed test starts, with eq. 8 noise sigma (Tables 3-5)."""
+    """The greedy (or epsilon-greedy) policy on the fixed test starts, with eq. 8 noise sigma (Tables 3-5):
+    {policy} is noise{sigma} or noise{sigma}_eps{epsilon} (common.smk: policy_label)."""
     wildcard_constraints:
         experiment=EXPERIMENT_PATTERN,
+        policy=r"noise[0-9.]+(_eps[0-9.]+)?",
     input:
         model=model_of,
     output:
-        summary="data/eval/{experiment}/seed{seed}_noise{sigma}.json",
-        episodes="data/eval/{experiment}/seed{seed}_noise{sigma}.csv",
+        summary="data/eval/{experiment}/seed{seed}_{policy}.json",
+        episodes="data/eval/{experiment}/seed{seed}_{policy}.csv",
+    params:
+        policy=evaluate_arguments,
     log:
-        "logs/evaluate/{experiment}_seed{seed}_noise{sigma}.log",
+        "logs/evaluate/{experiment}_seed{seed}_{policy}.log",
     benchmark:
-        "benchmarks/evaluate/{experiment}_seed{seed}_noise{sigma}.tsv"
+        "benchmarks/evaluate/{experiment}_seed{seed}_{policy}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=30,
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
-        "--noise {wildcards.sigma} --out {output.summary} > {log} 2>&1"
+        "{params.policy} --out {output.summary} > {log} 2>&1"
 
 
 rule evaluate_single_on_heavy:
@@ -111,7 +115,7 @@ rule evaluate_q_single_each:
 
 rule table3:
     input:
-        table_evals(TABLE3),
+        table3_evals(),
     output:
         "figures/table3.csv",
         "figures/table3.md",
@@ -162,7 +166,7 @@ rule table5:
 
 rule fig5_single_reward:
     input:
-        run_models(TABLE3),
+        run_models(FIG5),
     output:
         "figures/fig5_single_reward.png",
         "figures/fig5_single_reward.pdf",

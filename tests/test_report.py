@@ -38,7 +38,8 @@ def write_eval(
         "noise": sigma,
         "epsilon": 0.0,
     } | extra
-    path = root / "eval" / experiment / f"seed{seed}_noise{sigma}.json"
+    eps = f"_eps{summary['epsilon']:g}" if summary["epsilon"] else ""
+    path = root / "eval" / experiment / f"seed{seed}_noise{sigma}{eps}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(summary))
     return path
@@ -169,14 +170,28 @@ def test_table3_rows_columns_and_paper(tmp_path):
     evals["single_none"][2] = write_eval(
         tmp_path, "single_none", 2, success_rate=0.93, mean_steps_success=None
     )
+    # the same runs evaluated with epsilon 0.05 (their own rows), and the paper's method as written
+    evals["single_region"] += [
+        write_eval(tmp_path, "single_region", s, 0.0, 0.95, epsilon=0.05) for s in range(3)
+    ]
+    evals["single_region_paper_as_written"] = [
+        write_eval(tmp_path, "single_region_paper_as_written", s, success_rate=0.0) for s in range(3)
+    ]
     df = tables.table3(evals)
     assert list(df.columns) == [
-        "metric", "experiment", "method", "seed0", "seed1", "seed2",
+        "metric", "experiment", "method", "epsilon", "seed0", "seed1", "seed2",
         "n_seeds", "mean", "ci_low", "ci_high", "paper", "paper_inside",
     ]  # fmt: skip
-    assert len(df) == 8
+    assert len(df) == 4 * 4
     assert list(df["metric"].unique()) == list(paper_values.TABLE3_METRICS)
-    assert list(df["experiment"][:2]) == ["single_none", "single_region"]  # the paper's column order
+    assert list(zip(df["experiment"][:4], df["epsilon"][:4], strict=True)) == [
+        ("single_none", 0.0),
+        ("single_region", 0.0),
+        ("single_region", 0.05),
+        ("single_region_paper_as_written", 0.0),
+    ]  # the paper's column order, greedy first
+    eps = df[(df.metric == "success_rate") & (df.epsilon == 0.05)].iloc[0]
+    assert [eps.seed0, eps.seed1, eps.seed2] == [0.95, 0.95, 0.95] and eps.paper == 0.96
     for _, row in df.iterrows():
         assert row["paper"] == paper_values.TABLE3[row["experiment"]][row["metric"]]
     row = df[(df.metric == "success_rate") & (df.experiment == "single_none")].iloc[0]

@@ -10,9 +10,9 @@ import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER_JOBS = {  # 7 experiments x 3 seeds; evaluations: 21 + Table 5's 5 noisy levels x 3 seeds
-    "train": 21,
-    "evaluate": 36,
+PAPER_JOBS = {  # 9 experiments x 3 seeds (Table 3 with the 2 as written); evaluations: 27 greedy, Table 3's
+    "train": 27,  # 4 experiments x 3 seeds at epsilon 0.05, Table 5's 5 noisy levels x 3 seeds
+    "evaluate": 54,
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 18,  # Q_single on each robot: 3 seeds x Table 5's 6 noise levels
     "record": 16,  # 2 episodes of each of 7 methods + 2 more Figure 7 episodes of region + reuse

@@ -19,7 +19,9 @@ THREADS = config["workflow"]["threads_per_run"]
 SOURCE = config.get("source", "train")
 REFERENCE = SOURCE == "reference"
 
-TABLE3 = ["single_none", "single_region"]
+FIG5 = ["single_none", "single_region"]
+TABLE3 = [*FIG5, "single_none_paper_as_written", "single_region_paper_as_written"]
+TABLE3_EPSILONS = config["workflow"]["table3_epsilons"]  # Table 3 also epsilon-greedy (ref. 22: 0.05)
 TABLE4 = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
@@ -43,10 +45,22 @@ def run_dir(experiment, seed) -> str:
     return f"{root}/{experiment}/seed{seed}"
 
 
-def eval_json(experiment, seed, sigma) -> str:
+def policy_label(sigma, epsilon=None) -> str:
+    """File-name form of an evaluation: noise{sigma}, then _eps{epsilon} unless greedy by the experiment's
+    own evaluation epsilon (the form evaluate_arguments reads back)."""
+    return f"noise{sigma_label(sigma)}" + ("" if epsilon is None else f"_eps{float(epsilon):g}")
+
+
+def eval_json(experiment, seed, sigma, epsilon=None) -> str:
     if REFERENCE:
-        return f"data/reference/{experiment}/seed{seed}/eval_noise{sigma_label(sigma)}.json"
-    return f"data/eval/{experiment}/seed{seed}_noise{sigma_label(sigma)}.json"
+        return f"data/reference/{experiment}/seed{seed}/eval_{policy_label(sigma, epsilon)}.json"
+    return f"data/eval/{experiment}/seed{seed}_{policy_label(sigma, epsilon)}.json"
+
+
+def evaluate_arguments(wildcards) -> str:
+    """The evaluate rule's noise and epsilon, from its {policy} wildcard (policy_label)."""
+    noise, _, epsilon = wildcards.policy.removeprefix("noise").partition("_eps")
+    return f"--noise {noise}" + (f" --epsilon {epsilon}" if epsilon else "")
 
 
 def model_of(wildcards) -> str:
@@ -108,8 +122,15 @@ def seeds_of(experiment) -> list:
     return seeds
 
 
-def table_evals(experiments, sigmas=(0,)) -> list:
-    return [eval_json(e, s, sigma) for e in experiments for s in seeds_of(e) for sigma in sigmas]
+def table_evals(experiments, sigmas=(0,), epsilons=(None,)) -> list:
+    return [
+        eval_json(e, s, sigma, eps) for e in experiments for s in seeds_of(e) for sigma in sigmas for eps in epsilons
+    ]
+
+
+def table3_evals() -> list:
+    """Table 3's experiments, greedy and with each epsilon of table3_epsilons."""
+    return table_evals(TABLE3, epsilons=(None, *TABLE3_EPSILONS))
 
 
 def q_single_evals(name, sigmas=(0,)) -> list:
@@ -142,6 +163,6 @@ def recorded_episodes(experiment) -> list:
 def recordings() -> list:
     seed = SEEDS[0]
     return [
-        f"data/recordings/{e}_seed{seed}_ep{k}.rrd" for e in TABLE3 + TABLE4 for k in recorded_episodes(e)
+        f"data/recordings/{e}_seed{seed}_ep{k}.rrd" for e in FIG5 + TABLE4 for k in recorded_episodes(e)
     ]
 

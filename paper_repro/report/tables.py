@@ -110,23 +110,36 @@ def _ordered(keys: Sequence[str], known: Sequence[str], table: str) -> list[str]
     return [k for k in known if k in keys]
 
 
+def _by_epsilon(paths: Sequence[str | Path]) -> dict[float, list[str | Path]]:
+    """Evaluation files grouped by the epsilon they were evaluated with (0: greedy)."""
+    groups: dict[float, list[str | Path]] = {}
+    for path in paths:
+        groups.setdefault(float(load_eval(path).get("epsilon") or 0.0), []).append(path)
+    return dict(sorted(groups.items()))
+
+
 def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
-    """Table 3 (single robot, Sec. 7.2): one row per (metric, experiment) for ``single_none`` and
-    ``single_region``; metrics success_rate, mean_pallet_distance, mean_robot_distance [m] and
-    mean_steps_success, in the paper's order."""
+    """Table 3 (single robot, Sec. 7.2): one row per (metric, experiment, evaluation epsilon) for
+    ``single_none``, ``single_region`` and their ``*_paper_as_written`` variants; metrics success_rate,
+    mean_pallet_distance, mean_robot_distance [m] and mean_steps_success, in the paper's order; greedy
+    (epsilon 0) before any epsilon-greedy evaluation of the same runs."""
     experiments = _ordered(list(evals), list(pv.TABLE3), "Table 3")
-    summaries = {e: _by_seed(evals[e], experiment=e) for e in experiments}
+    summaries = {
+        (e, eps): _by_seed(paths, experiment=e)
+        for e in experiments
+        for eps, paths in _by_epsilon(evals[e]).items()
+    }
     rows = []
     for metric in pv.TABLE3_METRICS:
-        for e in experiments:
-            values = {s: _value(summary, metric) for s, summary in summaries[e].items()}
+        for (e, eps), by_seed in summaries.items():
+            values = {s: _value(summary, metric) for s, summary in by_seed.items()}
             rows.append(
-                {"metric": metric, "experiment": e, "method": pv.LABELS[e]}
+                {"metric": metric, "experiment": e, "method": pv.LABELS[e], "epsilon": eps}
                 | _stat_row(values, pv.TABLE3[e][metric])
             )
     return _frame(
         rows,
-        ["metric", "experiment", "method"],
+        ["metric", "experiment", "method", "epsilon"],
         "Table 3. Single robot (Sec. 7.2); distances in m, steps averaged over successful episodes",
     )
 
