@@ -75,7 +75,7 @@ def q_single_model(wildcards) -> str:
 def q_single_eval_json(name, seed, sigma) -> str:
     """An evaluation of a seed's Q_single beyond its own experiment: always evaluated here, also in
     reference mode (from the committed model.pt), so it is never older than the scene."""
-    return f"data/eval/{name}/seed{seed}_noise{sigma_label(sigma)}.json"
+    return f"data/eval/{name}/seed{seed}_{policy_label(sigma)}.json"
 
 
 def out_dir_of(wildcards) -> str:

@@ -67,11 +67,15 @@ def encode_joint_actions(actions: np.ndarray) -> np.ndarray:
     return np.ravel_multi_index(tuple(np.moveaxis(actions, -1, 0)), (rules.NUM_ACTIONS,) * actions.shape[-1])
 
 
+def _q(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> torch.Tensor:
+    """Q(s, .) of a batch of inputs, without gradient."""
+    with torch.no_grad():
+        return net(torch.as_tensor(inputs, dtype=torch.float32, device=device))
+
+
 def greedy(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> np.ndarray:
     """argmax_a Q(s, a) for a batch of inputs (ties: the lowest action index)."""
-    with torch.no_grad():
-        q = net(torch.as_tensor(inputs, dtype=torch.float32, device=device))
-    return q.argmax(dim=-1).cpu().numpy()
+    return _q(net, inputs, device).argmax(dim=-1).cpu().numpy()
 
 
 def epsilon_greedy(
@@ -140,11 +144,7 @@ class QPolicy:
         inputs = (
             [self._stack.joint()] if len(self.nets) == 1 else list(np.moveaxis(self._stack.per_robot(), 1, 0))
         )
-        with torch.no_grad():
-            q = [
-                net(torch.as_tensor(x, device=self.device)).cpu().numpy()
-                for net, x in zip(self.nets, inputs, strict=True)
-            ]
+        q = [_q(net, x, self.device).cpu().numpy() for net, x in zip(self.nets, inputs, strict=True)]
         return np.stack(q, axis=1)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:

@@ -309,7 +309,8 @@ class DQNLearner:
             self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
         self._batch_size = b
 
-    def _forward(self, weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
+    @staticmethod
+    def _forward(weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
         """MLP forward into the activation buffers (ReLU in place; none after the last layer); with a
         dueling head Q = V + A - mean A in the last buffer (``v``, ``a_mean``: its work buffers)."""
         h = x
@@ -366,8 +367,8 @@ class DQNLearner:
         )  # fmt: skip
         q, q_target = self._q, self._act_target[-1][:b]
 
-        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
-        # (n = 1 but with n-step returns).
+        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net;
+        # n > 1: the batch holds n-step returns (learn.nstep), n = 1 is eq. 4.
         if s.double_dqn:
             torch.argmax(acts[-1][b:], dim=1, keepdim=True, out=self._best)
             torch.gather(q_target, 1, self._best, out=self._q_next_col)
