@@ -288,10 +288,13 @@ class DQNLearner:
         self._v, self._v_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
         self._a_mean, self._a_mean_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
-        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa, self._gap = (
-            torch.empty(b, **f32) for _ in range(7)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa = (
+            torch.empty(b, **f32) for _ in range(6)
         )
-        self._top2 = torch.empty(b, 2, **f32), torch.empty(b, 2, dtype=torch.int64, device=self.device)
+        # the action gap: best Q(s, .), the best action, Q without it, and its best (the second best)
+        self._q_best, self._q_second = torch.empty(b, 1, **f32), torch.empty(b, 1, **f32)
+        self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
+        self._q_masked = torch.empty(b, self.n_actions, **f32)
         self._dv = torch.empty(b, 1, **f32)
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
@@ -394,9 +397,13 @@ class DQNLearner:
             stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
         torch.sum(q_sa, dim=0, out=stat[1])
         torch.amax(q, out=stat[2])
-        torch.topk(q, 2, dim=1, out=self._top2)  # the action gap: best minus second-best Q(s, .)
-        torch.sub(self._top2[0][:, 0], self._top2[0][:, 1], out=self._gap)
-        torch.sum(self._gap, dim=0, out=stat[4])
+        # The action gap, best minus second-best Q(s, .) (action_gaps; twice as fast as topk at 36
+        # actions): the max of Q with the best action's column (the first among ties) set to -inf.
+        torch.amax(q, dim=1, keepdim=True, out=self._q_best)
+        torch.argmax(q, dim=1, keepdim=True, out=self._best_s)
+        self._q_masked.copy_(q).scatter_(1, self._best_s, -math.inf)
+        torch.amax(self._q_masked, dim=1, keepdim=True, out=self._q_second)
+        torch.sum(self._q_best.sub_(self._q_second), dim=(0, 1), out=stat[4])
 
         # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
         # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
