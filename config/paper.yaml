@@ -1,4 +1,4 @@
-# Paper-scale configuration: Table 2 of the paper plus the modelling defaults of ARCHITECTURE.md.
+# Paper-scale configuration: Table 2 of the paper plus the modelling defaults (README.md, "Modelling decisions").
 # Validated against config/schema.yaml. An experiment lists what it changes; `inherit` starts from another.
 
 defaults:
@@ -26,7 +26,7 @@ defaults:
   policy_reuse: false
   reuse_choice: step         # Algorithm 2 as printed: the psi coin at every control step
   reuse_epsilon: 0.0         # Algorithm 2 as printed: Q_single acts greedily
-  # open in the paper (ARCHITECTURE.md)
+  # open in the paper (README.md, "Modelling decisions")
   hidden: [64, 64]
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
