@@ -20,6 +20,12 @@ defaults:
   advantage_alpha: 0.0       # beyond the paper: the advantage-learning target (Bellemare et al. 2016)
   n_step: 5                  # beyond the paper: n-step returns in the replay (1: eq. 4's one-step target)
   dueling: false             # beyond the paper: a value and an advantage output (Wang et al. 2016)
+  # beyond the paper, against policy reuse's extrapolation error (docs/findings.md); off by default
+  conservative_data: all     # the CQL(H) term on every transition, or only on Q_single's (demonstrations)
+  demo_margin_weight: 0.0    # DQfD's large-margin loss on Q_single's transitions (Hester et al. 2018)
+  demo_margin: 0.05          # its margin: about 5 action gaps of Q_single, a sixth of mean Q (eq. 7's scale)
+  bcq_threshold: 0.0         # discrete BCQ's tau (Fujimoto et al. 2019: 0.3)
+  q_single_init_steps: 0     # regression steps fitting Q_multi to Q_single(s1, a1) + Q_single(s2, a2)
   lr: 0.0001                 # Table 2: 0.001
   replay_warmup: 0
   learner: dqn
@@ -105,6 +111,19 @@ experiments:
   multi_region_conservative:
     inherit: multi_region
     conservative_alpha: 1.0
+  # Beyond the paper: remedies that treat Q_single's transitions as demonstrations (docs/findings.md).
+  multi_region_reuse_conservative_demonstrations:
+    inherit: multi_region_reuse_conservative
+    conservative_data: demonstrations
+  multi_region_reuse_margin:
+    inherit: multi_region_reuse
+    demo_margin_weight: 1.0
+  multi_region_reuse_bcq:
+    inherit: multi_region_reuse
+    bcq_threshold: 0.3
+  multi_region_reuse_init:
+    inherit: multi_region_reuse
+    q_single_init_steps: 2000  # batches of 512 from the states stored by the first finished episode
   # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:

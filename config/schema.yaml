@@ -67,6 +67,11 @@ $defs:
       advantage_alpha: {type: number, minimum: 0, exclusiveMaximum: 1, description: "alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper; 0: off)"}
       n_step: {type: integer, minimum: 1, description: "n of the n-step returns in the replay (beyond the paper; 1: one-step, eq. 4)"}
       dueling: {type: boolean, description: "a dueling head: value and advantage outputs after the hidden layers (Wang et al. 2016)"}
+      conservative_data: {enum: [all, demonstrations], description: "the transitions the CQL(H) term covers: all, or those whose action Q_single chose"}
+      demo_margin_weight: {type: number, minimum: 0, description: "lambda of DQfD's large-margin loss on Q_single's transitions (Hester et al. 2018; 0: off)"}
+      demo_margin: {type: number, minimum: 0, description: "l of the large-margin loss: how far Q_single's action must stay above the others"}
+      bcq_threshold: {type: number, minimum: 0, exclusiveMaximum: 1, description: "tau of discrete BCQ: the target's max only over actions a behaviour-cloning net gives tau of the likeliest's probability (Fujimoto et al. 2019; 0: off)"}
+      q_single_init_steps: {type: integer, minimum: 0, description: "regression steps fitting Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) + Q_single(s2, a2) before the first update (policy reuse; 0: off)"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
@@ -81,5 +86,6 @@ $defs:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
     required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
-               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, advantage_alpha, n_step, dueling, replay_warmup, action_noise,
+               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, advantage_alpha, n_step, dueling,
+               conservative_data, demo_margin_weight, demo_margin, bcq_threshold, q_single_init_steps, replay_warmup, action_noise,
                wall_penalty, eval_every, eval_episodes, eval_max_steps, eval_epsilon, checkpoint_every, select_best]

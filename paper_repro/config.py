@@ -36,6 +36,11 @@ KEYS_ADDED_LATER = {
     "dueling": False,
     "n_step": 1,
     "eval_max_steps": None,
+    "conservative_data": "all",
+    "demo_margin_weight": 0.0,
+    "demo_margin": 0.8,
+    "bcq_threshold": 0.0,
+    "q_single_init_steps": 0,
 }
 
 
@@ -113,6 +118,21 @@ class Experiment:
     dueling: bool
     """A dueling head (Wang et al. 2016; beyond the paper): the hidden layers feed a value output and an
     advantage output, Q = V + A - mean A."""
+    conservative_data: str
+    """The transitions the CQL(H) term covers: ``all``, or ``demonstrations``: those whose action Q_single
+    chose (policy reuse), where eq. 4's max over joint actions it never took extrapolates."""
+    demo_margin_weight: float
+    """lambda of DQfD's large-margin loss on the demonstrations (Hester et al. 2018; beyond the paper,
+    0: off): Q_single's joint action is kept ``demo_margin`` above every other of its state."""
+    demo_margin: float
+    """l of the large-margin loss (DQfD: 0.8, for rewards clipped to +-1; eq. 7 pays 1 for a success)."""
+    bcq_threshold: float
+    """tau of discrete BCQ (Fujimoto et al. 2019; beyond the paper, 0: off): the target's max runs only
+    over the actions that a behaviour-cloning network of the memory gives at least tau times the
+    probability of the likeliest one."""
+    q_single_init_steps: int
+    """Policy reuse: regression steps that fit Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) +
+    Q_single(s2, a2) on the stored states before the first update (0: off)."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float

@@ -46,10 +46,13 @@ def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run)
     training.start_episodes()
     own_frames = training.frames.history[:, :, -q_single[1] :].reshape(4, -1)
     expected = greedy(q_single[0], own_frames, "cpu").reshape(2, 2)
-    np.testing.assert_array_equal(training.act(np.zeros(2), np.ones(2)), expected)
+    actions, demonstration = training.act(np.zeros(2), np.ones(2))
+    np.testing.assert_array_equal(actions, expected)
+    assert demonstration.all()
     # With psi 0 the actions are Q_multi's (epsilon 0: greedy over the 36 joint actions).
     rng_state = training.act_rng.bit_generator.state
-    actions = training.act(np.zeros(2), np.zeros(2))
+    actions, demonstration = training.act(np.zeros(2), np.zeros(2))
+    assert not demonstration.any()
     training.act_rng.bit_generator.state = rng_state
     joint = epsilon_greedy(training.online_networks, training.frames, np.zeros(2), training.act_rng, "cpu")
     np.testing.assert_array_equal(actions, joint)
@@ -64,10 +67,11 @@ def test_reuse_epsilon_explores_each_robot_in_the_q_single_branch(single_run):
     training.start_episodes()
     own_frames = training.frames.history[:, :, -q_single[1] :].reshape(128, -1)
     greedy_actions = greedy(q_single[0], own_frames, "cpu").reshape(64, 2)
-    actions = training.act(np.zeros(64), np.ones(64))
+    actions, demonstration = training.act(np.zeros(64), np.ones(64))
     # Every robot draws uniformly: about 5/6 of them differ from Q_single's greedy action.
     assert 0.7 < (actions != greedy_actions).mean() < 0.95
     assert set(np.unique(actions)) == set(range(6))
+    assert not demonstration.any()  # a random action is nobody's demonstration (epsilon 1: every robot)
 
 
 def test_reuse_choice_episode_keeps_one_driver_for_a_whole_episode(single_run):
@@ -80,10 +84,54 @@ def test_reuse_choice_episode_keeps_one_driver_for_a_whole_episode(single_run):
     for _ in range(3):  # the same driver at every step of the episode, whatever psi says now
         own = training.frames.history[:, :, -q_single[1] :].reshape(128, -1)
         by_single = greedy(q_single[0], own, "cpu").reshape(64, 2)
-        actions = training.act(np.zeros(64), np.full(64, 0.5))
+        actions, demonstration = training.act(np.zeros(64), np.full(64, 0.5))
+        np.testing.assert_array_equal(demonstration, drivers)
         np.testing.assert_array_equal(actions[drivers], by_single[drivers])
         training.step()
     assert np.array_equal(training.env_single, drivers)
+
+
+def test_demonstrations_are_the_transitions_whose_joint_action_q_single_chose(single_run):
+    """Stored with the demonstration flag: exactly the rows whose joint action is Q_single's greedy one on
+    each robot's own frames of s (one-step returns: the row's s is the step's)."""
+    experiment = _tiny("multi_reuse", num_envs=8, episodes=16, n_step=1)
+    q_single, frames = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=(q_single, frames))
+    training.start_episodes()
+    for _ in range(15):
+        training.step()
+    obs, actions, *_, demonstration = training.replays[0].contents()
+    assert 0.2 < demonstration.mean() < 1.0  # psi falls from 1 over the 16 episodes
+    own = obs.reshape(len(obs), 2, experiment.frames, 6)[:, :, -frames:].reshape(2 * len(obs), -1)
+    by_single = encode_joint_actions(greedy(q_single, own, "cpu").reshape(len(obs), 2))
+    assert (actions[demonstration] == by_single[demonstration]).all()
+    plain = DQNTraining(_tiny("multi_dqn", num_envs=8, n_step=1), seed=0)
+    plain.start_episodes()
+    plain.step()
+    assert not plain.replays[0].contents()[-1].any()  # no Q_single, no demonstration
+
+
+def test_init_from_q_single_fits_the_sum_of_both_robots_q_single(single_run):
+    """q_single_init_steps: before the first update Q_multi(S, a1 * 6 + a2) approaches Q_single(s1, a1) +
+    Q_single(s2, a2) on the stored states; without policy reuse the key is an error."""
+    experiment = _tiny("multi_region_reuse_init", num_envs=4, q_single_init_steps=300)
+    q_single, frames = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=(q_single, frames))
+    training.start_episodes()
+    for _ in range(10):
+        training.step()
+    obs = torch.from_numpy(training.replays[0].contents()[0])
+    own = obs.view(len(obs), 2, experiment.frames, 6)[:, :, -frames:]
+    with torch.no_grad():
+        q1, q2 = q_single(own[:, 0].flatten(1)), q_single(own[:, 1].flatten(1))
+    wanted = torch.stack([q1[:, a1] + q2[:, a2] for a1 in range(6) for a2 in range(6)], dim=1)
+    learner = training.learners[0]
+    before = torch.nn.functional.mse_loss(learner.q_values(obs), wanted).item()
+    training._init_from_q_single()
+    after = torch.nn.functional.mse_loss(learner.q_values(obs), wanted).item()
+    assert after < before / 10
+    with pytest.raises(ValueError, match="q_single_init_steps"):
+        DQNTraining(_tiny("multi_region", q_single_init_steps=10), seed=0)
 
 
 def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
@@ -94,11 +142,18 @@ def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
     assert _tiny("multi_region_reuse").conservative_alpha == 0.0  # the paper's experiments: eq. 4 alone
 
 
-@pytest.mark.parametrize("name", ["multi_region_reuse", "multi_iql"])
-def test_an_interrupted_multi_run_resumes_to_the_same_result(single_run, tmp_path, name):
-    # Q_single's coins (Algorithm 2) and IQL's two learners are part of the checkpoint.
-    reuse = single_run if name.endswith("reuse") else None
-    experiment = _tiny(name, episodes=8, checkpoint_every=3)
+@pytest.mark.parametrize(
+    ("name", "changes"),
+    [
+        ("multi_region_reuse", {}),
+        ("multi_iql", {}),
+        ("multi_region_reuse_bcq", {"demo_margin_weight": 1.0, "q_single_init_steps": 5}),
+    ],
+)
+def test_an_interrupted_multi_run_resumes_to_the_same_result(single_run, tmp_path, name, changes):
+    # Q_single's coins (Algorithm 2), IQL's two learners, BCQ's behaviour network are in the checkpoint.
+    reuse = single_run if "reuse" in name else None
+    experiment = _tiny(name, episodes=8, checkpoint_every=3, **changes)
     run = train(experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse)
     finished = {f: (run / f).read_bytes() for f in ("episodes.csv", "updates.csv", "evals.csv")}
     weights = [p.detach().clone() for net in load_model(run)[0] for p in net.parameters()]

@@ -5,6 +5,7 @@ import io
 import itertools
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -115,6 +116,105 @@ def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
         fresh.update(obs, actions, rewards, next_obs, terminated)
         losses.append(fresh.pop_stats()["td_loss"])
     assert losses[0] == pytest.approx(losses[1], rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("conservative_data", "margin_weight", "bcq_threshold", "double_dqn", "dueling"),
+    list(itertools.product(["all", "demonstrations"], [0.0, 0.5], [0.0, 0.3], [False, True], [False, True])),
+)
+def test_fast_update_equals_reference_with_demonstrations(
+    conservative_data: str, margin_weight: float, bcq_threshold: float, double_dqn: bool, dueling: bool
+) -> None:
+    """The remedies of policy reuse on a batch that flags demonstrations: the CQL(H) term on all rows or
+    on the demonstrations, DQfD's large margin, discrete BCQ's restricted target."""
+    settings = UpdateSettings(
+        double_dqn=double_dqn, conservative_alpha=0.7, conservative_data=conservative_data,
+        demo_margin_weight=margin_weight, demo_margin=0.4, bcq_threshold=bcq_threshold, grad_clip=5.0,
+    )  # fmt: skip
+    torch.manual_seed(30)
+    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
+    online, target, optimizer = reference_copy(learner, settings)
+    behaviour = copy.deepcopy(learner.behaviour)
+    gen = torch.Generator().manual_seed(31)
+    for step in range(5):
+        if step == 2:
+            learner.sync_target()
+            target.load_state_dict(online.state_dict())
+        batch = (*make_batch(gen), torch.rand(BATCH, generator=gen) < 0.5)
+        ref_stats = reference_update(online, target, optimizer, batch, settings, behaviour)
+        learner.update(*batch)
+        stats = learner.pop_stats()
+        for key, value in ref_stats.items():
+            assert stats[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
+        assert_nets_close(learner.online, online)
+    if behaviour is not None:
+        assert_nets_close(learner.behaviour.net, behaviour.net)
+
+
+def test_demonstration_terms_vanish_without_demonstrations() -> None:
+    """With no row flagged, the demonstration-only CQL(H) term and the margin change nothing."""
+    gen = torch.Generator().manual_seed(32)
+    batch = make_batch(gen)
+    nets = []
+    for settings in (
+        UpdateSettings(),
+        UpdateSettings(conservative_alpha=1.0, conservative_data="demonstrations", demo_margin_weight=1.0),
+    ):
+        torch.manual_seed(33)
+        learner = DQNLearner(N_IN, N_ACT, settings=settings)
+        learner.update(*batch, torch.zeros(BATCH, dtype=torch.bool))
+        nets.append(learner.online)
+    assert_nets_close(*nets)
+
+
+def test_large_margin_lifts_the_demonstrated_action() -> None:
+    """Trained on the margin loss alone (terminal zero rewards), the demonstrated action ends at least
+    the margin above every other action of its state (DQfD, Hester et al. 2018)."""
+    settings = UpdateSettings(lr=1e-2, demo_margin_weight=1.0, demo_margin=0.5)
+    torch.manual_seed(34)
+    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    gen = torch.Generator().manual_seed(35)
+    obs, actions, _, next_obs, _ = make_batch(gen, batch=16)
+    rewards, terminated = torch.zeros(16), torch.ones(16, dtype=torch.bool)
+    for _ in range(400):
+        learner.update(obs, actions, rewards, next_obs, terminated, torch.ones(16, dtype=torch.bool))
+    q = learner.q_values(obs)
+    q_demo = q.gather(1, actions[:, None])
+    others = q.scatter(1, actions[:, None], -math.inf)
+    assert (q_demo - others.max(dim=1, keepdim=True).values).min() > 0.45
+
+
+def test_behaviour_cloning_allows_what_the_memory_did() -> None:
+    """G of discrete BCQ trained on one action per state allows that action and bans the rest."""
+    settings = UpdateSettings(lr=1e-2, bcq_threshold=0.3)
+    torch.manual_seed(36)
+    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    gen = torch.Generator().manual_seed(37)
+    obs, actions, rewards, next_obs, terminated = make_batch(gen, batch=16)
+    assert learner.behaviour.allowed(obs).float().mean() > 0.5  # untrained: close to uniform
+    for _ in range(300):
+        learner.update(obs, actions, rewards, next_obs, terminated)
+    allowed = learner.behaviour.allowed(obs)
+    assert torch.equal(allowed, torch.nn.functional.one_hot(actions, N_ACT).bool())
+    with pytest.raises(ValueError, match="BehaviourCloning"):
+        reference_update(
+            *reference_copy(learner, settings), (obs, actions, rewards, next_obs, terminated), settings
+        )
+
+
+def test_regress_fits_the_targets_and_syncs_the_target_net() -> None:
+    """Q_multi initialised from Q_single: the online net fits given Q-values, the target net copies it."""
+    torch.manual_seed(38)
+    learner = DQNLearner(N_IN, N_ACT, settings=UpdateSettings(lr=3e-3))
+    gen = torch.Generator().manual_seed(39)
+    obs = torch.randn(64, N_IN, generator=gen)
+    q_targets = torch.tanh(obs[:, :N_ACT]) + 0.5
+    before = torch.nn.functional.mse_loss(learner.q_values(obs), q_targets).item()
+    after = learner.regress(obs, q_targets, steps=500, batch_size=32, rng=np.random.default_rng(0))
+    assert after < before / 20
+    assert_nets_close(learner.target, learner.online)
+    with pytest.raises(ValueError, match="q_targets"):
+        learner.regress(obs, q_targets[:, :5], steps=1, batch_size=4, rng=np.random.default_rng(0))
 
 
 def test_fast_update_equals_reference_over_many_steps() -> None:

@@ -13,18 +13,18 @@ def transitions(start: int, n: int, dim: int = DIM):
     """n transitions whose every field encodes its index (start, start + 1, ...)."""
     idx = np.arange(start, start + n)
     obs = np.repeat(idx[:, None], dim, axis=1).astype(np.float32)
-    return obs, idx % 7, idx.astype(np.float32) / 2, obs + 0.5, idx % 3 == 0
+    return obs, idx % 7, idx.astype(np.float32) / 2, obs + 0.5, idx % 3 == 0, idx % 5 == 0
 
 
 def test_memory_grows_with_what_is_stored() -> None:
     capacity = 10**7  # Table 2
     memory = ReplayMemory(capacity, DIM)
-    full_size = capacity * (2 * DIM + 3) * 4
+    full_size = capacity * (2 * DIM + 4) * 4
     assert memory.nbytes == 0 and len(memory) == 0
     memory.add(*transitions(0, 10))
     small = memory.nbytes
     assert len(memory) == 10
-    assert 0 < small <= CHUNK * (2 * DIM + 3) * 4 < full_size / 100
+    assert 0 < small <= CHUNK * (2 * DIM + 4) * 4 < full_size / 100
     memory.add(*transitions(10, CHUNK))
     assert memory.nbytes > small
     assert memory.nbytes < full_size / 50
@@ -52,13 +52,14 @@ def test_sampling_is_reproducible_and_consistent() -> None:
     b = memory.sample(64, np.random.default_rng(0))
     for x, y in zip(a, b, strict=True):
         assert torch.equal(x, y)
-    obs, actions, rewards, next_obs, terminated = a
+    obs, actions, rewards, next_obs, terminated, demonstration = a
     assert obs.shape == next_obs.shape == (64, DIM)
-    assert actions.shape == rewards.shape == terminated.shape == (64,)
-    assert (obs.dtype, actions.dtype, rewards.dtype, terminated.dtype) == (
+    assert actions.shape == rewards.shape == terminated.shape == demonstration.shape == (64,)
+    assert (obs.dtype, actions.dtype, rewards.dtype, terminated.dtype, demonstration.dtype) == (
         torch.float32,
         torch.int64,
         torch.float32,
+        torch.bool,
         torch.bool,
     )
     idx = obs[:, 0].long()  # every field of a sampled row belongs to the same transition
@@ -67,6 +68,7 @@ def test_sampling_is_reproducible_and_consistent() -> None:
     assert torch.equal(rewards, idx.float() / 2)
     assert torch.equal(next_obs, obs + 0.5)
     assert torch.equal(terminated, idx % 3 == 0)
+    assert torch.equal(demonstration, idx % 5 == 0)
     assert len(set(idx.tolist())) > 40  # uniform with replacement over 300 rows
     c = memory.sample(64, np.random.default_rng(1))
     assert not torch.equal(c[0], a[0])
@@ -127,7 +129,9 @@ def test_save_writes_only_the_changed_chunks(tmp_path) -> None:
 
 def test_shape_errors() -> None:
     memory = ReplayMemory(10, DIM)
-    obs, actions, rewards, next_obs, terminated = transitions(0, 4)
+    obs, actions, rewards, next_obs, terminated, demonstration = transitions(0, 4)
+    with pytest.raises(ValueError, match="demonstration"):
+        memory.add(obs, actions, rewards, next_obs, terminated, demonstration[:3])
     with pytest.raises(ValueError, match="obs"):
         memory.add(obs[:, :3], actions, rewards, next_obs, terminated)
     with pytest.raises(ValueError, match="next_obs"):

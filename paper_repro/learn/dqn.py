@@ -85,6 +85,8 @@ class DQNTraining:
         settings = UpdateSettings(
             gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip,
             conservative_alpha=e.conservative_alpha, advantage_alpha=e.advantage_alpha, n_step=e.n_step,
+            conservative_data=e.conservative_data, demo_margin_weight=e.demo_margin_weight,
+            demo_margin=e.demo_margin, bcq_threshold=e.bcq_threshold,
         )  # fmt: skip
         n_learners = e.num_robots if self.independent else 1
         self.learners = [
@@ -101,6 +103,10 @@ class DQNTraining:
         # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
         self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
         self.q_single_frames = 0 if q_single is None else q_single[1]
+        if e.q_single_init_steps > 0 and (q_single is None or self.independent):
+            raise ValueError(
+                f"experiment {e.name}: q_single_init_steps needs policy reuse and the joint Q_multi (dqn)"
+            )
         if self.q_single_frames > e.frames:
             raise ValueError(
                 f"Q_single reads {self.q_single_frames} frames, more than the run keeps ({e.frames})"
@@ -164,23 +170,26 @@ class DQNTraining:
         self.frames.reset(obs, mask)
         self.stats.reset(mask, *self.sim.poses())
 
-    def act(self, epsilon: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    def act(self, epsilon: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``(E, R)``: epsilon-greedy by the learners (Algorithm 1 line 10, Algorithm 2 lines
         17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14), the coin
-        drawn at this step or at the start of the episode (``reuse_choice``)."""
+        drawn at this step or at the start of the episode (``reuse_choice``). Also ``(E,)``: whether
+        Q_single chose every robot's action (a demonstration)."""
         actions = epsilon_greedy(self.online_networks, self.frames, epsilon, self.act_rng, self.device)
         if self.q_single is None:
-            return actions
+            return actions, np.zeros(len(actions), dtype=bool)
         if self.experiment.reuse_choice == "episode":
             use_single = self.env_single
         else:
             use_single = self.act_rng.random(len(actions)) < psi
         own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
         single = greedy(self.q_single, own, self.device).reshape(actions.shape)
+        demonstration = use_single.copy()
         if self.experiment.reuse_epsilon > 0:  # off by default: the random stream of Algorithm 2 as printed
             explore = self.act_rng.random(single.shape) < self.experiment.reuse_epsilon
             single = np.where(explore, self.act_rng.integers(0, rules.NUM_ACTIONS, single.shape), single)
-        return np.where(use_single[:, None], single, actions)
+            demonstration &= ~explore.any(axis=1)
+        return np.where(use_single[:, None], single, actions), demonstration
 
     def _inputs(self) -> list[np.ndarray]:
         """Each learner's input: the joint frame stack, or each robot's own (IQL)."""
@@ -196,7 +205,7 @@ class DQNTraining:
         epsilon = np.array([self._epsilon(ep) for ep in self.env_episode])
         psi = np.array([self._psi(ep) for ep in self.env_episode])
         s_t = self._inputs()
-        actions = self.act(epsilon, psi)
+        actions, demonstration = self.act(epsilon, psi)
 
         # Execute, observe s_{t+1} and r_{t+1}.
         start = time.perf_counter()
@@ -207,7 +216,8 @@ class DQNTraining:
         self.stats.update(reward, info, active)
 
         # Store the transitions (a success is terminal, a truncation bootstraps), each with the action its
-        # learner takes: the joint action a1 * 6 + a2, or the robot's own (IQL).
+        # learner takes: the joint action a1 * 6 + a2, or the robot's own (IQL), and whether Q_single chose
+        # it.
         stored = (
             [actions[:, k] for k in range(len(self.learners))]
             if self.independent
@@ -215,9 +225,10 @@ class DQNTraining:
         )
         for k, (replay, s, a, s1) in enumerate(zip(self.replays, s_t, stored, s_next, strict=True)):
             if self.n_step_returns is None:
-                replay.add(s[active], a[active], reward[active], s1[active], terminated[active])
+                replay.add(*(x[active] for x in (s, a, reward, s1, terminated, demonstration)))
             else:
-                replay.add(*self.n_step_returns[k].push(s, a, reward, s1, terminated, truncated, active))
+                windows = self.n_step_returns[k]
+                replay.add(*windows.push(s, a, reward, s1, terminated, truncated, active, demonstration))
 
         finished = active & (terminated | truncated)
         rows = []
@@ -244,6 +255,8 @@ class DQNTraining:
         self.finished += 1
         if len(self.replays[0]) >= max(e.replay_warmup, 1):
             start = time.perf_counter()
+            if self.updates == 0 and e.q_single_init_steps > 0:
+                self._init_from_q_single()
             for _ in range(e.iterations):
                 for learner, replay in zip(self.learners, self.replays, strict=True):
                     learner.update(*replay.sample(e.batch_size, self.replay_rng))
@@ -256,6 +269,18 @@ class DQNTraining:
         if self.finished % e.target_update == 0:
             for learner in self.learners:
                 learner.sync_target()
+
+    def _init_from_q_single(self) -> None:
+        """Before the first update (beyond the paper): Q_multi(S, a1 * 6 + a2) is fitted to Q_single(s1, a1)
+        + Q_single(s2, a2) on every state stored so far, each robot's s_k its own latest frames."""
+        e = self.experiment
+        (learner,), (replay,) = self.learners, self.replays
+        obs = torch.from_numpy(replay.contents()[0]).to(self.device)
+        own = obs.view(len(obs), e.num_robots, e.frames, OBS_DIM)[:, :, -self.q_single_frames :]
+        with torch.no_grad():
+            q1, q2 = self.q_single(own[:, 0].flatten(1)), self.q_single(own[:, 1].flatten(1))
+        q_targets = (q1[:, :, None] + q2[:, None, :]).flatten(1)  # column a1 * 6 + a2 (encode_joint_actions)
+        learner.regress(obs, q_targets, e.q_single_init_steps, e.batch_size, self.replay_rng)
 
     # --- checkpoints -------------------------------------------------------------------------------
     def state_dict(self, replay_dir: Path) -> dict:

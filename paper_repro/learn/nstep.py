@@ -2,7 +2,8 @@
 parts of Rainbow, Hessel et al. 2018).
 
 Each env keeps the last n transitions of its episode; the replay receives
-``(s_t, a_t, r_t + gamma r_{t+1} + ... + gamma^(n-1) r_{t+n-1}, s_{t+n}, terminated)``, and the update
+``(s_t, a_t, r_t + gamma r_{t+1} + ... + gamma^(n-1) r_{t+n-1}, s_{t+n}, terminated, demonstration_t)``
+(the last: whether Q_single chose a_t), and the update
 bootstraps with ``gamma^n`` (``UpdateSettings.n_step``). At the end of an episode a success hands over the
 window's remaining transitions with their shorter returns (terminal: nothing to bootstrap); a truncation
 at T drops them, since their bootstrap would need ``gamma^m`` with m < n (n - 1 of T transitions lost).
@@ -27,9 +28,9 @@ class NStepReturns:
 
     def _emit(self, window: collections.deque, next_obs: np.ndarray, terminated: bool) -> tuple:
         """The oldest transition of ``window`` with its (possibly shorter) discounted return."""
-        ret = sum(self.gamma**k * r for k, (_, _, r) in enumerate(window))
-        obs, action, _ = window.popleft()
-        return obs, action, ret, next_obs, terminated
+        ret = sum(self.gamma**k * r for k, (_, _, r, _) in enumerate(window))
+        obs, action, _, demonstration = window.popleft()
+        return obs, action, ret, next_obs, terminated, demonstration
 
     def push(
         self,
@@ -40,13 +41,14 @@ class NStepReturns:
         terminated: np.ndarray,
         truncated: np.ndarray,
         active: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        demonstration: np.ndarray,
+    ) -> tuple[np.ndarray, ...]:
         """One control step of every env (the arguments are per env, ``(E, ...)``; ``active``: the envs
         that took it); returns the n-step transitions ready for ``ReplayMemory.add``."""
         out = []
         for env in np.flatnonzero(active):
             window = self._windows[env]
-            window.append((obs[env].copy(), actions[env], float(rewards[env])))
+            window.append((obs[env].copy(), actions[env], float(rewards[env]), bool(demonstration[env])))
             if len(window) == self.n:
                 out.append(self._emit(window, next_obs[env].copy(), bool(terminated[env])))
             if terminated[env]:
@@ -57,9 +59,11 @@ class NStepReturns:
         if not out:
             width = obs.shape[1:]
             empty = np.zeros((0, *width), dtype=obs.dtype)
-            return empty, np.zeros(0, dtype=actions.dtype), np.zeros(0), empty.copy(), np.zeros(0, dtype=bool)
-        o, a, r, o1, d = zip(*out, strict=True)
-        return np.stack(o), np.array(a, dtype=actions.dtype), np.array(r), np.stack(o1), np.array(d)
+            flags = np.zeros(0, dtype=bool)
+            return empty, np.zeros(0, dtype=actions.dtype), np.zeros(0), empty.copy(), flags, flags.copy()
+        o, a, r, o1, d, demo = zip(*out, strict=True)
+        a = np.array(a, dtype=actions.dtype)
+        return np.stack(o), a, np.array(r), np.stack(o1), np.array(d), np.array(demo)
 
     def state_dict(self) -> dict:
         return {"windows": [list(window) for window in self._windows]}

@@ -14,6 +14,17 @@ gap (``docs``: the collapse of the single-robot runs):
 * a dueling head (Wang et al. 2016): the hidden layers end in a value output V(s) and an advantage output
   A(s, .), and Q(s, a) = V(s) + A(s, a) - mean_b A(s, b).
 
+And against the extrapolation error of policy reuse (Algorithm 2), where the memory holds Q_single's
+joint action for most states and eq. 4's max runs over 35 joint actions it has never seen
+(``docs/findings.md``), on the transitions flagged as demonstrations (Q_single chose the action):
+
+* the CQL(H) term restricted to them (``conservative_data="demonstrations"``);
+* DQfD's large-margin loss (Hester et al. 2018):
+  lambda * mean_batch[ d * ( max_a [Q(s, a) + l (a != a_E)] - Q(s, a_E) ) ], d = 1 on a demonstration;
+* discrete BCQ (Fujimoto et al. 2019): a behaviour-cloning network G(a | s) of the memory's actions
+  (:class:`BehaviourCloning`, cross-entropy on every batch) restricts the target's max (the double-DQN
+  argmax) to the actions a' with G(a' | s') / max_b G(b | s') > tau.
+
 Two implementations of the same update live here:
 
 * :func:`reference_update` -- the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
@@ -35,11 +46,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 LOSSES = ("mse", "huber")
+CONSERVATIVE_DATA = ("all", "demonstrations")
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
 _MEAN = 1  # aten loss reduction code for 'mean'
 # What one update reports (pop_stats, reference_update): means of the TD loss, Q(s, a), max Q(s, .) of the
@@ -107,6 +120,14 @@ class UpdateSettings:
     """alpha_AL of the advantage-learning target (module docstring), in [0, 1); 0: eq. 4's target"""
     n_step: int = 1
     """n of the n-step returns in the batch (``learn.nstep``): the bootstrap is discounted by gamma^n"""
+    conservative_data: str = "all"
+    """the rows the CQL(H) term covers: "all", or "demonstrations" (those whose action Q_single chose)"""
+    demo_margin_weight: float = 0.0
+    """lambda of DQfD's large-margin loss on the demonstrations (module docstring); 0: off"""
+    demo_margin: float = 0.8
+    """l of the large-margin loss: how far the demonstrated action must stay above the others (DQfD: 0.8)"""
+    bcq_threshold: float = 0.0
+    """tau of discrete BCQ (module docstring; Fujimoto et al. 2019: 0.3), in [0, 1); 0: off (every action)"""
     adam_betas: tuple[float, float] = (0.9, 0.999)
     """Adam (beta1, beta2) (torch defaults)"""
     adam_eps: float = 1e-8
@@ -127,6 +148,16 @@ class UpdateSettings:
             raise ValueError(f"conservative_alpha must be >= 0, got {self.conservative_alpha!r}")
         if isinstance(self.n_step, bool) or not isinstance(self.n_step, int) or self.n_step < 1:
             raise ValueError(f"n_step must be an integer >= 1, got {self.n_step!r}")
+        if self.conservative_data not in CONSERVATIVE_DATA:
+            raise ValueError(
+                f"conservative_data must be one of {CONSERVATIVE_DATA}, got {self.conservative_data!r}"
+            )
+        if not self.demo_margin_weight >= 0.0:
+            raise ValueError(f"demo_margin_weight must be >= 0, got {self.demo_margin_weight!r}")
+        if not self.demo_margin >= 0.0:
+            raise ValueError(f"demo_margin must be >= 0, got {self.demo_margin!r}")
+        if not 0.0 <= self.bcq_threshold < 1.0:
+            raise ValueError(f"bcq_threshold must be in [0, 1), got {self.bcq_threshold!r}")
         if not 0.0 <= self.advantage_alpha < 1.0:
             raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
         if len(self.adam_betas) != 2 or not all(0.0 <= b < 1.0 for b in self.adam_betas):
@@ -135,7 +166,43 @@ class UpdateSettings:
             raise ValueError(f"adam_eps must be >= 0, got {self.adam_eps!r}")
 
 
-Batch = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
+# (obs, actions, rewards, next_obs, terminated[, demonstration]): ReplayMemory.sample's tensors
+Batch = tuple[torch.Tensor, ...]
+
+
+class BehaviourCloning:
+    """G(a | s) of discrete BCQ: a softmax classifier of the memory's actions (the Q-network's MLP),
+    one cross-entropy Adam step per update on that update's batch (autograd in both update paths)."""
+
+    def __init__(
+        self, n_inputs: int, n_actions: int, hidden: tuple[int, ...], settings: UpdateSettings,
+        device: str | torch.device = "cpu",
+    ) -> None:  # fmt: skip
+        if not settings.bcq_threshold > 0.0:
+            raise ValueError(f"BehaviourCloning needs bcq_threshold > 0, got {settings.bcq_threshold!r}")
+        self.net = QNetwork(n_inputs, n_actions, hidden).to(device)
+        self.optimizer = reference_optimizer(self.net, settings)
+        self.log_threshold = math.log(settings.bcq_threshold)
+
+    @torch.no_grad()
+    def allowed(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(B, n_actions)`` bool: the actions whose G(a | s) is above tau times the most likely one's."""
+        log_g = F.log_softmax(self.net(obs), dim=1)
+        return log_g - log_g.max(dim=1, keepdim=True).values > self.log_threshold
+
+    def update(self, obs: torch.Tensor, actions: torch.Tensor) -> None:
+        """One cross-entropy step towards the batch's actions."""
+        loss = F.cross_entropy(self.net(obs), actions)
+        self.optimizer.zero_grad()
+        loss.backward()
+        self.optimizer.step()
+
+    def state_dict(self) -> dict:
+        return {"net": self.net.state_dict(), "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.net.load_state_dict(state["net"])
+        self.optimizer.load_state_dict(state["optimizer"])
 
 
 def reference_optimizer(online: nn.Module, settings: UpdateSettings) -> torch.optim.Adam:
@@ -151,18 +218,29 @@ def reference_update(
     optimizer: torch.optim.Optimizer,
     batch: Batch,
     settings: UpdateSettings,
+    behaviour: BehaviourCloning | None = None,
 ) -> dict[str, float]:
     """One plain DQN step of eq. 4 (CleanRL style); returns the same statistics as ``pop_stats``.
 
-    ``batch`` is ``(obs, actions, rewards, next_obs, terminated)``; terminal rows do not bootstrap.
+    ``batch`` is ``(obs, actions, rewards, next_obs, terminated[, demonstration])``; terminal rows do not
+    bootstrap. ``behaviour``: discrete BCQ's G (``settings.bcq_threshold > 0``), stepped after Q.
     """
-    obs, actions, rewards, next_obs, terminated = batch
+    if (behaviour is not None) != (settings.bcq_threshold > 0.0):
+        raise ValueError("reference_update needs a BehaviourCloning exactly when bcq_threshold > 0")
+    obs, actions, rewards, next_obs, terminated, *rest = batch
+    demonstration = (rest[0] if rest else torch.zeros_like(terminated)).float()
     with torch.no_grad():
         q_next_target = target(next_obs)
+        allowed = None if behaviour is None else behaviour.allowed(next_obs)
         if settings.double_dqn:
-            best = online(next_obs).argmax(dim=1, keepdim=True)
+            q_next_online = online(next_obs)
+            if allowed is not None:
+                q_next_online = q_next_online.masked_fill(~allowed, -math.inf)
+            best = q_next_online.argmax(dim=1, keepdim=True)
             q_next = q_next_target.gather(1, best).squeeze(1)
         else:
+            if allowed is not None:
+                q_next_target = q_next_target.masked_fill(~allowed, -math.inf)
             q_next = q_next_target.max(dim=1).values
         td_target = rewards + settings.gamma**settings.n_step * (1.0 - terminated.float()) * q_next
         if settings.advantage_alpha > 0.0:
@@ -175,12 +253,18 @@ def reference_update(
         loss = F.mse_loss(q_sa, td_target)
     else:
         loss = F.huber_loss(q_sa, td_target, delta=settings.huber_delta)
-    conservative = settings.conservative_alpha * (torch.logsumexp(q, dim=1) - q_sa).mean()
+    covered = demonstration if settings.conservative_data == "demonstrations" else torch.ones_like(q_sa)
+    conservative = settings.conservative_alpha * (covered * (torch.logsumexp(q, dim=1) - q_sa)).mean()
+    margins = settings.demo_margin * (1.0 - F.one_hot(actions, q.shape[1]).float())
+    above_demonstration = (q + margins).max(dim=1).values - q_sa
+    margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
     optimizer.zero_grad()
-    (loss + conservative).backward()
+    (loss + conservative + margin_loss).backward()
     max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
     grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
     optimizer.step()
+    if behaviour is not None:
+        behaviour.update(obs, actions)
     return {
         "td_loss": loss.item(),
         "q_mean": q_sa.mean().item(),
@@ -244,6 +328,11 @@ class DQNLearner:
         self.target = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
         _bind_flat(self.target, self._theta_target, self._offsets)
         self.sync_target()
+        self.behaviour = (
+            BehaviourCloning(n_inputs, n_actions, self.hidden, settings, self.device)
+            if settings.bcq_threshold > 0.0
+            else None
+        )
 
         # Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db); the
         # value output's (dueling) split off from the layers'.
@@ -288,9 +377,11 @@ class DQNLearner:
         self._v, self._v_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
         self._a_mean, self._a_mean_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
-        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa = (
-            torch.empty(b, **f32) for _ in range(6)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa, self._demo = (
+            torch.empty(b, **f32) for _ in range(7)
         )
+        self._covered = torch.empty(b, 1, **f32)  # CQL(H) weight of each row, alpha / b or 0
+        self._best_margin = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         # the action gap: best Q(s, .), the best action, Q without it, and its best (the second best)
         self._q_best, self._q_second = torch.empty(b, 1, **f32), torch.empty(b, 1, **f32)
         self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
@@ -300,8 +391,8 @@ class DQNLearner:
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
         self._q = self._act[-1][:b]
-        self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col = (
-            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa)
+        self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col, self._demo_col = (
+            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa, self._demo)
         )
         # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
         # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
@@ -335,12 +426,14 @@ class DQNLearner:
         rewards: torch.Tensor,
         next_obs: torch.Tensor,
         terminated: torch.Tensor,
+        demonstration: torch.Tensor | None = None,
     ) -> None:
         """One gradient step of eq. 4 on a batch of tensors on the learner's device.
 
         obs, next_obs float32 (B, n_inputs); actions int64 (B,); rewards float32 (B,); terminated bool or
-        float32 (B,) (nonzero: terminal, no bootstrap). The loss is the batch mean of the squared TD
-        error (or of its Huber loss); same result as :func:`reference_update`.
+        float32 (B,) (nonzero: terminal, no bootstrap); demonstration bool or float32 (B,) (nonzero:
+        Q_single chose the action; ``None``: no row). The loss is the batch mean of the squared TD error
+        (or of its Huber loss) plus the terms of the settings; same result as :func:`reference_update`.
         """
         b = obs.shape[0]
         if obs.shape != (b, self.n_inputs) or next_obs.shape != obs.shape:
@@ -354,8 +447,14 @@ class DQNLearner:
             )
         if actions.dtype != torch.int64:
             raise ValueError(f"actions must be int64, got {actions.dtype}")
+        if demonstration is not None and demonstration.shape != (b,):
+            raise ValueError(f"demonstration must be ({b},), got {demonstration.shape}")
         if b != self._batch_size:
             self._alloc(b)
+        if demonstration is None:
+            self._demo.zero_()
+        else:
+            self._demo.copy_(demonstration)
         s, acts, stat = self.settings, self._act, self._stat
         advantage_learning = s.advantage_alpha > 0.0
 
@@ -370,10 +469,18 @@ class DQNLearner:
         )  # fmt: skip
         q, q_target = self._q, self._act_target[-1][:b]
 
-        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net;
-        # n > 1: the batch holds n-step returns (learn.nstep), n = 1 is eq. 4.
+        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online
+        # net (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1
+        # is eq. 4.
+        q_next_online = acts[-1][b:] if s.double_dqn else None
+        if self.behaviour is not None:
+            banned = self.behaviour.allowed(next_obs).logical_not_()
+            if s.double_dqn:
+                q_next_online = q_next_online.masked_fill(banned, -math.inf)
+            else:
+                q_target = q_target.masked_fill(banned, -math.inf)
         if s.double_dqn:
-            torch.argmax(acts[-1][b:], dim=1, keepdim=True, out=self._best)
+            torch.argmax(q_next_online, dim=1, keepdim=True, out=self._best)
             torch.gather(q_target, 1, self._best, out=self._q_next_col)
         else:
             torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
@@ -408,19 +515,32 @@ class DQNLearner:
         # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
         # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
         # and the ReLU-masked gradient of the layer input. The CQL(H) term adds alpha / b times
-        # softmax(Q(s, .)) - onehot(a) to every row of dL/dQ(s, .). A dueling head turns dL/dQ into
-        # dL/dV = sum_a dL/dQ and dL/dA = dL/dQ - mean_a dL/dQ, and its input gradient gains dL/dV w_V.
-        conservative = s.conservative_alpha > 0.0
+        # softmax(Q(s, .)) - onehot(a) to every row it covers of dL/dQ(s, .); the large-margin loss
+        # lambda / b (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)].
+        # A dueling head turns dL/dQ into dL/dV = sum_a dL/dQ and dL/dA = dL/dQ - mean_a dL/dQ, and its input
+        # gradient gains dL/dV w_V.
+        conservative, margin = s.conservative_alpha > 0.0, s.demo_margin_weight > 0.0
         g_q = self._backward[0][0]
         if conservative:
-            torch.softmax(q, dim=1, out=g_q).mul_(s.conservative_alpha / b)
-            g_q.scatter_add_(1, a, self._dq_sa_col - s.conservative_alpha / b)
+            covered = self._covered
+            if s.conservative_data == "demonstrations":
+                torch.mul(self._demo_col, s.conservative_alpha / b, out=covered)
+            else:
+                covered.fill_(s.conservative_alpha / b)
+            torch.softmax(q, dim=1, out=g_q).mul_(covered)
+            g_q.scatter_add_(1, a, self._dq_sa_col - covered)
         else:
             g_q.zero_().scatter_(1, a, self._dq_sa_col)
+        if margin:
+            q_margin = self._q_masked  # free again after the action gap
+            q_margin.copy_(q).add_(s.demo_margin).scatter_(1, a, self._q_sa_col)
+            torch.argmax(q_margin, dim=1, keepdim=True, out=self._best_margin)
+            weight = self._demo_col * (s.demo_margin_weight / b)
+            g_q.scatter_add_(1, self._best_margin, weight).scatter_add_(1, a, weight.neg_())
         if self.dueling:
             torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
             g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
-        sparse = not (conservative or self.dueling)  # dL/dQ(s, .) nonzero only in column a
+        sparse = not (conservative or margin or self.dueling)  # dL/dQ(s, .) nonzero only in column a
         obs_rows = x[:b] if s.double_dqn else x
         for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
             h = obs_rows if h_in is None else h_in
@@ -455,10 +575,39 @@ class DQNLearner:
             lr=s.lr, beta1=s.adam_betas[0], beta2=s.adam_betas[1], weight_decay=0.0, eps=s.adam_eps,
             amsgrad=False, maximize=False,
         )  # fmt: skip
+        if self.behaviour is not None:
+            self.behaviour.update(obs, actions)
 
     def sync_target(self) -> None:
         """Copy the online weights into the target net (theta^- <- theta)."""
         self._theta_target.copy_(self._theta)
+
+    def regress(
+        self, obs: torch.Tensor, q_targets: torch.Tensor, steps: int, batch_size: int,
+        rng: np.random.Generator,
+    ) -> float:  # fmt: skip
+        """Fit the online net's Q(obs, .) to ``q_targets`` ``(N, n_actions)``: ``steps`` Adam steps (a fresh
+        Adam at the learner's lr) on mean squared errors over every action of ``batch_size`` rows drawn by
+        ``rng``; then the target net becomes a copy. The learner's own Adam state stays as it was.
+        Returns the mean squared error over all rows at the end."""
+        if q_targets.shape != (obs.shape[0], self.n_actions) or obs.shape[1:] != (self.n_inputs,):
+            raise ValueError(
+                f"obs, q_targets must be (N, {self.n_inputs}), (N, {self.n_actions}), got {obs.shape}, "
+                f"{q_targets.shape}"
+            )
+        net = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        net.load_state_dict(self.online.state_dict())
+        optimizer = reference_optimizer(net, self.settings)
+        for _ in range(steps):
+            rows = torch.from_numpy(rng.integers(0, len(obs), batch_size)).to(self.device)
+            loss = F.mse_loss(net(obs[rows]), q_targets[rows])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            self.online.load_state_dict(net.state_dict())  # into the flat parameter buffer
+            self.sync_target()
+            return F.mse_loss(self.online(obs), q_targets).item()
 
     @torch.no_grad()
     def q_values(self, obs: torch.Tensor) -> torch.Tensor:
@@ -488,6 +637,7 @@ class DQNLearner:
             "step": int(self._adam_step.item()),
             "stat_sum": self._stat_sum.cpu().clone(),
             "stat_updates": self._n_updates,
+            "behaviour": None if self.behaviour is None else self.behaviour.state_dict(),
         }
 
     def load_state_dict(self, sd: dict) -> None:
@@ -505,6 +655,10 @@ class DQNLearner:
         self._adam_step.fill_(int(sd["step"]))
         self._stat_sum.copy_(sd["stat_sum"])  # statistics not yet popped: updates.csv resumes exactly
         self._n_updates = int(sd["stat_updates"])
+        if (sd.get("behaviour") is None) != (self.behaviour is None):
+            raise ValueError("state_dict and learner disagree on discrete BCQ's behaviour network")
+        if self.behaviour is not None:
+            self.behaviour.load_state_dict(sd["behaviour"])
 
 
 def _round_up(n: int) -> int:

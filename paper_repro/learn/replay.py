@@ -1,11 +1,13 @@
 """Replay memory D of Algorithm 1 (Table 2: capacity 1e7), grown as it fills, then a ring buffer.
 
-Each transition is one row of a float32 matrix ``[s | s' | r | a | terminated]`` (2 obs_dim + 3
-floats; the action index is stored as a float, exact below 2^24), so that sampling a row is one random
-memory access. The matrix starts at one chunk (65536 rows) and grows by whole chunks, at least by a
-quarter of its size each time (``ndarray.resize``: glibc moves large blocks with mremap, so growing
-seldom copies), up to ``capacity``: RAM follows what is stored, not the capacity. Once full, new rows
-overwrite the oldest.
+Each transition is one row of a float32 matrix ``[s | s' | r | a | terminated | demonstration]``
+(2 obs_dim + 4 floats; the action index is stored as a float, exact below 2^24), so that sampling a row
+is one random memory access. ``demonstration`` marks the transitions whose action Q_single chose (policy
+reuse, Algorithm 2 lines 12-14): the remedies of the two-robot runs treat them as demonstrations.
+
+The matrix starts at one chunk (65536 rows) and grows by whole chunks, at least by a quarter of its size
+each time (``ndarray.resize``: glibc moves large blocks with mremap, so growing seldom copies), up to
+``capacity``: RAM follows what is stored, not the capacity. Once full, new rows overwrite the oldest.
 
 Checkpoints are incremental (:meth:`ReplayMemory.save`): each chunk is one ``.npy`` file, and a save
 writes only the chunks changed since the previous one (a two-robot replay grows to 1.2 GB, of which
@@ -24,7 +26,8 @@ MAX_ACTION = 2**24  # action indices must be below this (exact as float32)
 
 
 class ReplayMemory:
-    """Transitions (s, a, r, s', terminated) for uniform minibatch sampling (DQN experience replay)."""
+    """Transitions (s, a, r, s', terminated, demonstration) for uniform minibatch sampling (DQN
+    experience replay)."""
 
     def __init__(self, capacity: int, obs_dim: int, device: str | torch.device = "cpu") -> None:
         if capacity < 1:
@@ -35,7 +38,8 @@ class ReplayMemory:
         d = self.obs_dim
         self._cols = {"obs": slice(0, d), "next_obs": slice(d, 2 * d), "rewards": 2 * d, "actions": 2 * d + 1}
         self._cols["terminated"] = 2 * d + 2
-        self._rows = np.zeros((0, 2 * d + 3), np.float32)
+        self._cols["demonstration"] = 2 * d + 3
+        self._rows = np.zeros((0, 2 * d + 4), np.float32)
         self._size = 0  # rows stored
         self._pos = 0  # next row to write (the oldest row once full)
         self._saved: list[str] = []  # the chunk files of the last save (or load), by chunk index
@@ -65,10 +69,15 @@ class ReplayMemory:
         rewards: np.ndarray,
         next_obs: np.ndarray,
         terminated: np.ndarray,
+        demonstration: np.ndarray | None = None,
     ) -> None:
-        """Store N transitions: obs, next_obs (N, obs_dim); actions (ints), rewards, terminated (N,)."""
+        """Store N transitions: obs, next_obs (N, obs_dim); actions (ints), rewards, terminated,
+        demonstration (N,) (``None``: none is a demonstration)."""
         batch = {"obs": obs, "actions": actions, "rewards": rewards, "next_obs": next_obs}
         batch = {k: np.asarray(v) for k, v in batch.items()} | {"terminated": np.asarray(terminated, bool)}
+        if demonstration is None:
+            demonstration = np.zeros(len(batch["terminated"]), bool)
+        batch["demonstration"] = np.asarray(demonstration, bool)
         obs_shape = batch["obs"].shape
         n = obs_shape[0] if len(obs_shape) == 2 else -1
         for name, arr in batch.items():
@@ -97,12 +106,10 @@ class ReplayMemory:
         self._pos = (self._pos + n) % self.capacity
         self._size = min(self.capacity, self._size + n)
 
-    def sample(
-        self, batch_size: int, rng: np.random.Generator
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
         """``batch_size`` rows uniformly with replacement (the only randomness: ``rng``), as tensors on
         the device: obs float32 (B, obs_dim), actions int64 (B,), rewards float32 (B,), next_obs
-        float32 (B, obs_dim), terminated bool (B,)."""
+        float32 (B, obs_dim), terminated bool (B,), demonstration bool (B,)."""
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         if self._size == 0:
@@ -114,7 +121,8 @@ class ReplayMemory:
         return out  # type: ignore[return-value]
 
     def _split(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(obs, actions, rewards, next_obs, terminated) of packed rows, as new contiguous arrays."""
+        """(obs, actions, rewards, next_obs, terminated, demonstration) of packed rows, as new contiguous
+        arrays."""
         c = self._cols
         return (
             rows[:, c["obs"]].copy(),
@@ -122,10 +130,12 @@ class ReplayMemory:
             rows[:, c["rewards"]].copy(),
             rows[:, c["next_obs"]].copy(),
             rows[:, c["terminated"]] != 0,
+            rows[:, c["demonstration"]] != 0,
         )
 
     def contents(self) -> tuple[np.ndarray, ...]:
-        """Every stored transition, in storage order: (obs, actions, rewards, next_obs, terminated)."""
+        """Every stored transition, in storage order: (obs, actions, rewards, next_obs, terminated,
+        demonstration)."""
         return self._split(self._rows[: self._size])
 
     def save(self, directory: Path, name: str) -> dict:

@@ -33,7 +33,8 @@ from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_sta
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
 UPDATE_COLUMNS = ("update", "episode", *UPDATE_STATS)
 EVAL_COLUMNS = ("episode", "stage", "whole_success", "whole_mean_steps", "stage_success", "stage_mean_steps")
-CHECKPOINT_FORMAT = "paper_repro.checkpoint/3"  # /2: replay chunk files beside state.pt; /3: the action gap
+# /2: replay chunk files beside state.pt; /3: the action gap; /4: demonstration flags, BCQ's behaviour net
+CHECKPOINT_FORMAT = "paper_repro.checkpoint/4"
 
 
 def resolve_device(device: str) -> str:
