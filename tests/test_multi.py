@@ -1,5 +1,7 @@
 """Two robots: policy reuse (Algorithm 2), IQL, their errors; short runs only."""
 
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -9,6 +11,7 @@ import paper_repro
 from paper_repro.config import load_experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model
+from paper_repro.learn.qnet import SupportedQNetwork, supported_actions
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import load_q_single, train
 
@@ -132,6 +135,24 @@ def test_init_from_q_single_fits_the_sum_of_both_robots_q_single(single_run):
     assert after < before / 10
     with pytest.raises(ValueError, match="q_single_init_steps"):
         DQNTraining(_tiny("multi_region", q_single_init_steps=10), seed=0)
+
+
+def test_bcq_acts_and_is_stored_among_the_supported_actions(single_run, tmp_path):
+    """Discrete BCQ's policy: the greedy joint action is the best Q among the actions G supports, in
+    training and in model.pt; the evaluation reads it back."""
+    run = train(
+        _tiny("multi_region_reuse_bcq"), 0, tmp_path / "bcq", device="cpu", quiet=True, reuse_from=single_run
+    )
+    (net,), stored = load_model(run)
+    assert isinstance(net, SupportedQNetwork) and stored["experiment"]["bcq_threshold"] == 0.3
+    obs = torch.randn(64, net.n_inputs, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        supported = supported_actions(net.g, obs, 0.3)
+        q, restricted = net.q(obs), net(obs)
+    assert supported.any(dim=1).all() and torch.equal(restricted.isfinite(), supported)
+    assert torch.equal(restricted.argmax(dim=1), q.masked_fill(~supported, -math.inf).argmax(dim=1))
+    summary = evaluate_run(run, episodes=4)
+    assert summary["episodes"] == 4 and math.isfinite(summary["q_statistics"]["q_best_mean"])
 
 
 def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):

@@ -178,8 +178,9 @@ def test_table3_rows_columns_and_paper(tmp_path):
         write_eval(tmp_path, "single_region_paper_as_written", s, success_rate=0.0) for s in range(3)
     ]
     df = tables.table3(evals)
+    wilson = [f"seed{s}{bound}" for s in range(3) for bound in ("", "_wilson_low", "_wilson_high")]
     assert list(df.columns) == [
-        "metric", "experiment", "method", "epsilon", "seed0", "seed1", "seed2",
+        "metric", "experiment", "method", "epsilon", *wilson,
         "n_seeds", "mean", "ci_low", "ci_high", "paper", "paper_inside",
     ]  # fmt: skip
     assert len(df) == 4 * 4
@@ -196,6 +197,13 @@ def test_table3_rows_columns_and_paper(tmp_path):
         assert row["paper"] == paper_values.TABLE3[row["experiment"]][row["metric"]]
     row = df[(df.metric == "success_rate") & (df.experiment == "single_none")].iloc[0]
     assert [row.seed0, row.seed1, row.seed2] == [0.9, 0.88, 0.93]
+    # Wilson by hand, 180 of 200: (p + z^2 / 2n +- z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)
+    z, n, p = 1.959964, 200, 0.9
+    half = z * math.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    wilson = [(p + z**2 / (2 * n) + sign * half) / (1 + z**2 / n) for sign in (-1, 1)]
+    assert [row.seed0_wilson_low, row.seed0_wilson_high] == pytest.approx(wilson, abs=1e-6)
+    assert wilson == pytest.approx([0.8506, 0.9343], abs=1e-4)
+    assert math.isnan(df[df.metric == "mean_steps_success"].iloc[0].seed0_wilson_low)  # success rates only
     assert (row["mean"], row.ci_low, row.ci_high) == pytest.approx(mean_ci([0.9, 0.88, 0.93]))
     assert row.paper_inside == paper_inside(0.91, row.ci_low, row.ci_high)
     steps = df[(df.metric == "mean_steps_success") & (df.experiment == "single_none")].iloc[0]
@@ -238,7 +246,14 @@ def test_table5_sigma_rows(tmp_path):
     assert list(df["sigma"]) == [0.0, 1.0, 2.0, 3.0]
     assert list(df["paper"]) == [0.77, 0.62, 0.14, 0.045]
     assert df.loc[0, "mean"] == pytest.approx(0.75)
-    assert list(df.columns[:5]) == ["experiment", "sigma", "seed0", "seed1", "seed2"]
+    assert list(df.columns[:6]) == [
+        "experiment",
+        "sigma",
+        "seed0",
+        "seed0_wilson_low",
+        "seed0_wilson_high",
+        "seed1",
+    ]
     reuse = {0.5: [write_eval(tmp_path, "multi_region_reuse", 0, 0.5, 0.7)]}
     unknown = tables.table5({"multi_region_reuse": reuse})
     assert math.isnan(unknown.loc[0, "paper"]) and unknown.loc[0, "paper_inside"] is None
@@ -287,8 +302,11 @@ def test_write_table_csv_and_markdown(tmp_path):
     table_lines = lines[2:]
     assert len(table_lines) == 2 + len(df)
     assert all(line.startswith("|") and line.endswith("|") for line in table_lines)
-    assert table_lines[0].count("|") == len(df.columns) + 1
+    wilson_columns = [c for c in df.columns if "_wilson_" in c]
+    assert len(wilson_columns) == 6 and table_lines[0].count("|") == len(df.columns) - 6 + 1
     assert "92.89" in md_path.read_text()  # the paper's pallet distance, formatted
+    low, high = df.loc[0, "seed0_wilson_low"], df.loc[0, "seed0_wilson_high"]  # beside the value, in one cell
+    assert f"| {df.loc[0, 'seed0']:.3f} [{low:.3f}, {high:.3f}] " in md_path.read_text()
 
 
 def test_write_table_single_seed_markdown(tmp_path):

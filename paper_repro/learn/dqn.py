@@ -29,7 +29,7 @@ from paper_repro.learn.policy import (
     greedy,
     joint_action_count,
 )
-from paper_repro.learn.qnet import UPDATE_STATS, DQNLearner, QNetwork, UpdateSettings
+from paper_repro.learn.qnet import UPDATE_STATS, DQNLearner, QFunction, UpdateSettings
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.sim import BatchedTransport
 
@@ -61,7 +61,7 @@ class DQNTraining:
         seed: int,
         device: str = "cpu",
         nthread: int | None = None,
-        q_single: tuple[QNetwork, int] | None = None,
+        q_single: tuple[QFunction, int] | None = None,
     ) -> None:
         """``q_single``: the pretrained single-robot network and its frame count, for policy reuse."""
         e = self.experiment = experiment
@@ -92,6 +92,10 @@ class DQNTraining:
         self.learners = [
             DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
             for _ in range(n_learners)
+        ]
+        self._acting = [
+            learner.online if learner.behaviour is None else learner.behaviour.restrict(learner.online)
+            for learner in self.learners
         ]
         self.replays = [
             ReplayMemory(e.replay_capacity, n_inputs, device=self.device) for _ in range(n_learners)
@@ -124,9 +128,10 @@ class DQNTraining:
         self.update_rows: list[dict] = []  # updates.csv rows not yet written by the caller
 
     @property
-    def online_networks(self) -> list[QNetwork]:
-        """The networks that act: one joint Q-network, or one per robot (IQL)."""
-        return [learner.online for learner in self.learners]
+    def online_networks(self) -> list[QFunction]:
+        """The networks that act: one joint Q-network, or one per robot (IQL); with discrete BCQ each
+        restricted to the actions its behaviour-cloning net supports."""
+        return self._acting
 
     @property
     def done(self) -> bool:

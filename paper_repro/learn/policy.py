@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from paper_repro import rules
-from paper_repro.learn.qnet import QNetwork
+from paper_repro.learn.qnet import QFunction, QNetwork, SupportedQNetwork
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
 OBS_DIM = 6  # eq. 5
@@ -67,19 +67,19 @@ def encode_joint_actions(actions: np.ndarray) -> np.ndarray:
     return np.ravel_multi_index(tuple(np.moveaxis(actions, -1, 0)), (rules.NUM_ACTIONS,) * actions.shape[-1])
 
 
-def _q(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> torch.Tensor:
+def _q(net: QFunction, inputs: np.ndarray, device: torch.device | str) -> torch.Tensor:
     """Q(s, .) of a batch of inputs, without gradient."""
     with torch.no_grad():
         return net(torch.as_tensor(inputs, dtype=torch.float32, device=device))
 
 
-def greedy(net: QNetwork, inputs: np.ndarray, device: torch.device | str) -> np.ndarray:
+def greedy(net: QFunction, inputs: np.ndarray, device: torch.device | str) -> np.ndarray:
     """argmax_a Q(s, a) for a batch of inputs (ties: the lowest action index)."""
     return _q(net, inputs, device).argmax(dim=-1).cpu().numpy()
 
 
 def epsilon_greedy(
-    nets: list[QNetwork],
+    nets: list[QFunction],
     frames: FrameStack,
     epsilon: np.ndarray,
     rng: np.random.Generator,
@@ -113,7 +113,7 @@ class QPolicy:
 
     def __init__(
         self,
-        nets: list[QNetwork],
+        nets: list[QFunction],
         num_robots: int,
         frames: int,
         epsilon: float = 0.0,
@@ -160,22 +160,22 @@ class QPolicy:
         return epsilon_greedy(self.nets, self._stack, np.full(len(obs), self.epsilon), self._rng, self.device)
 
 
-def save_model(path: Path, nets: list[QNetwork], experiment: dict[str, Any], seed: int) -> None:
+def save_model(path: Path, nets: list[QFunction], experiment: dict[str, Any], seed: int) -> None:
     """``model.pt``: the online networks' weights and the experiment they were trained with."""
     torch.save(
         {
             "format": MODEL_FORMAT,
             "experiment": experiment,
             "seed": seed,
-            "n_inputs": nets[0].layers[0].in_features,
-            "n_actions": nets[0].layers[-1].out_features,
+            "n_inputs": nets[0].n_inputs,
+            "n_actions": nets[0].n_actions,
             "networks": [{k: v.detach().cpu() for k, v in net.state_dict().items()} for net in nets],
         },
         path,
     )
 
 
-def load_model(path: str | Path) -> tuple[list[QNetwork], dict[str, Any]]:
+def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
     """The networks and the stored file contents of a ``model.pt`` (clear errors if it is not one)."""
     path = Path(path)
     if path.is_dir():
@@ -189,13 +189,11 @@ def load_model(path: str | Path) -> tuple[list[QNetwork], dict[str, Any]]:
     if not isinstance(stored, dict) or stored.get("format") != MODEL_FORMAT:
         raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
     nets, experiment = [], stored["experiment"]
+    shape = (stored["n_inputs"], stored["n_actions"], tuple(experiment["hidden"]))
     for weights in stored["networks"]:
-        net = QNetwork(
-            stored["n_inputs"],
-            stored["n_actions"],
-            tuple(experiment["hidden"]),
-            experiment.get("dueling", False),
-        )
+        net = QNetwork(*shape, experiment.get("dueling", False))
+        if experiment.get("bcq_threshold", 0.0) > 0.0:  # discrete BCQ: Q among the actions G supports
+            net = SupportedQNetwork(net, QNetwork(*shape), experiment["bcq_threshold"])
         net.load_state_dict(weights)
         nets.append(net)
     return nets, stored

@@ -23,7 +23,8 @@ joint action for most states and eq. 4's max runs over 35 joint actions it has n
   lambda * mean_batch[ d * ( max_a [Q(s, a) + l (a != a_E)] - Q(s, a_E) ) ], d = 1 on a demonstration;
 * discrete BCQ (Fujimoto et al. 2019): a behaviour-cloning network G(a | s) of the memory's actions
   (:class:`BehaviourCloning`, cross-entropy on every batch) restricts the target's max (the double-DQN
-  argmax) to the actions a' with G(a' | s') / max_b G(b | s') > tau.
+  argmax) to the actions a' with G(a' | s') / max_b G(b | s') > tau, and the policy's argmax likewise
+  (:class:`SupportedQNetwork`: what acts and what ``model.pt`` holds).
 
 Two implementations of the same update live here:
 
@@ -76,6 +77,14 @@ class QNetwork(nn.Module):
     def dueling(self) -> bool:
         return self.value is not None
 
+    @property
+    def n_inputs(self) -> int:
+        return self.layers[0].in_features
+
+    @property
+    def n_actions(self) -> int:
+        return self.layers[-1].out_features
+
     def linear_blocks(self) -> list[nn.Linear]:
         """Every Linear layer, input first, the value output (dueling) last."""
         return [*self.layers, *([self.value] if self.value is not None else [])]
@@ -89,6 +98,39 @@ class QNetwork(nn.Module):
         if self.value is not None:
             q = self.value(h) + q - q.mean(dim=1, keepdim=True)
         return q
+
+
+def supported_actions(g: nn.Module, obs: torch.Tensor, threshold: float) -> torch.Tensor:
+    """``(B, n_actions)`` bool: the actions whose G(a | s) (softmax of ``g``) is above ``threshold`` times
+    the likeliest one's (discrete BCQ)."""
+    log_g = F.log_softmax(g(obs), dim=1)
+    return log_g - log_g.max(dim=1, keepdim=True).values > math.log(threshold)
+
+
+class SupportedQNetwork(nn.Module):
+    """Discrete BCQ's policy network: Q(s, .) of ``q`` where the behaviour-cloning net ``g`` supports the
+    action (G(a | s) / max_b G(b | s) > tau), -inf elsewhere, so a greedy policy picks among the actions
+    the memory holds."""
+
+    def __init__(self, q: QNetwork, g: QNetwork, threshold: float) -> None:
+        super().__init__()
+        if not 0.0 < threshold < 1.0:
+            raise ValueError(f"threshold must be in (0, 1), got {threshold!r}")
+        self.q, self.g, self.threshold = q, g, threshold
+
+    @property
+    def n_inputs(self) -> int:
+        return self.q.n_inputs
+
+    @property
+    def n_actions(self) -> int:
+        return self.q.n_actions
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.q(obs).masked_fill(~supported_actions(self.g, obs, self.threshold), -math.inf)
+
+
+QFunction = QNetwork | SupportedQNetwork  # what acts: Q(s, .), or discrete BCQ's restricted Q
 
 
 def action_gaps(q: torch.Tensor) -> torch.Tensor:
@@ -182,13 +224,16 @@ class BehaviourCloning:
             raise ValueError(f"BehaviourCloning needs bcq_threshold > 0, got {settings.bcq_threshold!r}")
         self.net = QNetwork(n_inputs, n_actions, hidden).to(device)
         self.optimizer = reference_optimizer(self.net, settings)
-        self.log_threshold = math.log(settings.bcq_threshold)
+        self.threshold = settings.bcq_threshold
+
+    def restrict(self, q: QNetwork) -> SupportedQNetwork:
+        """``q`` restricted to the actions G supports (the policy; it follows both nets' weights)."""
+        return SupportedQNetwork(q, self.net, self.threshold)
 
     @torch.no_grad()
     def allowed(self, obs: torch.Tensor) -> torch.Tensor:
-        """``(B, n_actions)`` bool: the actions whose G(a | s) is above tau times the most likely one's."""
-        log_g = F.log_softmax(self.net(obs), dim=1)
-        return log_g - log_g.max(dim=1, keepdim=True).values > self.log_threshold
+        """``(B, n_actions)`` bool: the actions G supports in each state (:func:`supported_actions`)."""
+        return supported_actions(self.net, obs, self.threshold)
 
     def update(self, obs: torch.Tensor, actions: torch.Tensor) -> None:
         """One cross-entropy step towards the batch's actions."""

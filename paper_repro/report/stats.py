@@ -1,4 +1,5 @@
-"""Bootstrap confidence intervals of a mean over training seeds (the intervals of Tables 3-5).
+"""Bootstrap confidence intervals of a mean over training seeds (the intervals of Tables 3-5), and the
+Wilson interval of one seed's success rate over its test episodes.
 
 Method: the **percentile** bootstrap of ``scipy.stats.bootstrap`` (9999 resamples, ``rng`` seeded, so a
 table is reproducible bit for bit), not BCa. With the 2-5 seeds of this project, BCa's acceleration is
@@ -67,6 +68,17 @@ def mean_ci(
     )
     ci = result.confidence_interval
     return mean, float(ci.low), float(ci.high)
+
+
+def wilson_interval(rate: float, episodes: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """``(low, high)``: the Wilson score interval of a success rate over ``episodes`` test episodes
+    (``scipy.stats.binomtest(...).proportion_ci``): how far one seed's rate is from its policy's, given
+    the finite test set. NaN for a NaN rate or no episode."""
+    if not math.isfinite(rate) or episodes < 1:
+        return math.nan, math.nan
+    successes = round(rate * episodes)
+    ci = stats.binomtest(successes, episodes).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def paper_inside(paper: float | None, low: float, high: float, rel_tol: float = 1e-9) -> bool | None:

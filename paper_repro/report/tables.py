@@ -2,10 +2,12 @@
 
 Inputs are explicit lists of ``data/eval/{experiment}/seed{seed}_noise{sigma}.json`` paths (the workflow
 passes them; nothing here globs the disk). Every table is a long DataFrame with a RangeIndex and the
-columns ``<key columns>, seed0, seed1, ..., n_seeds, mean, ci_low, ci_high, paper, paper_inside``, where
-``n_seeds`` counts the seeds with a finite value (``mean_steps_success`` is null for a seed without a
-success), the interval is :func:`paper_repro.report.stats.mean_ci` and ``paper_inside`` is True/False, or
-None where there is no interval (one seed).
+columns ``<key columns>, seed0, seed0_wilson_low, seed0_wilson_high, seed1, ..., n_seeds, mean, ci_low,
+ci_high, paper, paper_inside``, where ``seed<k>_wilson_*`` is the seed's 95% Wilson interval over its test
+episodes (success-rate rows; NaN for the other metrics), ``n_seeds`` counts the seeds with a finite value
+(``mean_steps_success`` is null for a seed without a success), the interval is
+:func:`paper_repro.report.stats.mean_ci` and ``paper_inside`` is True/False, or None where there is no
+interval (one seed). The markdown form writes each seed's Wilson interval beside its value.
 """
 
 from __future__ import annotations
@@ -20,10 +22,19 @@ import numpy as np
 import pandas as pd
 
 from paper_repro.report import paper_values as pv
-from paper_repro.report.stats import CI_METHOD, CONFIDENCE, N_RESAMPLES, mean_ci, paper_inside, seeds_phrase
+from paper_repro.report.stats import (
+    CI_METHOD,
+    CONFIDENCE,
+    N_RESAMPLES,
+    mean_ci,
+    paper_inside,
+    seeds_phrase,
+    wilson_interval,
+)
 
 STAT_COLUMNS = ["n_seeds", "mean", "ci_low", "ci_high", "paper", "paper_inside"]
 _SEED_COLUMN = re.compile(r"^seed(\d+)$")
+_WILSON = ("_wilson_low", "_wilson_high")  # suffixes of a seed column's Wilson interval columns
 _SEED_IN_NAME = re.compile(r"seed(\d+)")
 
 
@@ -77,10 +88,22 @@ def _value(summary: dict, metric: str) -> float:
     return math.nan if value is None else float(value)
 
 
-def _stat_row(values: Mapping[int, float], paper: float | None) -> dict:
-    """Per-seed cells and the statistics of one table row."""
+def _episodes(by_seed: Mapping[int, dict]) -> dict[int, int]:
+    """Each seed's number of test episodes (the Wilson interval's n)."""
+    return {s: int(summary["episodes"]) for s, summary in by_seed.items()}
+
+
+def _stat_row(
+    values: Mapping[int, float], paper: float | None, episodes: Mapping[int, int] | None = None
+) -> dict:
+    """Per-seed cells and the statistics of one table row; with ``episodes`` (a success rate's test
+    episodes per seed) each seed's Wilson interval."""
     mean, low, high = mean_ci(list(values.values()))
-    row: dict = {f"seed{s}": values[s] for s in sorted(values)}
+    row: dict = {}
+    for s in sorted(values):
+        row[f"seed{s}"] = values[s]
+        wilson = wilson_interval(values[s], episodes[s]) if episodes is not None else (math.nan, math.nan)
+        row.update({f"seed{s}{suffix}": bound for suffix, bound in zip(_WILSON, wilson, strict=True)})
     row["n_seeds"] = int(np.isfinite(np.array(list(values.values()), dtype=float)).sum())
     row.update(
         mean=mean,
@@ -97,7 +120,8 @@ def _frame(rows: list[dict], key_columns: list[str], caption: str) -> pd.DataFra
     seeds = sorted(
         {c for r in rows for c in r if _SEED_COLUMN.match(c)}, key=lambda c: int(c.removeprefix("seed"))
     )
-    df = df.reindex(columns=[*key_columns, *seeds, *STAT_COLUMNS])
+    seed_cells = [c for seed in seeds for c in (seed, *(seed + suffix for suffix in _WILSON))]
+    df = df.reindex(columns=[*key_columns, *seed_cells, *STAT_COLUMNS])
     df["paper_inside"] = df["paper_inside"].astype(object).where(df["paper_inside"].notna(), None)
     df.attrs["caption"] = caption
     return df
@@ -133,9 +157,10 @@ def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
     for metric in pv.TABLE3_METRICS:
         for (e, eps), by_seed in summaries.items():
             values = {s: _value(summary, metric) for s, summary in by_seed.items()}
+            episodes = _episodes(by_seed) if metric == "success_rate" else None
             rows.append(
                 {"metric": metric, "experiment": e, "method": pv.LABELS[e], "epsilon": eps}
-                | _stat_row(values, pv.TABLE3[e][metric])
+                | _stat_row(values, pv.TABLE3[e][metric], episodes)
             )
     return _frame(
         rows,
@@ -151,10 +176,10 @@ def table4(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
     experiments = _ordered(list(evals), list(pv.TABLE4_ROWS), "Table 4")
     rows = []
     for e in experiments:
-        values = {
-            s: _value(summary, "success_rate") for s, summary in _by_seed(evals[e], experiment=e).items()
-        }
-        rows.append({"experiment": e, "method": pv.LABELS[e]} | _stat_row(values, pv.TABLE4.get(e)))
+        by_seed = _by_seed(evals[e], experiment=e)
+        values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
+        row = _stat_row(values, pv.TABLE4.get(e), _episodes(by_seed))
+        rows.append({"experiment": e, "method": pv.LABELS[e]} | row)
     return _frame(rows, ["experiment", "method"], "Table 4. Success rate of two robots (Sec. 7.3)")
 
 
@@ -169,7 +194,8 @@ def table5(evals: Mapping[str, Mapping[float, Sequence[str | Path]]]) -> pd.Data
             by_seed = _by_seed(evals[e][sigma], experiment=e, sigma=float(sigma))
             values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
             paper = pv.TABLE5.get(float(sigma)) if e == pv.TABLE5_EXPERIMENT else None
-            rows.append({"experiment": e, "sigma": float(sigma)} | _stat_row(values, paper))
+            row = _stat_row(values, paper, _episodes(by_seed))
+            rows.append({"experiment": e, "sigma": float(sigma)} | row)
     return _frame(rows, ["experiment", "sigma"], "Table 5. Success rate under action noise sigma (eq. 8)")
 
 
@@ -191,7 +217,8 @@ def caption(df: pd.DataFrame) -> str:
     n = df["n_seeds"].dropna().astype(int) if "n_seeds" in df else pd.Series(dtype=int)
     count = "no" if n.empty else (str(n.max()) if n.min() == n.max() else f"{n.min()}-{n.max()}")
     return (
-        f"**{title}.** Per-seed values, mean over {seeds_phrase(count)}, and [ci_low, ci_high] = "
+        f"**{title}.** Per-seed values (a success rate with its {CONFIDENCE:.0%} Wilson interval over the "
+        f"seed's test episodes), mean over {seeds_phrase(count)}, and [ci_low, ci_high] = "
         f"{CONFIDENCE:.0%} {CI_METHOD} bootstrap CI of the mean over seeds (scipy.stats.bootstrap, "
         f"{N_RESAMPLES} resamples; n/a with one seed); paper = the value the paper reports, "
         "paper_inside = paper value within the CI; each seed is evaluated on the same fixed test episodes."
@@ -206,6 +233,12 @@ def write_table(df: pd.DataFrame, stem: str | Path, caption_text: str | None = N
     csv_path, md_path = stem.with_name(stem.name + ".csv"), stem.with_name(stem.name + ".md")
     df.to_csv(csv_path, index=False)
     text = df.astype(object).map(_fmt) if not df.empty else df.astype(str)
+    for seed in seed_columns(df):  # "0.610 [0.541, 0.675]": the value and its Wilson interval in one cell
+        low, high = (df[seed + suffix] for suffix in _WILSON)
+        bounds = zip(low, high, strict=True)
+        wilson = [f" [{lo:.3f}, {hi:.3f}]" if math.isfinite(lo) else "" for lo, hi in bounds]
+        text[seed] = text[seed] + wilson
+        text = text.drop(columns=[seed + suffix for suffix in _WILSON])
     if "sigma" in df and not df.empty:
         text["sigma"] = [f"{float(v):g}" for v in df["sigma"]]
         text = text.rename(columns={"sigma": "sigma (eq. 8)"})

@@ -78,14 +78,17 @@ def summarize(rows: list[dict]) -> dict:
 def q_statistics(q: np.ndarray) -> dict:
     """What separates the actions in the states a policy visited (``q``: their Q(s, .), ``(N, actions)``):
     the mean of the best value, the median action gap (best minus second best), the median of best minus
-    the mean over actions, and the fraction of states whose gap is below :data:`SMALL_GAP`."""
+    the mean over actions, and the fraction of states whose gap is below :data:`SMALL_GAP`. Actions at
+    -inf (discrete BCQ's unsupported ones) are left out of the mean; a state with one supported action
+    has an infinite gap."""
     q = np.asarray(q, dtype=np.float64)
     best = q.max(axis=1)
     gaps = action_gaps(torch.as_tensor(q)).numpy()
+    supported_mean = np.nanmean(np.where(np.isfinite(q), q, np.nan), axis=1)
     return {
         "q_best_mean": float(best.mean()),
         "action_gap_median": float(np.median(gaps)),
-        "best_minus_mean_median": float(np.median(best - q.mean(axis=1))),
+        "best_minus_mean_median": float(np.median(best - supported_mean)),
         "small_gap_fraction": float(np.mean(gaps < SMALL_GAP)),
         "visited_states": len(q),
     }

@@ -26,7 +26,7 @@ from paper_repro.config import ConfigError, Experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
 from paper_repro.learn.policy import QPolicy, load_model, save_model
-from paper_repro.learn.qnet import UPDATE_STATS, QNetwork
+from paper_repro.learn.qnet import UPDATE_STATS, QFunction
 from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
 
@@ -142,7 +142,7 @@ class _Evaluator:
         }
 
 
-def load_q_single(run: str | Path, experiment: Experiment) -> tuple[QNetwork, int]:
+def load_q_single(run: str | Path, experiment: Experiment) -> tuple[QFunction, int]:
     """The pretrained Q_single of a single-robot run, for policy reuse (Algorithm 2, line 4): its network
     and frame count; a clear error if it is missing or does not fit ``experiment``."""
     try:
