@@ -30,6 +30,7 @@ defaults:
   replay_warmup: 0
   learner: dqn
   policy_reuse: false
+  q_single_source: single_region  # policy reuse: the same seed's run of this experiment gives Q_single
   reuse_choice: step         # Algorithm 2 as printed: the psi coin at every control step
   reuse_epsilon: 0.0         # Algorithm 2 as printed: Q_single acts greedily
   # open in the paper (README.md, "Modelling decisions")
@@ -129,6 +130,7 @@ experiments:
   multi_dqn_paper_as_written:
     inherit: multi_dqn
     <<: *paper_as_written
+    q_single_source: single_region_paper_as_written
   multi_region_paper_as_written:
     inherit: multi_dqn_paper_as_written
     curriculum: region
@@ -149,6 +151,10 @@ workflow:
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
   table3_epsilons: [0.05]    # Table 3 beside greedy: the evaluation epsilon of the paper's ref. 22
+  table4_remedies: [multi_region_reuse_margin]  # beyond the paper: the remedy screened in docs/findings.md
+  table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
+                      multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
+  as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
   noise_sigmas: [0, 1, 2, 3, 4, 5]   # Table 5, eq. 8
   record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
   fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7

@@ -23,12 +23,15 @@ properties:
   workflow:
     type: object
     additionalProperties: false
-    required: [config_file, seeds, eval_episodes, table3_epsilons, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    required: [config_file, seeds, eval_episodes, table3_epsilons, table4_remedies, table4_as_written, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
     properties:
       config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
       seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
       eval_episodes: {type: integer, minimum: 1, description: fixed test starts per evaluation (200)}
       table3_epsilons: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, uniqueItems: true, description: "Table 3 is also evaluated epsilon-greedy with each (ref. 22: 0.05)"}
+      table4_remedies: {type: array, items: {type: string}, uniqueItems: true, description: "experiments of region growing + reuse with a remedy (beyond the paper), rows of Tables 4 and 5 for every seed"}
+      table4_as_written: {type: array, items: {type: string}, uniqueItems: true, description: "two-robot *_paper_as_written experiments reported beside Table 4 (seeds: as_written_seeds)"}
+      as_written_seeds: {type: array, items: {type: integer, minimum: 0}, uniqueItems: true, description: "the seeds of table4_as_written"}
       noise_sigmas: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: Table 5}
       record_episodes: {type: array, items: {type: integer, minimum: 0}, description: recorded per method}
       fig7_episodes: {type: array, items: {type: integer, minimum: 0}, minItems: 1, description: Figure 7 panels}
@@ -44,6 +47,7 @@ $defs:
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}
+      q_single_source: {type: string, minLength: 1, description: "policy reuse: the experiment whose same-seed run gives Q_single (the workflow's --reuse-from)"}
       reuse_choice: {enum: [step, episode], description: "Algorithm 2's psi coin, drawn every step (as printed) or once per episode"}
       reuse_epsilon: {type: number, minimum: 0, maximum: 1, description: per-robot exploration of the Q_single actions}
       episodes: {type: integer, minimum: 1, description: M in Table 2}
@@ -84,7 +88,7 @@ $defs:
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
-    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
+    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, q_single_source, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
                num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
                epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, advantage_alpha, n_step, dueling,
                conservative_data, demo_margin_weight, demo_margin, bcq_threshold, q_single_init_steps, replay_warmup, action_noise,

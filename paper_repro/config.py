@@ -41,6 +41,7 @@ KEYS_ADDED_LATER = {
     "demo_margin": 0.8,
     "bcq_threshold": 0.0,
     "q_single_init_steps": 0,
+    "q_single_source": "single_region",
 }
 
 
@@ -64,6 +65,9 @@ class Experiment:
     policy_reuse: bool
     """Single- to multi-robot curriculum (Algorithm 2): with probability psi both robots act greedily by a
     pretrained Q_single (``train --reuse-from``)."""
+    q_single_source: str
+    """Policy reuse: the experiment whose run of the same seed gives Q_single (the workflow passes it as
+    ``train --reuse-from``; a direct ``train`` call names the run itself)."""
     reuse_choice: str
     """Who draws the psi coin of Algorithm 2: ``step`` (line 12 as printed: every control step), or
     ``episode`` (once per episode: Q_single drives the whole episode, or Q_multi does)."""

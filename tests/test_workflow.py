@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER_JOBS = {  # 9 experiments x 3 seeds (Table 3 with the 2 as written); evaluations: 27 greedy, Table 3's
-    "train": 27,  # 4 experiments x 3 seeds at epsilon 0.05, Table 5's 5 noisy levels x 3 seeds
-    "evaluate": 54,
+PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table 4 with 1 remedy) and the 5
+    "train": 35,  # two-robot as-written ones x seed 0; evaluations: 35 greedy, Table 3's 4 experiments x 3
+    "evaluate": 77,  # seeds at epsilon 0.05, Table 5's 5 noisy levels x 3 seeds x 2 (the paper's, the remedy)
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 18,  # Q_single on each robot: 3 seeds x Table 5's 6 noise levels
-    "record": 16,  # 2 episodes of each of 7 methods + 2 more Figure 7 episodes of region + reuse
+    "record": 18,  # 2 episodes of each of 8 methods + 2 more Figure 7 episodes of region + reuse
     "table3": 1,
     "table4": 1,
     "table5": 1,
@@ -74,7 +74,9 @@ def test_reference_source_plans_no_training_and_uses_the_committed_seeds(tmp_pat
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "evaluate" not in planned
-    assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
+    # A remedy without a committed run yet is left out (the paper's experiments must all be there).
+    remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / "data/reference" / e / "seed0").exists()]
+    assert planned["record"] == PAPER_JOBS["record"] - 2 + 2 * len(remedies) and planned["report"] == 1
     # The Q_single evaluations beyond its experiment are made from the committed networks, on this scene.
     assert planned["evaluate_single_on_heavy"] == 3 and planned["evaluate_q_single_each"] == 18
     assert "data/reference/single_region/seed2/model.pt" in result.stdout
@@ -144,8 +146,11 @@ def test_smoke_tables_figures_and_report(smoke):
         png = (figures / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
         assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
-    assert list(pd.read_csv(figures / "table4.csv")["experiment"])[-1] == "q_single_each"
-    assert set(pd.read_csv(figures / "table5.csv")["experiment"]) == {"multi_region_reuse", "q_single_each"}
+    assert list(pd.read_csv(figures / "table4.csv")["experiment"])[-3:] == [
+        "multi_region_reuse_margin", "q_single_each", "multi_region_reuse_paper_as_written",
+    ]  # fmt: skip  # the paper's five, then the remedy, the baseline, the as-written variant
+    table5 = set(pd.read_csv(figures / "table5.csv")["experiment"])
+    assert table5 == {"multi_region_reuse", "multi_region_reuse_margin", "q_single_each"}
     report = (figures / "REPORT.md").read_text()
     assert "One robot, heavy pallet" in report and "| at most 2%" in report
     assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report
@@ -154,7 +159,7 @@ def test_smoke_tables_figures_and_report(smoke):
 
 def test_smoke_recordings_verify(smoke):
     recordings = sorted((smoke / "data" / "recordings").glob("*.rrd"))
-    assert len(recordings) == 8  # 1 episode of each of 7 methods + 1 more Figure 7 episode
+    assert len(recordings) == 9  # 1 episode of each of 8 methods (the remedy too) + 1 more Figure 7 episode
     for path in recordings:
         result = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
         assert result.returncode == 0, result.stderr

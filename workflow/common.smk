@@ -22,11 +22,15 @@ REFERENCE = SOURCE == "reference"
 FIG5 = ["single_none", "single_region"]
 TABLE3 = [*FIG5, "single_none_paper_as_written", "single_region_paper_as_written"]
 TABLE3_EPSILONS = config["workflow"]["table3_epsilons"]  # Table 3 also epsilon-greedy (ref. 22: 0.05)
-TABLE4 = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
-FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
+TABLE4_PAPER = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
+REMEDIES = config["workflow"]["table4_remedies"]  # beyond the paper: Tables 4 and 5, every seed
+TABLE4_AS_WRITTEN = config["workflow"]["table4_as_written"]  # beside Table 4, as_written_seeds only
+TABLE4 = [*TABLE4_PAPER, *REMEDIES, *TABLE4_AS_WRITTEN]
+FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse", *REMEDIES]
 NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
-Q_SINGLE_SOURCE = "single_region"  # the runs whose Q_single Algorithm 2 reuses
+TABLE5 = [NOISE_EXPERIMENT, *REMEDIES]
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
+Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 EXPERIMENT_PATTERN = "|".join(map(re.escape, EXPERIMENTS))  # the evaluate rule's trained experiments
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
 # Evaluations of the Q_single runs beyond their own experiment (computed from model.pt in both modes):
@@ -83,15 +87,17 @@ def out_dir_of(wildcards) -> str:
 
 
 def train_inputs(wildcards) -> dict:
-    """Policy reuse (Algorithm 2) starts from the single_region run of the same seed."""
-    if EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return {"q_single": f"data/runs/{Q_SINGLE_SOURCE}/seed{wildcards.seed}/model.pt"}
+    """Policy reuse (Algorithm 2) starts from the same seed's run of the experiment's q_single_source."""
+    e = EXPERIMENTS[wildcards.experiment]
+    if e.policy_reuse:
+        return {"q_single": f"data/runs/{e.q_single_source}/seed{wildcards.seed}/model.pt"}
     return {}
 
 
 def reuse_argument(wildcards) -> str:
-    if EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return f"--reuse-from data/runs/{Q_SINGLE_SOURCE}/seed{wildcards.seed}"
+    e = EXPERIMENTS[wildcards.experiment]
+    if e.policy_reuse:
+        return f"--reuse-from data/runs/{e.q_single_source}/seed{wildcards.seed}"
     return ""
 
 
@@ -113,12 +119,15 @@ def train_runtime(wildcards) -> int:
 
 def seeds_of(experiment) -> list:
     """The seeds of an experiment: all configured ones when training; in reference mode those with a
-    committed run (a paper-scale multi-robot run is long, so fewer seeds may be committed)."""
+    committed run (a paper-scale multi-robot run is long, so fewer seeds may be committed), none for an
+    experiment beyond the paper (a remedy, an as-written variant) that has no committed run yet. The
+    two-robot as-written experiments run the as_written_seeds only."""
+    configured = config["workflow"]["as_written_seeds"] if experiment in TABLE4_AS_WRITTEN else SEEDS
     if not REFERENCE:
-        return SEEDS
-    seeds = [s for s in SEEDS if Path(run_dir(experiment, s), "model.pt").exists()]
-    if not seeds:
-        raise ValueError(f"source=reference: data/reference/{experiment} holds no run of seeds {SEEDS}")
+        return configured
+    seeds = [s for s in configured if Path(run_dir(experiment, s), "model.pt").exists()]
+    if not seeds and experiment not in REMEDIES + TABLE4_AS_WRITTEN:
+        raise ValueError(f"source=reference: data/reference/{experiment} holds no run of seeds {configured}")
     return seeds
 
 
@@ -138,13 +147,13 @@ def q_single_evals(name, sigmas=(0,)) -> list:
 
 
 def table4_evals() -> list:
-    """Table 4's five methods, then Q_single on each robot."""
+    """Table 4's five methods, the remedies and the as-written variants, then Q_single on each robot."""
     return table_evals(TABLE4) + q_single_evals(Q_SINGLE_EACH)
 
 
 def table5_evals() -> list:
-    """Table 5's noise sweep of region growing + reuse, and of Q_single on each robot beside it."""
-    return table_evals([NOISE_EXPERIMENT], SIGMAS) + q_single_evals(Q_SINGLE_EACH, SIGMAS)
+    """Table 5's noise sweep of region growing + reuse and its remedies, and of Q_single on each robot."""
+    return table_evals(TABLE5, SIGMAS) + q_single_evals(Q_SINGLE_EACH, SIGMAS)
 
 
 def run_models(experiments) -> list:
@@ -163,6 +172,9 @@ def recorded_episodes(experiment) -> list:
 def recordings() -> list:
     seed = SEEDS[0]
     return [
-        f"data/recordings/{e}_seed{seed}_ep{k}.rrd" for e in FIG5 + TABLE4 for k in recorded_episodes(e)
+        f"data/recordings/{e}_seed{seed}_ep{k}.rrd"
+        for e in FIG5 + TABLE4_PAPER + REMEDIES
+        if seed in seeds_of(e)
+        for k in recorded_episodes(e)
     ]
 

@@ -73,8 +73,21 @@ TABLE5_SUCCESSES: dict[float, int] = {0.0: 154, 1.0: 124, 2.0: 28, 3.0: 9, 4.0: 
 # own eq. 5 frames with no Q_multi and no training (a Table 4 row: the zero-shot reuse Q_multi must beat).
 SINGLE_ON_HEAVY = "single_region_heavy"
 Q_SINGLE_EACH = "q_single_each"
-TABLE4_ROWS = (*TABLE4, Q_SINGLE_EACH)  # Table 4's order, then ours
-TABLE5_ROWS = (TABLE5_EXPERIMENT, Q_SINGLE_EACH)
+# Beyond the paper: region growing + reuse with a remedy of policy reuse's extrapolation error
+# (docs/findings.md), and the paper's five methods with eq. 4 and Table 2 as written (config/paper.yaml);
+# each is compared with the paper's value of its method.
+REMEDIES: dict[str, str] = {
+    "multi_region_reuse_conservative": "CQL(H) on every transition",
+    "multi_region_reuse_conservative_demonstrations": "CQL(H) on Q_single's transitions",
+    "multi_region_reuse_margin": "DQfD's large margin on Q_single's transitions",
+    "multi_region_reuse_bcq": "discrete BCQ",
+    "multi_region_reuse_init": "Q_multi initialised from Q_single",
+}
+TABLE4_AS_WRITTEN = {f"{e}_paper_as_written": e for e in TABLE4}
+TABLE4_PAPER = TABLE4 | dict.fromkeys(REMEDIES, TABLE4["multi_region_reuse"])
+TABLE4_PAPER |= {e: TABLE4[method] for e, method in TABLE4_AS_WRITTEN.items()}
+TABLE4_ROWS = (*TABLE4, *REMEDIES, Q_SINGLE_EACH, *TABLE4_AS_WRITTEN)  # the paper's order, then ours
+TABLE5_ROWS = (TABLE5_EXPERIMENT, *REMEDIES, Q_SINGLE_EACH)
 
 # Method names as the paper prints them (Table 3 columns, Table 4 rows, Fig. 5 and Fig. 6 legends).
 LABELS: dict[str, str] = {
@@ -90,3 +103,5 @@ LABELS: dict[str, str] = {
     SINGLE_ON_HEAVY: "Q_single alone on the heavy pallet (ours)",
     Q_SINGLE_EACH: "Q_single on each robot, no Q_multi (ours)",
 }
+LABELS |= {e: f"{LABELS['multi_region_reuse']}, {what} (ours)" for e, what in REMEDIES.items()}
+LABELS |= {e: f"{LABELS[m]}, eq. 4 and Table 2 as written (ours)" for e, m in TABLE4_AS_WRITTEN.items()}

@@ -171,29 +171,31 @@ def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
 
 def table4(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
     """Table 4 (two robots, Sec. 7.3): success rate of ``multi_iql``, ``multi_dqn``, ``multi_region``,
-    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order, then ours,
-    ``q_single_each`` (Q_single on each robot, no Q_multi: no paper value)."""
+    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order, then ours: the
+    remedies of policy reuse (``pv.REMEDIES``, beside the paper's value of region growing + reuse),
+    ``q_single_each`` (Q_single on each robot, no Q_multi: no paper value) and the ``*_paper_as_written``
+    variants (beside the paper's value of their method)."""
     experiments = _ordered(list(evals), list(pv.TABLE4_ROWS), "Table 4")
     rows = []
     for e in experiments:
         by_seed = _by_seed(evals[e], experiment=e)
         values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
-        row = _stat_row(values, pv.TABLE4.get(e), _episodes(by_seed))
+        row = _stat_row(values, pv.TABLE4_PAPER.get(e), _episodes(by_seed))
         rows.append({"experiment": e, "method": pv.LABELS[e]} | row)
     return _frame(rows, ["experiment", "method"], "Table 4. Success rate of two robots (Sec. 7.3)")
 
 
 def table5(evals: Mapping[str, Mapping[float, Sequence[str | Path]]]) -> pd.DataFrame:
     """Table 5 (action noise, Sec. 7.4): success rate at each eq. 8 noise level sigma of
-    ``multi_region_reuse`` (the paper's row) and of ``q_single_each`` (ours, beside it), one row per
-    (experiment, sigma) in increasing sigma; ``paper`` is NaN for a sigma the paper did not test and for
-    ``q_single_each``."""
+    ``multi_region_reuse`` (the paper's row), of its remedies and of ``q_single_each`` (ours, beside it),
+    one row per (experiment, sigma) in increasing sigma; ``paper`` (the paper's row, also beside each
+    remedy) is NaN for a sigma the paper did not test and for ``q_single_each``."""
     rows = []
     for e in _ordered(list(evals), list(pv.TABLE5_ROWS), "Table 5"):
         for sigma in sorted(evals[e], key=float):
             by_seed = _by_seed(evals[e][sigma], experiment=e, sigma=float(sigma))
             values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
-            paper = pv.TABLE5.get(float(sigma)) if e == pv.TABLE5_EXPERIMENT else None
+            paper = pv.TABLE5.get(float(sigma)) if e == pv.TABLE5_EXPERIMENT or e in pv.REMEDIES else None
             row = _stat_row(values, paper, _episodes(by_seed))
             rows.append({"experiment": e, "sigma": float(sigma)} | row)
     return _frame(rows, ["experiment", "sigma"], "Table 5. Success rate under action noise sigma (eq. 8)")
