@@ -38,7 +38,7 @@ def _train(args: argparse.Namespace) -> int:
     experiment = load_experiment(args.config, args.experiment, overrides)
     out = train(
         experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads,
-        reuse_from=args.reuse_from,
+        reuse_from=args.reuse_from, keep_checkpoint=args.keep_checkpoint,
     )  # fmt: skip
     print(f"{experiment.name} seed {args.seed}: {out}")
     return 0
@@ -148,6 +148,10 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument(
         "--reuse-from", help="policy reuse (Algorithm 2): the single_region run whose Q_single to use"
     )
+    train.add_argument(
+        "--keep-checkpoint", action="store_true",
+        help="keep checkpoint/ (the replay memory) once the run is finished (default: deleted)",
+    )  # fmt: skip
     train.set_defaults(handler=_train)
 
     evaluate = commands.add_parser("evaluate", help="greedy evaluation on the fixed test starts")

@@ -1,5 +1,6 @@
 """Two robots: policy reuse (Algorithm 2), IQL, their errors; short runs only."""
 
+import json
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model
 from paper_repro.learn.qnet import SupportedQNetwork, supported_actions
 from paper_repro.run.evaluate import evaluate_run
-from paper_repro.run.train import load_q_single, train
+from paper_repro.run.train import load_q_single, stored_path, train
 
 TINY = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eval_episodes": 2}
 
@@ -40,6 +41,7 @@ def test_reuse_run_logs_psi_falling_from_one_to_zero(single_run, tmp_path):
     assert stored["experiment"]["policy_reuse"]
     summary = evaluate_run(run, episodes=4)
     assert summary["episodes"] == 4
+    assert json.loads((run / "config.json").read_text())["reuse_from"] == stored_path(single_run)
 
 
 def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run):
@@ -175,7 +177,10 @@ def test_an_interrupted_multi_run_resumes_to_the_same_result(single_run, tmp_pat
     # Q_single's coins (Algorithm 2), IQL's two learners, BCQ's behaviour network are in the checkpoint.
     reuse = single_run if "reuse" in name else None
     experiment = _tiny(name, episodes=8, checkpoint_every=3, **changes)
-    run = train(experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse)
+    run = train(
+        experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse,
+        keep_checkpoint=True,
+    )  # fmt: skip
     finished = {f: (run / f).read_bytes() for f in ("episodes.csv", "updates.csv", "evals.csv")}
     weights = [p.detach().clone() for net in load_model(run)[0] for p in net.parameters()]
     (run / "model.pt").unlink()  # as if killed after the checkpoint at episode 6

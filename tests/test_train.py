@@ -16,7 +16,14 @@ import paper_repro
 from paper_repro.config import ConfigError, load_experiment
 from paper_repro.learn.policy import load_model
 from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_run, q_statistics
-from paper_repro.run.train import EPISODE_COLUMNS, EVAL_COLUMNS, UPDATE_COLUMNS, train
+from paper_repro.run.train import (
+    CHECKPOINT_FORMAT,
+    EPISODE_COLUMNS,
+    EVAL_COLUMNS,
+    UPDATE_COLUMNS,
+    stored_path,
+    train,
+)
 
 SMALL = {
     "episodes": 12,
@@ -167,7 +174,8 @@ def test_a_bad_checkpoint_is_an_error_not_a_restart(tmp_path):
     # A checkpoint of another config is refused too.
     out2 = tmp_path / "run2"
     process = subprocess.run(
-        _cli_train(out2, "--set", "checkpoint_every=1", "--episodes", "40"), capture_output=True
+        _cli_train(out2, "--set", "checkpoint_every=1", "--episodes", "40", "--keep-checkpoint"),
+        capture_output=True,
     )
     assert process.returncode == 0
     (out2 / "model.pt").unlink()
@@ -259,8 +267,26 @@ def test_validation_episodes_stop_at_eval_max_steps(tmp_path):
     assert _same_weights(run, full)
 
 
-def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
+def test_a_finished_run_deletes_its_checkpoint_unless_asked_to_keep_it(tmp_path):
     out = train(_small(), seed=0, out_dir=tmp_path / "run", device="cpu", quiet=True, nthread=1)
+    assert (out / "model.pt").exists() and not (out / "checkpoint").exists()
+    kept = train(_small(), 0, tmp_path / "kept", device="cpu", quiet=True, nthread=1, keep_checkpoint=True)
+    state = torch.load(kept / "checkpoint" / "state.pt", weights_only=True)  # tensors and plain data only
+    assert state["format"] == CHECKPOINT_FORMAT and list((kept / "checkpoint").glob("replay0.*.npy"))
+
+
+def test_stored_paths_are_relative_to_the_project_root(tmp_path, monkeypatch):
+    project = tmp_path / "project"
+    (project / "data" / "runs").mkdir(parents=True)
+    monkeypatch.chdir(project)
+    assert stored_path(project / "data" / "runs") == "data/runs" == stored_path("data/runs")
+    assert stored_path(tmp_path / "elsewhere") == str(tmp_path / "elsewhere")  # outside: absolute
+
+
+def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
+    out = train(
+        _small(), seed=0, out_dir=tmp_path / "run", device="cpu", quiet=True, nthread=1, keep_checkpoint=True
+    )
     (out / "model.pt").unlink()  # as if it died after its last checkpoint
     (out / "episodes.csv").unlink()  # and its log was removed
     with pytest.raises(ConfigError, match="episodes.csv is shorter than its checkpoint says"):

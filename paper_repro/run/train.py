@@ -18,7 +18,9 @@ import shutil
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -85,6 +87,42 @@ def _atomic_save(obj: object, path: Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
     torch.save(obj, tmp)
     os.replace(tmp, path)
+
+
+_NDARRAY = "__ndarray__"  # marks a numpy array stored as a tensor in state.pt
+
+
+def _to_tensors(obj: Any) -> Any:
+    """``obj`` with every numpy array as a marked tensor and every numpy scalar as a Python one, so that
+    ``state.pt`` holds only what ``torch.load(weights_only=True)`` reads (no pickled code)."""
+    if isinstance(obj, np.ndarray):
+        return {_NDARRAY: torch.from_numpy(np.ascontiguousarray(obj))}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {k: _to_tensors(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return type(obj)(_to_tensors(v) for v in obj)
+    return obj
+
+
+def _from_tensors(obj: Any) -> Any:
+    """Inverse of :func:`_to_tensors`."""
+    if isinstance(obj, dict):
+        if set(obj) == {_NDARRAY}:
+            return obj[_NDARRAY].numpy()
+        return {k: _from_tensors(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return type(obj)(_from_tensors(v) for v in obj)
+    return obj
+
+
+def stored_path(path: str | Path) -> str:
+    """How a run stores a path it was given (``config.json``): relative to the working directory (the
+    project root, where the workflow runs) when inside it, so a run directory moves with its project."""
+    resolved = Path(path).resolve()
+    cwd = Path.cwd().resolve()
+    return str(resolved.relative_to(cwd)) if resolved.is_relative_to(cwd) else str(resolved)
 
 
 def _logger(out: Path) -> logging.Logger:
@@ -174,8 +212,10 @@ def train(
     quiet: bool = False,
     nthread: int | None = None,
     reuse_from: str | Path | None = None,
+    keep_checkpoint: bool = False,
 ) -> Path:
-    """Train (or resume, or leave a finished run alone) and return the run directory.
+    """Train (or resume, or leave a finished run alone) and return the run directory. A finished run
+    deletes its checkpoint (the replay memory: hundreds of MB) unless ``keep_checkpoint``.
 
     ``nthread``: threads of the simulator's rollouts (default: all cores). Torch runs on one thread: for
     these small networks a second one gains at most 15% and collapses when the cores are busy (see
@@ -195,7 +235,7 @@ def train(
         q_single = load_q_single(reuse_from, experiment)
     elif reuse_from is not None:
         raise ValueError(f"experiment {experiment.name} does not use policy reuse; drop --reuse-from")
-    reuse = None if reuse_from is None else str(Path(reuse_from).resolve())
+    reuse = None if reuse_from is None else stored_path(reuse_from)
     config = {"experiment": experiment.to_dict(), "seed": seed, "reuse_from": reuse}
     checkpoint_path = out / "checkpoint" / "state.pt"
     if (out / "model.pt").exists():
@@ -298,6 +338,8 @@ def train(
         "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
         chosen, best["episode"], best["whole_success"],
     )  # fmt: skip
+    if not keep_checkpoint:
+        shutil.rmtree(checkpoint_path.parent, ignore_errors=True)
     timers.total = total_before + time.perf_counter() - session_start
     other = timers.total - timers.simulation - timers.updates
     log.info(
@@ -328,7 +370,7 @@ def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict
     state = {
         "format": CHECKPOINT_FORMAT,
         "config": config,
-        "training": training.state_dict(path.parent),
+        "training": _to_tensors(training.state_dict(path.parent)),
         "csv_sizes": {name: csv_log.size() for name, csv_log in logs.items()},
         "best": dict(best),
     }
@@ -338,13 +380,14 @@ def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict
 
 def _load_checkpoint(path: Path, config: dict) -> dict:
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # a truncated or foreign file: never silently start from zero
         raise ConfigError(
             f"checkpoint {path} is corrupt ({exc}); delete it to start the run from zero"
         ) from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ConfigError(f"{path} is not a paper_repro checkpoint; delete it to start the run from zero")
+    state["training"] = _from_tensors(state["training"])
     if state["config"] != config:
         old, new = state["config"]["experiment"], config["experiment"]
         keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
