@@ -9,7 +9,7 @@ from snakemake.utils import min_version
 min_version("9.0")
 
 
-configfile: "config/paper.yaml"
+configfile: "config/extensions.yaml"
 
 
 include: "workflow/common.smk"

@@ -1,7 +1,7 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 title: paper_repro configuration
 description: >
-  Validates config/paper.yaml, config/smoke.yaml and any user config. `defaults` holds Table 2 and the
+  Validates config/paper.yaml, config/extensions.yaml, config/smoke.yaml and any user config. `defaults` holds Table 2 and the
   modelling defaults; each entry of `experiments` changes a few keys, optionally starting from another
   experiment (`inherit`). After resolution every experiment must define every key of `experiment`.
 type: object
@@ -87,9 +87,5 @@ $defs:
       checkpoint_every: {type: integer, minimum: 1, description: finished episodes between checkpoints}
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
+    # its required keys are every field of paper_repro.config.Experiment (added when the schema is loaded)
     allOf: [{$ref: "#/$defs/partial_experiment"}]
-    required: [num_robots, pallet_mass, curriculum, learner, policy_reuse, q_single_source, reuse_choice, reuse_epsilon, episodes, max_steps, iterations, num_envs, control_period,
-               num_stages, frames, hidden, gamma, lr, batch_size, replay_capacity, target_update,
-               epsilon_initial, epsilon_final, loss, double_dqn, grad_clip, conservative_alpha, advantage_alpha, n_step, dueling,
-               conservative_data, demo_margin_weight, demo_margin, bcq_threshold, q_single_init_steps, replay_warmup, action_noise,
-               wall_penalty, eval_every, eval_episodes, eval_max_steps, eval_epsilon, checkpoint_every, select_best]

@@ -1,6 +1,6 @@
 # Smoke configuration (CI): the whole workflow in a few minutes on 2 cores. It starts from paper.yaml and
 # shrinks every experiment and the evaluations; nothing it produces is a result.
-base: paper.yaml
+base: extensions.yaml
 overrides:
   episodes: 8
   max_steps: 30

@@ -15,6 +15,8 @@ import sys
 
 import yaml
 
+DEFAULT_CONFIG = "config/extensions.yaml"  # the paper's experiments (config/paper.yaml) and ours
+
 
 def _train(args: argparse.Namespace) -> int:
     from paper_repro.config import load_experiment
@@ -132,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         "train", help="train one experiment with one seed (resumes from its checkpoint)"
     )
     train.add_argument(
-        "--config", default="config/paper.yaml", help="config file (default: config/paper.yaml)"
+        "--config", default=DEFAULT_CONFIG, help=f"config file (default: {DEFAULT_CONFIG}: every experiment)"
     )
     train.add_argument("--experiment", required=True, help="experiment name in the config")
     train.add_argument("--seed", type=int, default=0)
@@ -219,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         "probe-pallet", help="how far one robot moves a pallet: pushes, pivots, rams, walls, random search"
     )
     probe.add_argument(
-        "--config", default="config/paper.yaml", help="config file (default: config/paper.yaml)"
+        "--config", default=DEFAULT_CONFIG, help=f"config file (default: {DEFAULT_CONFIG}: every experiment)"
     )
     probe.add_argument(
         "--experiment",

@@ -1,6 +1,7 @@
 """Experiment definitions: load a config file, resolve inheritance, validate, apply overrides.
 
-A config (``config/paper.yaml``) has ``defaults`` (Table 2 and the modelling defaults) and
+A config (``config/paper.yaml``: the paper's experiments; ``config/extensions.yaml``: ours on top of it) has
+``defaults`` (Table 2 and the modelling defaults) and
 ``experiments``; an experiment lists the keys it changes and may start from another (``inherit``).
 ``overrides`` change keys of every experiment (``config/smoke.yaml``); ``workflow`` holds what the
 Snakefile needs (seeds, evaluation sizes); ``base`` names a file to start from.
@@ -182,8 +183,12 @@ class Experiment:
 
 
 def _schema() -> dict:
+    """config/schema.yaml, with every field of :class:`Experiment` required of a resolved experiment."""
     with SCHEMA_PATH.open() as f:
         schema = yaml.safe_load(f)
+    schema["$defs"]["experiment"]["required"] = [
+        f.name for f in dataclasses.fields(Experiment) if f.name != "name"
+    ]
     return schema
 
 
@@ -226,11 +231,16 @@ def _read(path: Path) -> dict:
         raise ConfigError(f"config file {path} is not valid YAML: {exc}") from None
     if not isinstance(config, dict):
         raise ConfigError(f"config file {path} must hold a mapping, got {type(config).__name__}")
-    if "base" in config:  # start from another file (relative to this one), then apply this file's keys
-        config = deep_merge(
-            _read(path.parent / config["base"]), {k: v for k, v in config.items() if k != "base"}
-        )
-    return config
+    return with_base(config, path.parent)
+
+
+def with_base(config: dict, directory: str | Path) -> dict:
+    """``config`` on top of the file its ``base`` names (in ``directory``, its own base resolved in turn);
+    a config without ``base`` as it is. The workflow applies it to Snakemake's merged config."""
+    if "base" not in config:
+        return config
+    rest = {k: v for k, v in config.items() if k != "base"}
+    return deep_merge(_read(Path(directory) / config["base"]), rest)
 
 
 def load_config(path: str | Path) -> dict:

@@ -1,9 +1,12 @@
 """Config files: inheritance, validation errors that name the key, overrides."""
 
+import dataclasses
+
 import pytest
 import yaml
 
-from paper_repro.config import ConfigError, load_config, load_experiment, resolve
+from paper_repro.config import ConfigError, Experiment, load_config, load_experiment, resolve
+from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD
 
 
 def _paper() -> dict:
@@ -18,17 +21,17 @@ def _write(tmp_path, document: dict):
 
 
 def test_paper_as_written_holds_table2_and_eq4():
-    e = load_experiment("config/paper.yaml", "single_region_paper_as_written")
+    e = load_experiment("config/extensions.yaml", "single_region_paper_as_written")
     assert (e.gamma, e.lr, e.epsilon_initial, e.epsilon_final, e.batch_size) == (0.999, 0.001, 1.0, 0.1, 512)
     assert (e.replay_capacity, e.target_update) == (10**7, 20)
     assert (e.num_stages, e.episodes, e.max_steps, e.iterations) == (4, 2000, 1000, 100)
     assert (e.num_robots, e.pallet_mass, e.curriculum) == (1, 0.1, "region")
     assert (e.loss, e.double_dqn, e.grad_clip, e.frames, e.control_period) == ("mse", False, None, 1, 0.2)
-    assert load_experiment("config/paper.yaml", "single_none_paper_as_written").curriculum == "none"
+    assert load_experiment("config/extensions.yaml", "single_none_paper_as_written").curriculum == "none"
 
 
 def test_calibrated_default_changes_only_the_calibrated_keys():
-    paper = load_experiment("config/paper.yaml", "single_region_paper_as_written").to_dict()
+    paper = load_experiment("config/extensions.yaml", "single_region_paper_as_written").to_dict()
     calibrated = load_experiment("config/paper.yaml", "single_region").to_dict()
     changed = {k for k in paper if paper[k] != calibrated[k]}
     calibrated_keys = {"control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "gamma", "n_step"}
@@ -38,6 +41,23 @@ def test_calibrated_default_changes_only_the_calibrated_keys():
         paper["eval_max_steps"] * paper["control_period"]
         == calibrated["eval_max_steps"] * calibrated["control_period"]
     )
+
+
+def test_one_control_period_default_and_every_key_in_the_schema():
+    """The scene's default control period is the config's; the schema describes every Experiment field."""
+    assert _paper()["defaults"]["control_period"] == DEFAULT_CONTROL_PERIOD
+    with open("config/schema.yaml") as f:
+        properties = yaml.safe_load(f)["$defs"]["partial_experiment"]["properties"]
+    fields = {f.name for f in dataclasses.fields(Experiment)} - {"name"}
+    assert set(properties) - {"inherit"} == fields
+
+
+def test_config_readme_documents_every_key():
+    text = open("config/README.md").read()
+    with open("config/schema.yaml") as f:
+        workflow = yaml.safe_load(f)["properties"]["workflow"]["properties"]
+    keys = [f.name for f in dataclasses.fields(Experiment) if f.name != "name"] + list(workflow)
+    assert [k for k in keys if f"| `{k}` |" not in text] == []
 
 
 def test_inheritance_changes_only_the_listed_keys():

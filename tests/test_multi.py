@@ -20,7 +20,8 @@ TINY = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eva
 
 
 def _tiny(name, **changes):
-    return load_experiment("config/paper.yaml", name, {**TINY, "episodes": 6, "eval_every": 6, **changes})
+    changes = {**TINY, "episodes": 6, "eval_every": 6, **changes}
+    return load_experiment("config/extensions.yaml", name, changes)
 
 
 @pytest.fixture(scope="module")

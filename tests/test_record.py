@@ -26,7 +26,7 @@ TINY = {
 
 
 def _train(tmp_path_factory, name):
-    experiment = load_experiment("config/paper.yaml", name, TINY)
+    experiment = load_experiment("config/extensions.yaml", name, TINY)
     return train(experiment, 0, tmp_path_factory.mktemp(name), device="cpu", quiet=True, nthread=1)
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from paper_repro import rules, scene
+from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD
 from paper_repro.sim import BatchedTransport
 
 # (num_robots, pallet_mass, robots, pallet): the robots first push the pallet into a wall.
@@ -136,7 +137,7 @@ def test_model_is_the_composer_scene():
     sim = BatchedTransport(1, num_robots=2)
     env = scene.load(num_robots=2)
     assert sim.model.nq == env.physics.model.nq == 9
-    assert sim.n_substeps == round(0.2 / sim.model.opt.timestep)
+    assert sim.n_substeps == round(DEFAULT_CONTROL_PERIOD / sim.model.opt.timestep) == 25
     names = [sim.model.body(i).name for i in range(sim.model.nbody)]
     assert names == [env.physics.model.body(i).name for i in range(env.physics.model.nbody)]
 

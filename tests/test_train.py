@@ -42,7 +42,7 @@ CLI_SMALL = ["--episodes", "16", "--max-steps", "40", "--iterations", "20", "--n
 
 
 def _small(name="single_region", **changes):
-    return load_experiment("config/paper.yaml", name, {**SMALL, **changes})
+    return load_experiment("config/extensions.yaml", name, {**SMALL, **changes})
 
 
 def _weights(run):

@@ -4,9 +4,12 @@
 import re
 from pathlib import Path
 
-from paper_repro.config import resolve, validate_config
+from paper_repro.config import resolve, validate_config, with_base
 from paper_repro.report import paper_values as pv
 
+_resolved = with_base(config, "config")  # extensions.yaml (or smoke.yaml) on top of the files they name
+config.clear()
+config.update(_resolved)
 validate_config(config, "snakemake config")  # a bad value fails before any job starts, naming the key
 
 CONFIG_FILE = config["workflow"]["config_file"]

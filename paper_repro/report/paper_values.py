@@ -27,7 +27,7 @@ TABLE3: dict[str, dict[str, float]] = {
     },
 }
 TABLE3_SUCCESSES: dict[str, int] = {"single_none": 181, "single_region": 192}  # Table 3
-# Eq. 4 and Table 2 exactly (config/paper.yaml): the paper's numbers are those of its own method.
+# Eq. 4 and Table 2 exactly (config/extensions.yaml): the paper's numbers are those of its own method.
 TABLE3["single_none_paper_as_written"] = TABLE3["single_none"]
 TABLE3["single_region_paper_as_written"] = TABLE3["single_region"]
 
@@ -74,7 +74,7 @@ TABLE5_SUCCESSES: dict[float, int] = {0.0: 154, 1.0: 124, 2.0: 28, 3.0: 9, 4.0: 
 SINGLE_ON_HEAVY = "single_region_heavy"
 Q_SINGLE_EACH = "q_single_each"
 # Beyond the paper: region growing + reuse with a remedy of policy reuse's extrapolation error
-# (docs/findings.md), and the paper's five methods with eq. 4 and Table 2 as written (config/paper.yaml);
+# (docs/findings.md), and the paper's five methods with eq. 4 and Table 2 as written (config/extensions.yaml);
 # each is compared with the paper's value of its method.
 REMEDIES: dict[str, str] = {
     "multi_region_reuse_conservative": "CQL(H) on every transition",

@@ -1,0 +1,83 @@
+# Beyond the paper, on top of config/paper.yaml: the paper's method with eq. 4 and Table 2 exactly as
+# written, the CQL(H) term, the remedies of policy reuse's extrapolation error (docs/findings.md), and what
+# the Snakefile runs. config/README.md lists every key.
+base: paper.yaml
+
+experiments:
+  # Eq. 4 and Table 2 exactly, with the paper's single frame and the 5 Hz control of ROBOTIS' DQN.
+  single_none_paper_as_written:
+    inherit: single_none
+    <<: &paper_as_written
+      gamma: 0.999
+      advantage_alpha: 0.0
+      n_step: 1
+      dueling: false
+      control_period: 0.2
+      loss: mse
+      double_dqn: false
+      grad_clip: null
+      lr: 0.001
+      select_best: false
+    frames: 1
+    eval_max_steps: 750      # the same 150 s as 300 steps at 0.5 s
+  single_region_paper_as_written:
+    inherit: single_none_paper_as_written
+    curriculum: region
+
+  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (README).
+  multi_region_reuse_conservative:
+    inherit: multi_region_reuse
+    conservative_alpha: 1.0
+  multi_reuse_conservative:
+    inherit: multi_reuse
+    conservative_alpha: 1.0
+  multi_region_conservative:
+    inherit: multi_region
+    conservative_alpha: 1.0
+  # Beyond the paper: remedies that treat Q_single's transitions as demonstrations (docs/findings.md).
+  multi_region_reuse_conservative_demonstrations:
+    inherit: multi_region_reuse_conservative
+    conservative_data: demonstrations
+  multi_region_reuse_margin:
+    inherit: multi_region_reuse
+    demo_margin_weight: 1.0
+  multi_region_reuse_bcq:
+    inherit: multi_region_reuse
+    bcq_threshold: 0.3
+  multi_region_reuse_init:
+    inherit: multi_region_reuse
+    q_single_init_steps: 2000  # batches of 512 from the states stored by the first finished episode
+  # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
+  # same seed's single_region_paper_as_written run (same 0.2 s control period).
+  multi_dqn_paper_as_written:
+    inherit: multi_dqn
+    <<: *paper_as_written
+    q_single_source: single_region_paper_as_written
+  multi_region_paper_as_written:
+    inherit: multi_dqn_paper_as_written
+    curriculum: region
+  multi_reuse_paper_as_written:
+    inherit: multi_dqn_paper_as_written
+    policy_reuse: true
+  multi_region_reuse_paper_as_written:
+    inherit: multi_region_paper_as_written
+    policy_reuse: true
+  multi_iql_paper_as_written:
+    inherit: multi_dqn_paper_as_written
+    learner: iql
+
+# What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
+source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
+workflow:
+  config_file: config/extensions.yaml
+  seeds: [0, 1, 2]
+  eval_episodes: 200         # the fixed test starts of Tables 3-5
+  table3_epsilons: [0.05]    # Table 3 beside greedy: the evaluation epsilon of the paper's ref. 22
+  table4_remedies: [multi_region_reuse_margin]  # beyond the paper: the remedy screened in docs/findings.md
+  table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
+                      multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
+  as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
+  noise_sigmas: [0, 1, 2, 3, 4, 5]   # Table 5, eq. 8
+  record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
+  fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7
+  threads_per_run: 1
