@@ -16,14 +16,9 @@ PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 18,  # Q_single on each robot: 3 seeds x Table 5's 6 noise levels
     "record": 18,  # 2 episodes of each of 8 methods + 2 more Figure 7 episodes of region + reuse
-    "table3": 1,
-    "table4": 1,
-    "table5": 1,
-    "fig5_single_reward": 1,
-    "fig6_multi_reward": 1,
+    "table": 3,  # Tables 3, 4, 5
+    "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
     "fig7_sample_paths": 1,
-    "fig_success_rates": 1,
-    "fig_noise": 1,
     "report": 1,
     "all": 1,
 }

@@ -181,3 +181,27 @@ def recordings() -> list:
         for k in recorded_episodes(e)
     ]
 
+
+# The report rules: each table's evaluations; each figure's report command and what it is drawn from
+# (the runs of a list of experiments, or a table).
+TABLES = {"3": table3_evals, "4": table4_evals, "5": table5_evals}
+FIGURES = {
+    "fig5_single_reward": ("fig5", FIG5),
+    "fig6_multi_reward": ("fig6", FIG6),
+    "fig_success_rates": ("fig-success", "figures/table4.csv"),
+    "fig_noise": ("fig-noise", "figures/table5.csv"),
+}
+
+
+def table_inputs(wildcards) -> list:
+    return TABLES[wildcards.n]()
+
+
+def figure_inputs(wildcards) -> list:
+    source = FIGURES[wildcards.figure][1]
+    return [source] if isinstance(source, str) else run_models(source)
+
+
+def figure_command(wildcards) -> str:
+    return FIGURES[wildcards.figure][0]
+

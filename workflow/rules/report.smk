@@ -1,0 +1,89 @@
+# Tables 3-5, the figures and figures/REPORT.md from the evaluations and runs.
+
+
+rule table:
+    """Table 3, 4 or 5 (figures/table{n}.csv and .md) from its evaluations (common.smk: TABLES)."""
+    wildcard_constraints:
+        n="|".join(TABLES),
+    input:
+        table_inputs,
+    output:
+        "figures/table{n}.csv",
+        "figures/table{n}.md",
+    log:
+        "logs/report/table{n}.log",
+    benchmark:
+        "benchmarks/report/table{n}.tsv"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report table{wildcards.n} {input} --out figures/table{wildcards.n} > {log} 2>&1"
+
+
+rule figure:
+    """A figure drawn from runs or tables (common.smk: FIGURES): the reward curves of Figures 5 and 6,
+    the success rates of Table 4, the noise sweep of Table 5."""
+    wildcard_constraints:
+        figure="|".join(FIGURES),
+    input:
+        figure_inputs,
+    output:
+        "figures/{figure}.png",
+        "figures/{figure}.pdf",
+    params:
+        command=figure_command,
+    log:
+        "logs/report/{figure}.log",
+    benchmark:
+        "benchmarks/report/{figure}.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "python -m paper_repro report {params.command} {input} --out figures/{wildcards.figure} > {log} 2>&1"
+
+
+rule fig7_sample_paths:
+    """Evaluation episodes of region growing + reuse drawn as Figure 7 (re-simulated from model.pt)."""
+    input:
+        model=f"{run_dir(NOISE_EXPERIMENT, SEEDS[0])}/model.pt",
+    output:
+        "figures/fig7_sample_paths.png",
+        "figures/fig7_sample_paths.pdf",
+    params:
+        episodes=" ".join(str(k) for k in FIG7_EPISODES),
+    log:
+        "logs/report/fig7.log",
+    benchmark:
+        "benchmarks/report/fig7.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    shell:
+        "python -m paper_repro report fig7 --run {input.model} --episodes {params.episodes} "
+        "--total {EVAL_EPISODES} --out figures/fig7_sample_paths > {log} 2>&1"
+
+
+rule report:
+    """figures/REPORT.md: every table and figure beside the paper's numbers, seeds, rule wall times."""
+    input:
+        tables=expand("figures/table{n}.md", n=TABLES),
+        figures=expand("figures/{name}.png", name=[*FIGURES, "fig7_sample_paths"]),
+        recordings=recordings(),
+        runs=run_models(TABLE3 + TABLE4),
+        single_on_heavy=q_single_evals(SINGLE_ON_HEAVY),
+    output:
+        "figures/REPORT.md",
+    params:
+        config=CONFIG_FILE,
+        source=SOURCE,
+    log:
+        "logs/report/report.log",
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "python -m paper_repro report markdown {input.tables} {input.figures} {input.recordings} {input.runs} "
+        "{input.single_on_heavy} "
+        "--config {params.config} --source {params.source} --benchmarks benchmarks --out {output} > {log} 2>&1"
