@@ -30,6 +30,7 @@ defaults:
   bcq_threshold: 0.0         # discrete BCQ's tau (Fujimoto et al. 2019: 0.3)
   q_single_init_steps: 0     # regression steps fitting Q_multi to Q_single(s1, a1) + Q_single(s2, a2)
   lr: 0.0001                 # Table 2: 0.001
+  update: fast               # the hand-written gradient step; reference: autograd (tested equal)
   replay_warmup: 0
   learner: dqn
   policy_reuse: false

@@ -77,6 +77,7 @@ $defs:
       bcq_threshold: {type: number, minimum: 0, exclusiveMaximum: 1, description: "tau of discrete BCQ: the target's max only over actions a behaviour-cloning net gives tau of the likeliest's probability (Fujimoto et al. 2019; 0: off)"}
       q_single_init_steps: {type: integer, minimum: 0, description: "regression steps fitting Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) + Q_single(s2, a2) before the first update (policy reuse; 0: off)"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
+      update: {enum: [fast, reference], description: "the gradient step: hand-written (fast) or autograd and torch.optim.Adam (reference); tested equal"}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}

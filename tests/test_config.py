@@ -1,6 +1,7 @@
 """Config files: inheritance, validation errors that name the key, overrides."""
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 import yaml
@@ -53,7 +54,7 @@ def test_one_control_period_default_and_every_key_in_the_schema():
 
 
 def test_config_readme_documents_every_key():
-    text = open("config/README.md").read()
+    text = Path("config/README.md").read_text()
     with open("config/schema.yaml") as f:
         workflow = yaml.safe_load(f)["properties"]["workflow"]["properties"]
     keys = [f.name for f in dataclasses.fields(Experiment) if f.name != "name"] + list(workflow)

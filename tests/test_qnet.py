@@ -10,8 +10,10 @@ import pytest
 import torch
 
 from paper_repro.learn.qnet import (
+    UPDATE_STATS,
     DQNLearner,
     QNetwork,
+    ReferenceLearner,
     UpdateSettings,
     action_gaps,
     reference_optimizer,
@@ -215,6 +217,50 @@ def test_regress_fits_the_targets_and_syncs_the_target_net() -> None:
     assert_nets_close(learner.target, learner.online)
     with pytest.raises(ValueError, match="q_targets"):
         learner.regress(obs, q_targets[:, :5], steps=1, batch_size=4, rng=np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("bcq", [False, True])
+def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
+    """``update: reference`` (autograd, torch.optim.Adam) and ``update: fast``: the same initial weights
+    from the same torch seed, the same weights and statistics after the same batches, and a state_dict
+    that resumes the reference learner exactly."""
+    settings = UpdateSettings(
+        gamma=0.97, n_step=5, loss="huber", double_dqn=True, grad_clip=10.0, conservative_alpha=0.5,
+        conservative_data="demonstrations", demo_margin_weight=0.5, bcq_threshold=0.3 if bcq else 0.0,
+    )  # fmt: skip
+    learners = []
+    for kind in (DQNLearner, ReferenceLearner):
+        torch.manual_seed(40)
+        learners.append(kind(N_IN, N_ACT, settings=settings, dueling=True))
+    fast, reference = learners
+    assert_nets_close(fast.online, reference.online)
+    gen = torch.Generator().manual_seed(41)
+    batches = [(*make_batch(gen), torch.rand(BATCH, generator=gen) < 0.5) for _ in range(6)]
+    for step, batch in enumerate(batches[:4]):
+        if step == 2:
+            fast.sync_target(), reference.sync_target()
+        fast.update(*batch), reference.update(*batch)
+    fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
+    for key in UPDATE_STATS:
+        assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
+    assert reference_stats["updates"] == 4
+    assert_nets_close(fast.online, reference.online)
+    resumed = ReferenceLearner(N_IN, N_ACT, settings=settings, dueling=True)
+    resumed.load_state_dict(copy.deepcopy(reference.state_dict()))
+    for batch in batches[4:]:
+        reference.update(*batch), resumed.update(*batch)
+    for a, b in zip(reference.online.parameters(), resumed.online.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_fast_update_refuses_a_variant_it_does_not_implement(monkeypatch) -> None:
+    """A setting the hand-written update does not know is an error naming it (the reference runs it)."""
+    monkeypatch.setattr(DQNLearner, "IMPLEMENTS", DQNLearner.IMPLEMENTS - {"demo_margin_weight"})
+    settings = UpdateSettings(demo_margin_weight=1.0)
+    with pytest.raises(ValueError, match="does not implement demo_margin_weight: use update: reference"):
+        DQNLearner(N_IN, N_ACT, settings=settings)
+    DQNLearner(N_IN, N_ACT, settings=UpdateSettings())  # at its default the setting changes nothing
+    ReferenceLearner(N_IN, N_ACT, settings=settings)
 
 
 def test_fast_update_equals_reference_over_many_steps() -> None:

@@ -275,6 +275,19 @@ def test_a_finished_run_deletes_its_checkpoint_unless_asked_to_keep_it(tmp_path)
     assert state["format"] == CHECKPOINT_FORMAT and list((kept / "checkpoint").glob("replay0.*.npy"))
 
 
+def test_reference_update_trains_the_same_run_as_the_fast_one(tmp_path):
+    """update: reference (autograd) and update: fast (hand-written) give the same run: the same episodes
+    and, to float32 round-off, the same weights."""
+    runs = {
+        kind: train(_small(update=kind), 0, tmp_path / kind, device="cpu", quiet=True, nthread=1)
+        for kind in ("fast", "reference")
+    }
+    episodes = [pd.read_csv(run / "episodes.csv") for run in runs.values()]
+    pd.testing.assert_frame_equal(*episodes)
+    for a, b in zip(*(_weights(run) for run in runs.values()), strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
 def test_stored_paths_are_relative_to_the_project_root(tmp_path, monkeypatch):
     project = tmp_path / "project"
     (project / "data" / "runs").mkdir(parents=True)

@@ -29,7 +29,7 @@ from paper_repro.learn.policy import (
     greedy,
     joint_action_count,
 )
-from paper_repro.learn.qnet import UPDATE_STATS, DQNLearner, QFunction, UpdateSettings
+from paper_repro.learn.qnet import LEARNERS, UPDATE_STATS, QFunction, UpdateSettings
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.sim import BatchedTransport
 
@@ -89,8 +89,9 @@ class DQNTraining:
             demo_margin=e.demo_margin, bcq_threshold=e.bcq_threshold,
         )  # fmt: skip
         n_learners = e.num_robots if self.independent else 1
+        learner = LEARNERS[e.update]  # the hand-written update, or the autograd reference (tested equal)
         self.learners = [
-            DQNLearner(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
+            learner(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
             for _ in range(n_learners)
         ]
         self._acting = [

@@ -29,8 +29,9 @@ joint action for most states and eq. 4's max runs over 35 joint actions it has n
 Two implementations of the same update live here:
 
 * :func:`reference_update` -- the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
-  ``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``). It is the specification.
-* :class:`DQNLearner` -- the update used for training: the same arithmetic written out by hand
+  ``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``). It is the specification: every variant
+  lands here first. :class:`ReferenceLearner` trains with it (``update: reference``).
+* :class:`DQNLearner` -- the default update (``update: fast``): the same arithmetic written out by hand
   (forward and backward without autograd) into buffers allocated once, exploiting that dL/dQ(s, .)
   is nonzero only in the action column; all parameters of a network are views into one flat tensor,
   so gradient clipping is two vector ops and Adam is the single fused kernel of
@@ -44,6 +45,7 @@ process is busy).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -329,7 +331,55 @@ def _bind_flat(net: QNetwork, flat: torch.Tensor, offsets: list[tuple[int, int]]
             setattr(layer, name, nn.Parameter(view, requires_grad=False))
 
 
-class DQNLearner:
+class _Learner:
+    """What both learners share (:class:`DQNLearner`, :class:`ReferenceLearner`): Q-values without
+    gradient and the fit of the online net to given Q-values."""
+
+    n_inputs: int
+    n_actions: int
+    hidden: tuple[int, ...]
+    dueling: bool
+    settings: UpdateSettings
+    device: torch.device
+    online: QNetwork
+
+    def sync_target(self) -> None:
+        raise NotImplementedError
+
+    def regress(
+        self, obs: torch.Tensor, q_targets: torch.Tensor, steps: int, batch_size: int,
+        rng: np.random.Generator,
+    ) -> float:  # fmt: skip
+        """Fit the online net's Q(obs, .) to ``q_targets`` ``(N, n_actions)``: ``steps`` Adam steps (a fresh
+        Adam at the learner's lr) on mean squared errors over every action of ``batch_size`` rows drawn by
+        ``rng``; then the target net becomes a copy. The learner's own Adam state stays as it was.
+        Returns the mean squared error over all rows at the end."""
+        if q_targets.shape != (obs.shape[0], self.n_actions) or obs.shape[1:] != (self.n_inputs,):
+            raise ValueError(
+                f"obs, q_targets must be (N, {self.n_inputs}), (N, {self.n_actions}), got {obs.shape}, "
+                f"{q_targets.shape}"
+            )
+        net = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        net.load_state_dict(self.online.state_dict())
+        optimizer = reference_optimizer(net, self.settings)
+        for _ in range(steps):
+            rows = torch.from_numpy(rng.integers(0, len(obs), batch_size)).to(self.device)
+            loss = F.mse_loss(net(obs[rows]), q_targets[rows])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            self.online.load_state_dict(net.state_dict())  # into the flat parameter buffer
+            self.sync_target()
+            return F.mse_loss(self.online(obs), q_targets).item()
+
+    @torch.no_grad()
+    def q_values(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q(obs, .) of the online net, shape ``(B, n_actions)``, without gradient."""
+        return self.online(obs)
+
+
+class DQNLearner(_Learner):
     """Online + target Q-networks, Adam state and the fast hand-written DQN step of eq. 4.
 
     The update is the arithmetic of :func:`reference_update` without autograd: every intermediate goes
@@ -337,7 +387,18 @@ class DQNLearner:
     (each layer's weight and bias are views into them, also behind ``online`` / ``target``), so clipping
     and Adam are a few vector ops; the logging statistics accumulate on the device, so :meth:`update`
     never waits for the device. Works on any torch device (CPU tuned).
+
+    ``IMPLEMENTS``: the settings this update knows. A variant added to :func:`reference_update` (and to
+    :class:`UpdateSettings`) first is refused here until it is written out too: use ``update: reference``.
     """
+
+    IMPLEMENTS = frozenset(
+        {
+            "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "conservative_alpha",
+            "advantage_alpha", "n_step", "conservative_data", "demo_margin_weight", "demo_margin",
+            "bcq_threshold", "adam_betas", "adam_eps",
+        }
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -350,6 +411,15 @@ class DQNLearner:
     ) -> None:
         if n_actions < 2:
             raise ValueError(f"n_actions must be >= 2 (the action gap needs two actions), got {n_actions}")
+        unknown = [
+            f.name
+            for f in dataclasses.fields(settings)
+            if f.name not in self.IMPLEMENTS and getattr(settings, f.name) != f.default
+        ]
+        if unknown:
+            raise ValueError(
+                f"the fast update does not implement {', '.join(unknown)}: use update: reference"
+            )
         self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
         self.dueling = dueling
         self.settings = settings
@@ -627,38 +697,6 @@ class DQNLearner:
         """Copy the online weights into the target net (theta^- <- theta)."""
         self._theta_target.copy_(self._theta)
 
-    def regress(
-        self, obs: torch.Tensor, q_targets: torch.Tensor, steps: int, batch_size: int,
-        rng: np.random.Generator,
-    ) -> float:  # fmt: skip
-        """Fit the online net's Q(obs, .) to ``q_targets`` ``(N, n_actions)``: ``steps`` Adam steps (a fresh
-        Adam at the learner's lr) on mean squared errors over every action of ``batch_size`` rows drawn by
-        ``rng``; then the target net becomes a copy. The learner's own Adam state stays as it was.
-        Returns the mean squared error over all rows at the end."""
-        if q_targets.shape != (obs.shape[0], self.n_actions) or obs.shape[1:] != (self.n_inputs,):
-            raise ValueError(
-                f"obs, q_targets must be (N, {self.n_inputs}), (N, {self.n_actions}), got {obs.shape}, "
-                f"{q_targets.shape}"
-            )
-        net = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
-        net.load_state_dict(self.online.state_dict())
-        optimizer = reference_optimizer(net, self.settings)
-        for _ in range(steps):
-            rows = torch.from_numpy(rng.integers(0, len(obs), batch_size)).to(self.device)
-            loss = F.mse_loss(net(obs[rows]), q_targets[rows])
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-        with torch.no_grad():
-            self.online.load_state_dict(net.state_dict())  # into the flat parameter buffer
-            self.sync_target()
-            return F.mse_loss(self.online(obs), q_targets).item()
-
-    @torch.no_grad()
-    def q_values(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q(obs, .) of the online net, shape ``(B, n_actions)``, without gradient."""
-        return self.online(obs)
-
     def pop_stats(self) -> dict[str, float]:
         """Means over the updates since the last call of :data:`UPDATE_STATS`, and ``updates``: their
         number (NaN means when 0). Resets them; the one host sync of the learner."""
@@ -704,6 +742,82 @@ class DQNLearner:
             raise ValueError("state_dict and learner disagree on discrete BCQ's behaviour network")
         if self.behaviour is not None:
             self.behaviour.load_state_dict(sd["behaviour"])
+
+
+class ReferenceLearner(_Learner):
+    """The learner of ``update: reference``: online and target :class:`QNetwork`, ``torch.optim.Adam``
+    and one :func:`reference_update` (autograd) per step: the specification, for every variant first.
+    Same interface, same initial weights for a given torch seed and, to float32 round-off, the same
+    results as :class:`DQNLearner` (tested); 2.5-3x slower (``bench learn``)."""
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_actions: int,
+        hidden: tuple[int, ...] = (64, 64),
+        settings: UpdateSettings = UpdateSettings(),  # noqa: B008 (immutable)
+        device: str | torch.device = "cpu",
+        dueling: bool = False,
+    ) -> None:
+        self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
+        self.dueling, self.settings, self.device = dueling, settings, torch.device(device)
+        # the construction order of DQNLearner (online, target, behaviour): the same initial weights
+        self.online = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
+        self.target = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
+        self.sync_target()
+        self.behaviour = (
+            BehaviourCloning(n_inputs, n_actions, self.hidden, settings, self.device)
+            if settings.bcq_threshold > 0.0
+            else None
+        )
+        self.optimizer = reference_optimizer(self.online, settings)
+        self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
+        self._n_updates = 0
+
+    def update(self, *batch: torch.Tensor) -> None:
+        """One :func:`reference_update` on (obs, actions, rewards, next_obs, terminated[, demonstration])."""
+        stats = reference_update(
+            self.online, self.target, self.optimizer, batch, self.settings, self.behaviour
+        )
+        for key in UPDATE_STATS:
+            self._stat_sum[key] += stats[key]
+        self._n_updates += 1
+
+    def sync_target(self) -> None:
+        self.target.load_state_dict(self.online.state_dict())
+
+    def pop_stats(self) -> dict[str, float]:
+        """As :meth:`DQNLearner.pop_stats`."""
+        n = self._n_updates
+        out = {k: (v / n if n else math.nan) for k, v in self._stat_sum.items()} | {"updates": float(n)}
+        self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
+        self._n_updates = 0
+        return out
+
+    def state_dict(self) -> dict:
+        return {
+            "arch": [self.n_inputs, self.n_actions, list(self.hidden), self.dueling],
+            "online": self.online.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "stat_sum": dict(self._stat_sum),
+            "stat_updates": self._n_updates,
+            "behaviour": None if self.behaviour is None else self.behaviour.state_dict(),
+        }
+
+    def load_state_dict(self, sd: dict) -> None:
+        arch = [self.n_inputs, self.n_actions, list(self.hidden), self.dueling]
+        if [*sd["arch"][:2], list(sd["arch"][2]), *sd["arch"][3:]] != arch or "optimizer" not in sd:
+            raise ValueError(f"state_dict {sd['arch']} is not a reference learner's of arch {arch}")
+        self.online.load_state_dict(sd["online"])
+        self.target.load_state_dict(sd["target"])
+        self.optimizer.load_state_dict(sd["optimizer"])
+        self._stat_sum, self._n_updates = dict(sd["stat_sum"]), int(sd["stat_updates"])
+        if self.behaviour is not None:
+            self.behaviour.load_state_dict(sd["behaviour"])
+
+
+LEARNERS = {"fast": DQNLearner, "reference": ReferenceLearner}  # the experiment key ``update``
 
 
 def _round_up(n: int) -> int:
