@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,8 @@ from paper_repro.learn.replay import ReplayMemory
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv
+# after_step(training, the rows of the episodes that ended, episodes finished before the step)
+AfterStep = Callable[["DQNTraining", list[dict], int], None]
 
 
 @dataclass
@@ -157,8 +160,8 @@ class DQNTraining:
         return self._stage(self.started - 1)
 
     def start_episodes(self, mask: np.ndarray | None = None) -> None:
-        """Algorithm 1, lines 5-7: the envs of ``mask`` (all when ``None``) start the next episodes in
-        start order, each spawned in the region of its stage."""
+        """Algorithm 1 lines 5-7 (Algorithm 2: 6-9): the envs of ``mask`` (all when ``None``) start the
+        next episodes in start order, each spawned in the region of its stage."""
         mask = np.ones(self.experiment.num_envs, dtype=bool) if mask is None else mask
         for env in np.flatnonzero(mask):
             if self.started < self.experiment.episodes:
@@ -204,26 +207,51 @@ class DQNTraining:
             return [own[:, k] for k in range(len(self.learners))]
         return [self.frames.joint()]
 
+    def run(self, after_step: AfterStep | None = None) -> None:
+        """Algorithm 1 (with policy reuse: Algorithm 2) until all M episodes have finished. The E envs
+        step together, each through its own episode; an ended episode makes room for the next one.
+        ``after_step(self, episodes, finished_before)`` follows every control step (the logs, validation
+        and checkpoints of ``run.train.RunHooks``)."""
+        if self.started == 0:
+            self.start_episodes()  # lines 5-8 (Algorithm 2: 6-10) of the first E episodes
+        while not self.done:  # line 4 (5): for episode = 1 to M
+            finished_before = self.finished
+            episodes = self.step()
+            if after_step is not None:
+                after_step(self, episodes, finished_before)
+
     def step(self) -> list[dict]:
-        """One control step of every active env (lines 10-14 / 11-24), then lines 15-18 / 25-28 for each
-        episode that finished; returns the finished episodes' rows of ``episodes.csv``."""
+        """One control step t of every env (Algorithm 1 lines 10-14, Algorithm 2 lines 12-24), then lines
+        15-18 (25-28) for every episode that ended and lines 5-8 (6-10) of the episodes that follow;
+        returns the ended episodes' rows of ``episodes.csv``."""
         active = self.env_episode >= 0
-        epsilon = np.array([self._epsilon(ep) for ep in self.env_episode])
-        psi = np.array([self._psi(ep) for ep in self.env_episode])
+        epsilon = np.array([self._epsilon(ep) for ep in self.env_episode])  # line 8 (10)
+        psi = np.array([self._psi(ep) for ep in self.env_episode])  # Algorithm 2: from 1 to 0 over M
         s_t = self._inputs()
-        actions, demonstration = self.act(epsilon, psi)
-
-        # Execute, observe s_{t+1} and r_{t+1}.
+        actions, demonstration = self.act(epsilon, psi)  # line 10 (12-14, 18)
         start = time.perf_counter()
-        obs, reward, terminated, truncated, info = self.sim.step(actions, active=active)
+        obs, reward, terminated, truncated, info = self.sim.step(actions, active=active)  # lines 11-12
         self.timers.simulation += time.perf_counter() - start
-        self.frames.push(obs)
-        s_next = self._inputs()
+        self.frames.push(obs)  # line 14 (21, 23-24): s_t <- s_{t+1}, in the frame stack of Fig. 3
         self.stats.update(reward, info, active)
+        self._store(s_t, actions, reward, terminated, truncated, active, demonstration)  # line 13 (22)
+        ended = np.flatnonzero(active & (terminated | truncated))  # line 9 (11): a success, or t = T
+        rows = [self._episode_row(env, epsilon[env], psi[env], terminated[env]) for env in ended]
+        for _ in ended:
+            self._learn_after_episode()  # lines 15-18 (25-28)
+        if len(ended):
+            self.start_episodes(np.isin(np.arange(len(active)), ended))  # the next episodes' lines 5-8
+        return rows
 
-        # Store the transitions (a success is terminal, a truncation bootstraps), each with the action its
-        # learner takes: the joint action a1 * 6 + a2, or the robot's own (IQL), and whether Q_single chose
-        # it.
+    def _store(
+        self, s_t: list[np.ndarray], actions: np.ndarray, reward: np.ndarray, terminated: np.ndarray,
+        truncated: np.ndarray, active: np.ndarray, demonstration: np.ndarray,
+    ) -> None:  # fmt: skip
+        """Line 13 (22): the transitions of the active envs into each learner's memory (a success is
+        terminal, a truncation bootstraps), each with the action its learner takes (the joint action
+        a1 * 6 + a2, or the robot's own for IQL) and whether Q_single chose it; through the n-step
+        windows when n > 1."""
+        s_next = self._inputs()
         stored = (
             [actions[:, k] for k in range(len(self.learners))]
             if self.independent
@@ -236,27 +264,21 @@ class DQNTraining:
                 windows = self.n_step_returns[k]
                 replay.add(*windows.push(s, a, reward, s1, terminated, truncated, active, demonstration))
 
-        finished = active & (terminated | truncated)
-        rows = []
-        for env in np.flatnonzero(finished):
-            episode = int(self.env_episode[env])
-            rows.append(
-                {
-                    "episode": episode,
-                    "stage": self._stage(episode),
-                    "epsilon": float(epsilon[env]),
-                    "psi": float(psi[env]),
-                    **self.stats.record(env, bool(terminated[env])),
-                }
-            )
-            self._learn_after_episode()
-        if finished.any():
-            self.start_episodes(finished)
-        return rows
+    def _episode_row(self, env: int, epsilon: float, psi: float, success: bool) -> dict:
+        """The row of ``episodes.csv`` of the episode that just ended in ``env``."""
+        episode = int(self.env_episode[env])
+        return {
+            "episode": episode,
+            "stage": self._stage(episode),
+            "epsilon": float(epsilon),
+            "psi": float(psi),
+            **self.stats.record(env, bool(success)),
+        }
 
     def _learn_after_episode(self) -> None:
-        """Algorithm 1, lines 15-18: L gradient steps on random mini-batches (every learner, IQL); every K
-        episodes the target networks become copies of the online ones."""
+        """Algorithm 1 lines 15-18 (Algorithm 2: 25-28): L gradient steps on random mini-batches (line 16:
+        sample, line 17: the step of eq. 4; every learner for IQL); every K episodes the target networks
+        become copies of the online ones (line 18)."""
         e = self.experiment
         self.finished += 1
         if len(self.replays[0]) >= max(e.replay_warmup, 1):

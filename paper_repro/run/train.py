@@ -17,6 +17,7 @@ import os
 import shutil
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -204,24 +205,32 @@ def _crossed(before: int, after: int, every: int) -> bool:
     return before // every < after // every
 
 
-def train(
-    experiment: Experiment,
-    seed: int,
-    out_dir: str | Path,
-    device: str = "auto",
-    quiet: bool = False,
-    nthread: int | None = None,
-    reuse_from: str | Path | None = None,
-    keep_checkpoint: bool = False,
-) -> Path:
-    """Train (or resume, or leave a finished run alone) and return the run directory. A finished run
-    deletes its checkpoint (the replay memory: hundreds of MB) unless ``keep_checkpoint``.
+@dataclass
+class OpenRun:
+    """A run opened by :func:`open_run`: where it lives, what it trains, and where its logs stand."""
 
-    ``nthread``: threads of the simulator's rollouts (default: all cores). Torch runs on one thread: for
-    these small networks a second one gains at most 15% and collapses when the cores are busy (see
-    ``bench learn``), and one thread makes the weights independent of the machine's core count.
-    """
-    torch.set_num_threads(1)
+    out: Path
+    experiment: Experiment
+    seed: int
+    config: dict
+    """``config.json``'s identity of the run (experiment, seed, reuse_from): a checkpoint must match it."""
+    training: DQNTraining
+    logs: dict[str, CsvLog]
+    best: dict
+    """The periodic evaluation that model_best.pt comes from (episode, whole_success, ...)."""
+    log: logging.Logger
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.out / "checkpoint" / "state.pt"
+
+
+def open_run(
+    experiment: Experiment, seed: int, out_dir: str | Path, device: str = "auto", nthread: int | None = None,
+    reuse_from: str | Path | None = None,
+) -> OpenRun | None:  # fmt: skip
+    """Open a run directory: a new run (``config.json``, Algorithm 1 / 2 lines 1-4), or the one its
+    checkpoint holds (the logs cut back to it); ``None`` when the run is already finished."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(device)
@@ -232,7 +241,7 @@ def train(
             raise ValueError(
                 f"experiment {experiment.name} reuses a single-robot policy: give --reuse-from RUN_DIR"
             )
-        q_single = load_q_single(reuse_from, experiment)
+        q_single = load_q_single(reuse_from, experiment)  # Algorithm 2, line 4
     elif reuse_from is not None:
         raise ValueError(f"experiment {experiment.name} does not use policy reuse; drop --reuse-from")
     reuse = None if reuse_from is None else stored_path(reuse_from)
@@ -245,7 +254,7 @@ def train(
                 f"{out} holds a finished run of another config; choose another --out or delete it"
             )
         log.info("run already complete: nothing to do")
-        return out
+        return None
 
     training = DQNTraining(experiment, seed, device=device, nthread=nthread, q_single=q_single)
     state = _load_checkpoint(checkpoint_path, config) if checkpoint_path.exists() else None
@@ -258,13 +267,12 @@ def train(
         log.info(
             "start %s seed %d on %s: %s", experiment.name, seed, device, json.dumps(experiment.to_dict())
         )
-        training.start_episodes()
     logs = {
         "episodes": CsvLog(out / "episodes.csv", EPISODE_COLUMNS),
         "updates": CsvLog(out / "updates.csv", UPDATE_COLUMNS),
         "evals": CsvLog(out / "evals.csv", EVAL_COLUMNS),
     }
-    best = {"episode": -1, "whole_success": -1.0}  # the periodic evaluation model_best.pt comes from
+    best = {"episode": -1, "whole_success": -1.0}
     if state is not None:
         try:
             training.load_state_dict(state["training"], checkpoint_path.parent)
@@ -277,70 +285,82 @@ def train(
         for name, size in state["csv_sizes"].items():
             logs[name].truncate(size)
         log.info(
-            "resume %s seed %d at episode %d from %s",
-            experiment.name,
-            seed,
-            training.finished,
+            "resume %s seed %d at episode %d from %s", experiment.name, seed, training.finished,
             checkpoint_path,
-        )
+        )  # fmt: skip
+    return OpenRun(out, experiment, seed, config, training, logs, best, log)
 
-    timers = training.timers
-    total_before, session_start = timers.total, time.perf_counter()
-    evaluator = _Evaluator(experiment, nthread)
-    recent: collections.deque[int] = collections.deque(maxlen=100)
-    bar = tqdm(
-        total=experiment.episodes, initial=training.finished, disable=quiet or not sys.stderr.isatty(),
-        desc=f"{experiment.name} seed {seed}", unit="ep",
-    )  # fmt: skip
-    try:
-        while not training.done:
-            before = training.finished
-            episodes = training.step()
-            for episode in episodes:
-                logs["episodes"].write(episode)
-                recent.append(episode["success"])
-            for update in training.update_rows:
-                logs["updates"].write(update)
-            training.update_rows.clear()
-            if not episodes:
-                continue
-            bar.update(training.finished - before)
-            bar.set_postfix(
-                stage=training.current_stage, eps=f"{episodes[-1]['epsilon']:.2f}",
-                success100=f"{sum(recent) / len(recent):.2f}",
-            )  # fmt: skip
-            if _crossed(before, training.finished, experiment.eval_every) or training.done:
-                start = time.perf_counter()
-                evaluation = evaluator(training)
-                logs["evals"].write(evaluation)
-                if evaluation["whole_success"] >= best["whole_success"]:
-                    best.update(evaluation)
-                    _save_model(out / "model_best.pt", training, experiment, seed)
-                timers.evaluation += time.perf_counter() - start
-            if _crossed(before, training.finished, experiment.checkpoint_every) and not training.done:
-                start = time.perf_counter()
-                timers.total = total_before + time.perf_counter() - session_start
-                _save_checkpoint(checkpoint_path, config, training, logs, best)
-                timers.checkpoints += time.perf_counter() - start
-                log.info("checkpoint at episode %d", training.finished)
-    finally:
-        bar.close()
-        for csv_log in logs.values():
+
+class RunHooks:
+    """What happens around Algorithm 1 / 2 after each control step (``DQNTraining.run``): the rows of
+    episodes.csv and updates.csv, the progress bar, the periodic validation (evals.csv, model_best.pt)
+    and the checkpoints; the wall time of the session."""
+
+    def __init__(self, run: OpenRun, quiet: bool, nthread: int | None) -> None:
+        self.run, self.evaluator = run, _Evaluator(run.experiment, nthread)
+        self.total_before, self.session_start = run.training.timers.total, time.perf_counter()
+        self.recent: collections.deque[int] = collections.deque(maxlen=100)
+        self.bar = tqdm(
+            total=run.experiment.episodes, initial=run.training.finished, unit="ep",
+            disable=quiet or not sys.stderr.isatty(), desc=f"{run.experiment.name} seed {run.seed}",
+        )  # fmt: skip
+
+    def session_time(self) -> float:
+        return self.total_before + time.perf_counter() - self.session_start
+
+    def after_step(self, training: DQNTraining, episodes: list[dict], finished_before: int) -> None:
+        run, e, timers = self.run, self.run.experiment, training.timers
+        for episode in episodes:
+            run.logs["episodes"].write(episode)
+            self.recent.append(episode["success"])
+        for update in training.update_rows:
+            run.logs["updates"].write(update)
+        training.update_rows.clear()
+        if not episodes:
+            return
+        self.bar.update(training.finished - finished_before)
+        self.bar.set_postfix(
+            stage=training.current_stage, eps=f"{episodes[-1]['epsilon']:.2f}",
+            success100=f"{sum(self.recent) / len(self.recent):.2f}",
+        )  # fmt: skip
+        if _crossed(finished_before, training.finished, e.eval_every) or training.done:
+            start = time.perf_counter()
+            evaluation = self.evaluator(training)
+            run.logs["evals"].write(evaluation)
+            if evaluation["whole_success"] >= run.best["whole_success"]:  # the latest among equals
+                run.best.update(evaluation)
+                _save_model(run.out / "model_best.pt", training, e, run.seed)
+            timers.evaluation += time.perf_counter() - start
+        if _crossed(finished_before, training.finished, e.checkpoint_every) and not training.done:
+            start = time.perf_counter()
+            timers.total = self.session_time()
+            _save_checkpoint(run.checkpoint_path, run.config, training, run.logs, run.best)
+            timers.checkpoints += time.perf_counter() - start
+            run.log.info("checkpoint at episode %d", training.finished)
+
+    def close(self) -> None:
+        self.bar.close()
+        for csv_log in self.run.logs.values():
             csv_log.close()
 
-    # model_last.pt: the final network; model_best.pt: the one best on the validation starts; model.pt
-    # (what the workflow evaluates): a copy of one of them, per select_best. Written last: it marks the end.
-    _save_model(out / "model_last.pt", training, experiment, seed)
+
+def finish_run(run: OpenRun, hooks: RunHooks, keep_checkpoint: bool = False) -> None:
+    """The end of a run: model_last.pt (the final network), model.pt (a copy of it or of model_best.pt,
+    per select_best; written last, it marks the run finished), timing.json; the checkpoint goes unless
+    ``keep_checkpoint``."""
+    training, experiment, out, log = run.training, run.experiment, run.out, run.log
+    _save_model(out / "model_last.pt", training, experiment, run.seed)
     chosen = "model_best.pt" if experiment.select_best else "model_last.pt"
     shutil.copyfile(out / chosen, out / "model.pt.tmp")
     os.replace(out / "model.pt.tmp", out / "model.pt")
     log.info(
         "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
-        chosen, best["episode"], best["whole_success"],
+        chosen, run.best["episode"], run.best["whole_success"],
     )  # fmt: skip
     if not keep_checkpoint:
-        shutil.rmtree(checkpoint_path.parent, ignore_errors=True)
-    timers.total = total_before + time.perf_counter() - session_start
+        shutil.rmtree(run.checkpoint_path.parent, ignore_errors=True)
+    timers = training.timers
+    timers.total = hooks.session_time()
     other = timers.total - timers.simulation - timers.updates
     log.info(
         "done: %d episodes, %d gradient steps; wall time %.1f s = simulation %.1f s (%.0f%%) "
@@ -354,7 +374,37 @@ def train(
     (out / "timing.json").write_text(
         json.dumps({**dataclasses.asdict(timers), "other": other}, indent=2) + "\n"
     )
-    return out
+
+
+def train(
+    experiment: Experiment,
+    seed: int,
+    out_dir: str | Path,
+    device: str = "auto",
+    quiet: bool = False,
+    nthread: int | None = None,
+    reuse_from: str | Path | None = None,
+    keep_checkpoint: bool = False,
+) -> Path:
+    """Train (or resume, or leave a finished run alone) and return the run directory: open the run,
+    run Algorithm 1 / 2 with the hooks around it, finish the run. A finished run deletes its checkpoint
+    (the replay memory: hundreds of MB) unless ``keep_checkpoint``.
+
+    ``nthread``: threads of the simulator's rollouts (default: all cores). Torch runs on one thread: for
+    these small networks a second one gains at most 15% and collapses when the cores are busy (see
+    ``bench learn``), and one thread makes the weights independent of the machine's core count.
+    """
+    torch.set_num_threads(1)
+    run = open_run(experiment, seed, out_dir, device, nthread, reuse_from)
+    if run is None:
+        return Path(out_dir)
+    hooks = RunHooks(run, quiet, nthread)
+    try:
+        run.training.run(hooks.after_step)
+    finally:
+        hooks.close()
+    finish_run(run, hooks, keep_checkpoint)
+    return run.out
 
 
 def _save_model(path: Path, training: DQNTraining, experiment: Experiment, seed: int) -> None:
