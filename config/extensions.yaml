@@ -24,7 +24,7 @@ experiments:
     inherit: single_none_paper_as_written
     curriculum: region
 
-  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (README).
+  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (docs/findings.md).
   multi_region_reuse_conservative:
     inherit: multi_region_reuse
     conservative_alpha: 1.0

@@ -1,4 +1,4 @@
-# The paper's seven experiments at paper scale: Table 2 plus the modelling defaults (README.md, "Modelling
+# The paper's seven experiments at paper scale: Table 2 plus the modelling defaults (docs/modelling.md, "Modelling
 # decisions"); every deviation from Table 2 says why. config/extensions.yaml adds what goes beyond the paper
 # (eq. 4 as written, the remedies of policy reuse) and what the workflow runs; config/README.md lists every
 # key. Validated against config/schema.yaml. An experiment lists what it changes; `inherit` starts from
@@ -37,7 +37,7 @@ defaults:
   q_single_source: single_region  # policy reuse: the same seed's run of this experiment gives Q_single
   reuse_choice: step         # Algorithm 2 as printed: the psi coin at every control step
   reuse_epsilon: 0.0         # Algorithm 2 as printed: Q_single acts greedily
-  # open in the paper (README.md, "Modelling decisions")
+  # open in the paper (docs/modelling.md, "Modelling decisions")
   hidden: [64, 64]
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
@@ -71,7 +71,7 @@ experiments:
     episodes: 4000           # M
     iterations: 200          # L
     frames: 3
-    eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (README)
+    eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (docs/results.md)
     eval_max_steps: null     # T: two robots take longer (a success takes 200-800 steps)
     checkpoint_every: 200
   multi_region:

@@ -57,7 +57,7 @@ class Experiment:
     """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
     pallet_mass: float
     """Pallet mass as the paper gives it, in kg: 0.1 (light, one robot) or 0.3 (heavy, two). It names one
-    of the two simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; README,
+    of the two simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; docs/modelling.md,
     "Modelling decisions")."""
     curriculum: str
     """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
@@ -114,7 +114,7 @@ class Experiment:
     """Maximum L2 norm of the gradient, ``None`` for no clipping."""
     conservative_alpha: float
     """Weight of the CQL(H) term added to the loss (Kumar et al. 2020; beyond the paper, 0: off):
-    keeps Q of the joint actions the data never took below those it took (README, policy reuse)."""
+    keeps Q of the joint actions the data never took below those it took (docs/findings.md, policy reuse)."""
     advantage_alpha: float
     """alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper, 0: off): the
     target loses alpha (max_b Q^-(s, b) - Q^-(s, a)), which keeps the action gap open as Q converges."""

@@ -11,7 +11,7 @@ from typing import Protocol
 
 import numpy as np
 
-# --- The world (Sec. 7.1, Fig. 4; README.md "Modelling decisions") -------------------------------
+# --- The world (Sec. 7.1, Fig. 4; docs/modelling.md "Modelling decisions") -----------------------------
 ARENA_X = (-1.5, 6.0)  # inner faces of the west and east walls: 7.5 m
 ARENA_Y = (-3.0, 3.0)  # inner faces of the south and north walls: 6.0 m
 GOAL = np.array([5.0, 0.0])  # fixed goal position (Sec. 7.1)

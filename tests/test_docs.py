@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from paper_repro.report import tables
+from paper_repro.report.stats import mean_ci
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
@@ -92,3 +93,41 @@ def test_generated_blocks_match_the_committed_runs(name, tmp_path):
              "wall_time": wall_time_block}[name]  # fmt: skip
     expected = build()
     assert _block(name) == expected, f"docs/results.md block {name} is stale; it should read:\n{expected}"
+
+
+def _rates(paths: list[Path]) -> list[float]:
+    return [_json(path)["success_rate"] for path in paths]
+
+
+def readme_numbers() -> list[str]:
+    """The cells of the README's "Results at a glance" table, from the committed files."""
+    cells = []
+    for e in ("single_none", "single_region"):
+        rates = _rates([REFERENCE / e / f"seed{s}" / "eval_noise0.json" for s in seeds(e)])
+        _, low, high = mean_ci(rates)
+        per_seed = ", ".join(f"{r:.3f}" for r in rates)
+        cells.append(f"{sum(rates) / len(rates):.3f} [{low:.3f}, {high:.3f}] ({per_seed})")
+    for suffix, name in (("_eps0.05", ""), ("", "_paper_as_written")):
+        means = [
+            sum(rates) / len(rates)
+            for e in ("single_none", "single_region")
+            for rates in [
+                _rates(
+                    [REFERENCE / f"{e}{name}" / f"seed{s}" / f"eval_noise0{suffix}.json" for s in seeds(e)]
+                )
+            ]
+        ]
+        cells.append(f"{means[0]:.3f} / {means[1]:.3f}")
+    screening = REFERENCE / "screening"
+    reuse = _rates(sorted(screening.glob("multi_region_reuse/seed*/eval_noise0.json")))
+    cells.append(", ".join(f"{r:.3f}" for r in reuse) + " (seeds 0, 1; screening)")
+    cells.append(
+        ", ".join(f"{r:.3f}" for r in _rates(sorted(screening.glob("q_single_each/seed*_noise0.json"))))
+    )
+    return cells
+
+
+def test_readme_results_are_the_committed_runs():
+    text = (ROOT / "README.md").read_text()
+    missing = [cell for cell in readme_numbers() if f"| {cell} |" not in text]
+    assert not missing, f"README.md's results table should hold these cells: {missing}"

@@ -1,4 +1,4 @@
-"""Drive calibration: the numbers the scene constants were chosen for (README, "Modelling decisions").
+"""Drive calibration: the numbers the scene constants were chosen for (docs/modelling.md).
 
 The heavy pallet against one robot (Sec. 7.1, 7.3: "a single robot ... cannot push a heavyweight pallet")
 is checked over 60 s at the configured control period against every probe of ``paper_repro.probes``:

@@ -12,8 +12,9 @@ from paper_repro.scene.pallet import Pallet
 from paper_repro.scene.turtlebot import Turtlebot
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP, Warehouse
 
-# s; the calibrated default of config/paper.yaml (tested equal). The ROBOTIS TurtleBot3 DQN steps at its 5 Hz
-# LiDAR rate, 0.2 s: the *_paper_as_written experiments; it learned nothing in T = 1000 steps (README).
+# s; the calibrated default of config/paper.yaml (tested equal). The ROBOTIS TurtleBot3 DQN steps at its
+# 5 Hz LiDAR rate, 0.2 s: the *_paper_as_written experiments; it learned nothing in T = 1000 steps
+# (docs/modelling.md).
 DEFAULT_CONTROL_PERIOD = 0.5
 DEFAULT_MAX_STEPS = 1000  # T in Table 2
 

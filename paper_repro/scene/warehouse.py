@@ -9,7 +9,7 @@ from paper_repro import rules
 WALL_THICKNESS = 0.1
 WALL_HEIGHT = 0.5
 WALL_SOLMIX = 1e6  # walls keep MuJoCo's stiff default contact against everything, the soft pallet included
-PHYSICS_TIMESTEP = 0.02  # s: the largest step at which the drive servos stay stable (README, physics)
+PHYSICS_TIMESTEP = 0.02  # s: the largest step at which the drive servos stay stable (docs/modelling.md)
 
 
 class Warehouse(composer.Arena):
