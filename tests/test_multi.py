@@ -222,6 +222,8 @@ def test_iql_keeps_one_network_per_robot(tmp_path):
     own = np.repeat(obs[:, :, None, :], 3, axis=2).reshape(3, 2, 18)
     for k in range(2):
         np.testing.assert_array_equal(actions[:, k], greedy(nets[k], own[:, k], "cpu"))
+    joint = own.reshape(3, 36).astype(np.float32)  # what a Q_multi of 3 frames reads
+    np.testing.assert_array_equal(policy.joint_frames(), joint)
     again = train(_tiny("multi_iql"), 0, tmp_path / "iql2", device="cpu", quiet=True, nthread=1)
     assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes()
 

@@ -136,6 +136,13 @@ class QPolicy:
         else:
             self._fresh |= np.asarray(mask, dtype=bool)
 
+    def joint_frames(self) -> np.ndarray:
+        """The joint frame stacks ``(E, R * frames * 6)`` of the states the last call acted on: what a
+        Q_multi of the same frame count reads (Fig. 3)."""
+        if self._stack is None:
+            raise ValueError("joint_frames: the policy has not acted yet")
+        return self._stack.joint()
+
     def q_values(self) -> np.ndarray:
         """Q(s, .) of the states the last call acted on, ``(E, networks, actions)``: the joint network's
         on the joint frames, or each robot's network on the robot's own (IQL)."""
