@@ -550,6 +550,28 @@ class DQNLearner(_Learner):
         Q_single chose the action; ``None``: no row). The loss is the batch mean of the squared TD error
         (or of its Huber loss) plus the terms of the settings; same result as :func:`reference_update`.
         """
+        b = self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
+        if b != self._batch_size:
+            self._alloc(b)
+        if demonstration is None:
+            self._demo.zero_()
+        else:
+            self._demo.copy_(demonstration)
+        a = actions.view(b, 1)
+        x = self._forward_pass(obs, next_obs)
+        y = self._td_target(rewards, next_obs, terminated, a)
+        self._loss(y, a)
+        sparse = self._loss_gradient(a)
+        self._backward_pass(x[:b], actions, sparse)
+        self._optimizer_step()
+        if self.behaviour is not None:
+            self.behaviour.update(obs, actions)
+
+    def _check_batch(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, next_obs: torch.Tensor,
+        terminated: torch.Tensor, demonstration: torch.Tensor | None,
+    ) -> int:  # fmt: skip
+        """The batch size, after checking every shape and the actions' dtype."""
         b = obs.shape[0]
         if obs.shape != (b, self.n_inputs) or next_obs.shape != obs.shape:
             raise ValueError(
@@ -564,30 +586,30 @@ class DQNLearner(_Learner):
             raise ValueError(f"actions must be int64, got {actions.dtype}")
         if demonstration is not None and demonstration.shape != (b,):
             raise ValueError(f"demonstration must be ({b},), got {demonstration.shape}")
-        if b != self._batch_size:
-            self._alloc(b)
-        if demonstration is None:
-            self._demo.zero_()
-        else:
-            self._demo.copy_(demonstration)
-        s, acts, stat = self.settings, self._act, self._stat
-        advantage_learning = s.advantage_alpha > 0.0
+        return b
 
-        # Forward: online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for
-        # advantage learning on [s'; s]).
+    def _forward_pass(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
+        learning on [s'; s]); returns the online net's input."""
+        s = self.settings
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
-        self._forward(self._wt, self._wt_value, x, acts, self._v, self._a_mean)
-        x_target = torch.cat((next_obs, obs), out=self._x_target) if advantage_learning else next_obs
+        self._forward(self._wt, self._wt_value, x, self._act, self._v, self._a_mean)
+        x_target = torch.cat((next_obs, obs), out=self._x_target) if s.advantage_alpha > 0.0 else next_obs
         self._forward(
             self._wt_target, self._wt_value_target, x_target, self._act_target, self._v_target,
             self._a_mean_target,
         )  # fmt: skip
-        q, q_target = self._q, self._act_target[-1][:b]
+        return x
 
-        # TD target y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online
-        # net (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1
-        # is eq. 4.
-        q_next_online = acts[-1][b:] if s.double_dqn else None
+    def _td_target(
+        self, rewards: torch.Tensor, next_obs: torch.Tensor, terminated: torch.Tensor, a: torch.Tensor
+    ) -> torch.Tensor:
+        """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
+        (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1 is
+        eq. 4; advantage learning subtracts alpha_AL (max_b Q_target(s, b) - Q_target(s, a))."""
+        s, b = self.settings, self._batch_size
+        q_target = self._act_target[-1][:b]
+        q_next_online = self._act[-1][b:] if s.double_dqn else None
         if self.behaviour is not None:
             banned = self.behaviour.allowed(next_obs).logical_not_()
             if s.double_dqn:
@@ -601,14 +623,18 @@ class DQNLearner(_Learner):
             torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
         torch.logical_not(terminated, out=self._not_done)
         y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
-        a = actions.view(b, 1)
-        if advantage_learning:  # y -= alpha_AL (max_b Q_target(s, b) - Q_target(s, a))
+        if s.advantage_alpha > 0.0:
             q_target_s = self._act_target[-1][b:]
             torch.amax(q_target_s, dim=1, keepdim=True, out=self._gap_sa_col)
             self._gap_sa_col.sub_(q_target_s.gather(1, a))
             y.sub_(self._gap_sa, alpha=s.advantage_alpha)
+        return y
 
-        # dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), and the loss itself.
+    def _loss(self, y: torch.Tensor, a: torch.Tensor) -> None:
+        """dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), the loss itself, and the
+        statistics of the step (the action gap: the max of Q with the best action's column, the first
+        among ties, set to -inf; twice as fast as topk at 36 actions)."""
+        s, q, stat = self.settings, self._q, self._stat
         torch.gather(q, 1, a, out=self._q_sa_col)
         q_sa, dq_sa = self._q_sa, self._dq_sa
         if s.loss == "mse":
@@ -619,21 +645,19 @@ class DQNLearner(_Learner):
             stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
         torch.sum(q_sa, dim=0, out=stat[1])
         torch.amax(q, out=stat[2])
-        # The action gap, best minus second-best Q(s, .) (action_gaps; twice as fast as topk at 36
-        # actions): the max of Q with the best action's column (the first among ties) set to -inf.
         torch.amax(q, dim=1, keepdim=True, out=self._q_best)
         torch.argmax(q, dim=1, keepdim=True, out=self._best_s)
         self._q_masked.copy_(q).scatter_(1, self._best_s, -math.inf)
         torch.amax(self._q_masked, dim=1, keepdim=True, out=self._q_second)
         torch.sum(self._q_best.sub_(self._q_second), dim=(0, 1), out=stat[4])
 
-        # Backward. dL/dQ(s, .) is dq_sa in column a and zero elsewhere, so the last layer's input
-        # gradient dL/dQ @ W is the row W[a] times dq_sa (exactly). Per layer: dW = g^T h, db = sum g,
-        # and the ReLU-masked gradient of the layer input. The CQL(H) term adds alpha / b times
-        # softmax(Q(s, .)) - onehot(a) to every row it covers of dL/dQ(s, .); the large-margin loss
-        # lambda / b (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)].
-        # A dueling head turns dL/dQ into dL/dV = sum_a dL/dQ and dL/dA = dL/dQ - mean_a dL/dQ, and its input
-        # gradient gains dL/dV w_V.
+    def _loss_gradient(self, a: torch.Tensor) -> bool:
+        """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; the CQL(H) term adds alpha / b
+        times softmax(Q(s, .)) - onehot(a) to every row it covers; the large-margin loss lambda / b
+        (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)]; a
+        dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). Returns
+        whether it is nonzero only in column a (the sparse backward)."""
+        s, q, b = self.settings, self._q, self._batch_size
         conservative, margin = s.conservative_alpha > 0.0, s.demo_margin_weight > 0.0
         g_q = self._backward[0][0]
         if conservative:
@@ -655,10 +679,14 @@ class DQNLearner(_Learner):
         if self.dueling:
             torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
             g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
-        sparse = not (conservative or margin or self.dueling)  # dL/dQ(s, .) nonzero only in column a
-        obs_rows = x[:b] if s.double_dqn else x
+        return not (conservative or margin or self.dueling)
+
+    def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
+        """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.
+        With a sparse dL/dQ the last layer's input gradient dL/dQ @ W is the row W[a] times dq_sa
+        (exactly); a dueling head's input gradient gains dL/dV w_V."""
         for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
-            h = obs_rows if h_in is None else h_in
+            h = obs if h_in is None else h_in
             torch.mm(g_t, h, out=dw)
             torch.sum(g, dim=0, out=db)
             if i == 0 and self.dueling:
@@ -675,23 +703,22 @@ class DQNLearner(_Learner):
                 g_in.addmm_(self._dv, w_v)
             torch.ops.aten.threshold_backward.grad_input(g_in, h_in, 0.0, grad_input=g_in)
 
-        # Global gradient norm (pre-clip, logged) and clip_grad_norm_ scaling; stats -> running sums.
-        grad = self._grad
-        norm = torch.linalg.vector_norm(grad, out=stat[3])
+    def _optimizer_step(self) -> None:
+        """The global gradient norm (pre-clip, logged) and clip_grad_norm_'s scaling, the statistics into
+        their running sums, and Adam on the flat buffers: the one fused kernel of
+        ``torch.optim.Adam(fused=True)``."""
+        s, grad = self.settings, self._grad
+        norm = torch.linalg.vector_norm(grad, out=self._stat[3])
         if s.grad_clip is not None:
             grad.mul_(torch.clamp(s.grad_clip / (norm + 1e-6), max=1.0))
         self._stat_sum.addcmul_(self._stat_step, self._stat_scale)
         self._n_updates += 1
-
-        # Adam on the flat buffers: the one fused kernel that torch.optim.Adam(fused=True) runs.
         self._adam_step.add_(1)
         torch._fused_adam_(
             [self._theta], [grad], [self._exp_avg], [self._exp_avg_sq], [], [self._adam_step],
             lr=s.lr, beta1=s.adam_betas[0], beta2=s.adam_betas[1], weight_decay=0.0, eps=s.adam_eps,
             amsgrad=False, maximize=False,
         )  # fmt: skip
-        if self.behaviour is not None:
-            self.behaviour.update(obs, actions)
 
     def sync_target(self) -> None:
         """Copy the online weights into the target net (theta^- <- theta)."""
