@@ -131,3 +131,14 @@ def test_readme_results_are_the_committed_runs():
     text = (ROOT / "README.md").read_text()
     missing = [cell for cell in readme_numbers() if f"| {cell} |" not in text]
     assert not missing, f"README.md's results table should hold these cells: {missing}"
+
+
+def test_findings_quote_the_committed_screening_runs():
+    """docs/findings.md's two-robot diagnosis quotes the screening runs' test results."""
+    text = (ROOT / "docs" / "findings.md").read_text()
+    screening = REFERENCE / "screening"
+    for suffix in ("", "_eps0.05"):
+        rates = _rates(sorted(screening.glob(f"multi_region_reuse/seed*/eval_noise0{suffix}.json")))
+        assert f"{rates[0]:.3f} and {rates[1]:.3f}" in text, (suffix, rates)
+    baseline = _rates(sorted(screening.glob("q_single_each/seed*_noise0.json")))
+    assert ", ".join(f"{r:.3f}" for r in baseline) + " (seeds 0-2)" in text
