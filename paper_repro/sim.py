@@ -9,6 +9,7 @@ every substep from ``paper_repro.rules``.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -37,7 +38,7 @@ class BatchedTransport:
         num_robots: int = 1,
         pallet_mass: float = 0.1,
         action_noise: float = 0.0,
-        seed: int = 0,
+        seed: int | Sequence[int] = 0,
         nthread: int | None = None,
         max_steps: int = DEFAULT_MAX_STEPS,
         control_period: float = DEFAULT_CONTROL_PERIOD,
@@ -83,12 +84,23 @@ class BatchedTransport:
         self._rollout = rollout.Rollout(nthread=pool)
         self._datas = [mujoco.MjData(m) for _ in range(max(pool, 1))]
 
-        seeds = np.random.SeedSequence(seed).spawn(2)
-        self._spawn_rng = np.random.default_rng(seeds[0])
-        self._noise_rng = np.random.default_rng(seeds[1])
+        self.reseed(seed)
         self._stage = np.full(self.num_envs, rules.check_stage(stage), dtype=np.int64)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
+
+    def reseed(self, seed: int | Sequence[int]) -> None:
+        """The random streams of the spawns and the action noise: one for the whole batch (an int), or one
+        per env (``num_envs`` ints), with which env k draws what a one-env ``BatchedTransport`` seeded
+        ``[seed[k]]`` draws over the same episodes (``paper_repro.envs``: the vector env equals N single
+        envs)."""
+        self._per_env = np.ndim(seed) != 0
+        seeds = list(seed) if self._per_env else [seed]
+        if self._per_env and len(seeds) != self.num_envs:
+            raise ValueError(f"seed must be an int or {self.num_envs} ints, got {len(seeds)}")
+        streams = [np.random.SeedSequence(int(s)).spawn(2) for s in seeds]
+        self._spawn_rngs = [np.random.default_rng(spawn) for spawn, _ in streams]
+        self._noise_rngs = [np.random.default_rng(noise) for _, noise in streams]
 
     # --- poses -------------------------------------------------------------------------------------
     def _poses_of(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,15 +149,34 @@ class BatchedTransport:
 
     def _spawn(self, mask: np.ndarray) -> None:
         idx = np.flatnonzero(mask)
-        if idx.size:
-            robots, pallet = rules.sample_spawn(self._spawn_rng, idx.size, self.num_robots, self._stage[idx])
-            self.set_poses(robots, pallet, mask)
+        if not idx.size:
+            return
+        if not self._per_env:
+            robots, pallet = rules.sample_spawn(
+                self._spawn_rngs[0], idx.size, self.num_robots, self._stage[idx]
+            )
+        else:  # each env from its own stream
+            draws = [
+                rules.sample_spawn(self._spawn_rngs[i], 1, self.num_robots, self._stage[[i]]) for i in idx
+            ]
+            robots, pallet = (np.concatenate(part) for part in zip(*draws, strict=True))
+        self.set_poses(robots, pallet, mask)
 
-    def controls(self, actions: np.ndarray) -> np.ndarray:
+    def controls(self, actions: np.ndarray, moving: np.ndarray | None = None) -> np.ndarray:
         """Table 1 and eq. 8: actuator controls ``(E, nu)`` for validated actions ``(E, R)``, held over the
-        control step (draws the action noise)."""
+        control step. The action noise is drawn for every env from the one stream (so that it does not
+        depend on which envs move), or, with a stream per env, for the envs that move (``moving``, all
+        when ``None``): an env's stream then follows its own episodes only."""
         v, w = rules.action_velocities(actions)
-        v, w = rules.add_action_noise(v, w, self.action_noise, self._noise_rng)
+        if not self._per_env:
+            v, w = rules.add_action_noise(v, w, self.action_noise, self._noise_rngs[0])
+        else:
+            moving = np.ones(len(actions), dtype=bool) if moving is None else moving
+            v, w = v.copy(), w.copy()
+            for k in np.flatnonzero(moving):
+                v[k : k + 1], w[k : k + 1] = rules.add_action_noise(
+                    v[k : k + 1], w[k : k + 1], self.action_noise, self._noise_rngs[k]
+                )
         ctrl = np.zeros((len(actions), self.model.nu))
         ctrl[:, self._drive] = v
         ctrl[:, self._turn] = w
@@ -170,9 +201,7 @@ class BatchedTransport:
         self._spawn(resetting)
         moving = active & ~resetting
         prev_robots, prev_pallet = self.poses()
-        ctrl = self.controls(
-            actions
-        )  # noise is drawn for every env, so its stream does not depend on `active`
+        ctrl = self.controls(actions, moving)
 
         # One rollout over the moving envs and every substep; wall contacts at each substep.
         idx = np.flatnonzero(moving)
@@ -223,8 +252,9 @@ class BatchedTransport:
             "steps": self._steps.copy(),
             "needs_reset": self._needs_reset.copy(),
             "stage": self._stage.copy(),
-            "spawn_rng": self._spawn_rng.bit_generator.state,
-            "noise_rng": self._noise_rng.bit_generator.state,
+            "per_env_streams": self._per_env,
+            "spawn_rngs": [rng.bit_generator.state for rng in self._spawn_rngs],
+            "noise_rngs": [rng.bit_generator.state for rng in self._noise_rngs],
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -236,8 +266,14 @@ class BatchedTransport:
         self._steps[...] = state["steps"]
         self._needs_reset[...] = state["needs_reset"]
         self._stage[...] = state["stage"]
-        self._spawn_rng.bit_generator.state = state["spawn_rng"]
-        self._noise_rng.bit_generator.state = state["noise_rng"]
+        if state["per_env_streams"] != self._per_env or len(state["spawn_rngs"]) != len(self._spawn_rngs):
+            raise ValueError("simulator state has another number of random streams (seed: int or per env)")
+        for rngs, states in (
+            (self._spawn_rngs, state["spawn_rngs"]),
+            (self._noise_rngs, state["noise_rngs"]),
+        ):
+            for rng, rng_state in zip(rngs, states, strict=True):
+                rng.bit_generator.state = rng_state
 
     def close(self) -> None:
         """Stop the rollout thread pool."""

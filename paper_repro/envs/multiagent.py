@@ -1,0 +1,91 @@
+"""The two-robot task as a PettingZoo ``ParallelEnv``: one agent per robot, each observing its own last
+``frames`` eq. 5 vectors and choosing one of Table 1's actions; both receive the team reward of eq. 7."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from paper_repro import rules
+from paper_repro.envs.render import top_down
+from paper_repro.envs.transport import _Transport, eq5_bounds
+from paper_repro.learn.policy import OBS_DIM
+from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
+
+AGENTS = ("robot_0", "robot_1")
+
+
+class TransportParallelEnv(ParallelEnv):
+    """Two robots, the heavy pallet (``pallet_mass`` the paper's kg, 0.3), one episode at a time;
+    ``state()`` is the joint observation Q_multi reads (Fig. 3)."""
+
+    metadata = {"name": "paper_repro_transport_v0", "render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self, pallet_mass: float = 0.3, frames: int = 3, max_steps: int = DEFAULT_MAX_STEPS,
+        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
+        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
+    ) -> None:  # fmt: skip
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self._core = _Transport(
+            1, len(AGENTS), pallet_mass, frames, "multi_discrete", max_steps, control_period, action_noise,
+            wall_penalty, nthread=1,
+        )  # fmt: skip
+        self.possible_agents = list(AGENTS)
+        self.agents: list[str] = []
+        self.render_mode = render_mode
+        low, high = eq5_bounds()
+        self._observation_space = spaces.Box(
+            np.tile(low, frames), np.tile(high, frames), (frames * OBS_DIM,), dtype=np.float32
+        )
+        self._action_space = spaces.Discrete(rules.NUM_ACTIONS)
+        self.state_space = self._core.single_observation_space
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._observation_space
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._action_space
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        own = self._core.frames.per_robot()[0].astype(np.float32)
+        return {agent: own[k] for k, agent in enumerate(self.possible_agents)}
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """``options={"stage": j}``: the region-growing stage of this episode and the next (first: H)."""
+        _, info = self._core.reset(None if seed is None else [seed], options)
+        self.agents = list(self.possible_agents)
+        return self._observations(), {agent: {k: v[0] for k, v in info.items()} for agent in self.agents}
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        joint = np.array([[actions[agent] for agent in self.possible_agents]])
+        _, reward, terminated, truncated, info = self._core.step(joint)
+        shared = {k: v[0] for k, v in info.items()}
+        agents = self.agents
+        observations = self._observations()
+        out = (
+            {agent: observations[agent] for agent in agents},
+            {agent: float(reward[0]) for agent in agents},
+            {agent: bool(terminated[0]) for agent in agents},
+            {agent: bool(truncated[0]) for agent in agents},
+            {agent: dict(shared) for agent in agents},
+        )
+        if terminated[0] or truncated[0]:
+            self.agents = []
+        return out
+
+    def state(self) -> np.ndarray:
+        return self._core.observation()[0]
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        robots, pallet = self._core.sim.poses()
+        return top_down(robots[0], pallet[0])
+
+    def close(self) -> None:
+        self._core.sim.close()

@@ -1,0 +1,194 @@
+"""The paper's task as a Gymnasium env and vector env, over the batched simulator of the scene.
+
+Observation: each robot's last ``frames`` eq. 5 vectors, oldest first (Fig. 3; a new episode repeats its
+first frame), robot 1's before robot 2's, flattened: ``Box((R * frames * 6,))``. Action: Table 1's six for
+one robot (``Discrete(6)``); for two, the joint action ``a1 * 6 + a2`` of Q_multi (``Discrete(36)``, Fig. 3)
+or one action per robot (``MultiDiscrete([6, 6])``). Reward: eq. 7 (the team's, for two robots);
+``terminated`` on success, ``truncated`` at T; ``info`` holds the poses and the wall contacts. The
+region-growing stage: ``reset(options={"stage": j})`` sets it for this episode and the ones after (also
+those an autoreset starts) until it is set again; H, the whole arena, to begin with.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from paper_repro import rules
+from paper_repro.envs.render import top_down
+from paper_repro.learn.policy import OBS_DIM, FrameStack, decode_joint_actions
+from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
+from paper_repro.sim import BatchedTransport
+
+JOINT_ACTIONS = ("discrete", "multi_discrete")
+PALLET_OF = {1: 0.1, 2: 0.3}  # the paper's pallet for one and for two robots (Sec. 7.2, 7.3)
+
+
+def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """The range of one eq. 5 vector [d(r,o), cos, sin, d(r,g), cos, sin]: distances up to the arena's
+    diagonal (and 10 cm of contact give), cosines and sines in [-1, 1]."""
+    diagonal = np.hypot(np.ptp(rules.ARENA_X), np.ptp(rules.ARENA_Y)) + 0.1
+    high = np.array([diagonal, 1.0, 1.0, diagonal, 1.0, 1.0], dtype=np.float32)
+    return np.array([0.0, -1.0, -1.0, 0.0, -1.0, -1.0], dtype=np.float32), high
+
+
+class _Transport:
+    """What the single and the vector env share: the simulator, the frame stacks, the spaces."""
+
+    def __init__(
+        self, num_envs: int, num_robots: int, pallet_mass: float | None, frames: int, joint_action: str,
+        max_steps: int, control_period: float, action_noise: float, wall_penalty: str,
+        nthread: int | None,
+    ) -> None:  # fmt: skip
+        rules.check_num_robots(num_robots)
+        if joint_action not in JOINT_ACTIONS:
+            raise ValueError(f"joint_action must be one of {JOINT_ACTIONS}, got {joint_action!r}")
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+            raise ValueError(f"frames must be a positive integer, got {frames!r}")
+        self.num_robots, self.joint_action = num_robots, joint_action
+        pallet_mass = PALLET_OF[num_robots] if pallet_mass is None else pallet_mass
+        self.sim = BatchedTransport(
+            num_envs, num_robots=num_robots, pallet_mass=pallet_mass,
+            action_noise=action_noise, seed=list(range(num_envs)), nthread=nthread, max_steps=max_steps,
+            control_period=control_period, wall_penalty=wall_penalty,
+        )  # fmt: skip
+        self.frames = FrameStack(num_envs, num_robots, frames)
+        low, high = eq5_bounds()
+        repeat = num_robots * frames
+        self.single_observation_space = spaces.Box(
+            np.tile(low, repeat), np.tile(high, repeat), (repeat * OBS_DIM,), dtype=np.float32
+        )
+        self.single_action_space: spaces.Space = (
+            spaces.MultiDiscrete([rules.NUM_ACTIONS] * num_robots)
+            if joint_action == "multi_discrete" and num_robots > 1
+            else spaces.Discrete(rules.NUM_ACTIONS**num_robots)
+        )
+
+    def actions(self, actions: Any) -> np.ndarray:
+        """Per-robot Table 1 actions ``(E, R)`` from the envs' actions."""
+        actions = np.asarray(actions, dtype=np.int64)
+        if isinstance(self.single_action_space, spaces.MultiDiscrete):
+            return actions.reshape(-1, self.num_robots)
+        return decode_joint_actions(actions.reshape(-1), self.num_robots)
+
+    def reset(self, seeds: list[int] | None, options: dict | None) -> tuple[np.ndarray, dict]:
+        if seeds is not None:
+            self.sim.reseed(seeds)
+        obs = self.sim.reset(stage=(options or {}).get("stage"))  # None: the stage of the last episode
+        self.frames.reset(obs)
+        return self.observation(), self.info(*self.sim.poses())
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        obs, reward, terminated, truncated, info = self.sim.step(self.actions(actions))
+        self.frames.push(obs)
+        self.frames.reset(obs, info["reset"])  # an env restarted by the autoreset begins a new stack
+        extra = {"pallet_wall": info["pallet_wall"], "robot_wall": info["robot_wall"], "reset": info["reset"]}
+        return (
+            self.observation(), reward, terminated, truncated,
+            self.info(info["robot_poses"], info["pallet_pose"]) | extra,
+        )  # fmt: skip
+
+    def observation(self) -> np.ndarray:
+        return self.frames.joint().astype(np.float32)
+
+    @staticmethod
+    def info(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dict:
+        return {"robot_poses": robot_poses, "pallet_pose": pallet_pose}
+
+
+class TransportEnv(gymnasium.Env):
+    """One episode of the paper's task (module docstring): ``num_robots`` 1 or 2, ``pallet_mass`` the
+    paper's kg (default: 0.1 for one robot, 0.3 for two), ``frames`` eq. 5 vectors per robot (Fig. 3: 3),
+    ``joint_action`` ``discrete`` (36 joint actions) or ``multi_discrete`` (two robots). The numbers are
+    those of ``BatchedTransport`` with one env; ``reset(seed=s)`` gives the same episode for the same s."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
+        joint_action: str = "discrete", max_steps: int = DEFAULT_MAX_STEPS,
+        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
+        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
+    ) -> None:  # fmt: skip
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self._core = _Transport(
+            1, num_robots, pallet_mass, frames, joint_action, max_steps, control_period, action_noise,
+            wall_penalty, nthread=1,
+        )  # fmt: skip
+        self.observation_space = self._core.single_observation_space
+        self.action_space = self._core.single_action_space
+        self.render_mode = render_mode
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        obs, info = self._core.reset(None if seed is None else [seed], options)
+        return obs[0], {k: v[0] for k, v in info.items()}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self._core.step(np.asarray(action)[None])
+        info = {k: v[0] for k, v in info.items()}
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        robots, pallet = self._core.sim.poses()
+        return top_down(robots[0], pallet[0])
+
+    def close(self) -> None:
+        self._core.sim.close()
+
+
+class TransportVectorEnv(gymnasium.vector.VectorEnv):
+    """``num_envs`` episodes of the paper's task stepped together by one ``BatchedTransport``, with
+    Gymnasium's next-step autoreset: the step after an episode ends starts the next one (reward 0,
+    ``info["reset"]``). Env k draws its spawns and noise from its own stream, seeded ``seed + k`` by
+    ``reset(seed=seed)``: the same numbers as ``num_envs`` copies of :class:`TransportEnv` (tested).
+    The keyword arguments are :class:`TransportEnv`'s; ``nthread``: the simulator's threads."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
+
+    def __init__(
+        self, num_envs: int, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
+        joint_action: str = "discrete", max_steps: int = DEFAULT_MAX_STEPS,
+        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
+        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, nthread: int | None = None,
+        render_mode: str | None = None,
+    ) -> None:  # fmt: skip
+        self._core = _Transport(
+            num_envs, num_robots, pallet_mass, frames, joint_action, max_steps, control_period,
+            action_noise, wall_penalty, nthread,
+        )  # fmt: skip
+        self.num_envs = num_envs
+        self.single_observation_space = self._core.single_observation_space
+        self.single_action_space = self._core.single_action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.render_mode = render_mode
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict]:
+        """``seed``: an int (env k gets seed + k, as Gymnasium's own vector envs do) or one per env;
+        ``options={"stage": j}``: the stage of every env from now on (an int, or one per env)."""
+        if seed is not None:
+            seed = [seed + k for k in range(self.num_envs)] if np.ndim(seed) == 0 else list(seed)
+        return self._core.reset(seed, options)
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        return self._core.step(actions)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            return None
+        robots, pallet = self._core.sim.poses()
+        return tuple(top_down(r, p) for r, p in zip(robots, pallet, strict=True))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._core.sim.close()
