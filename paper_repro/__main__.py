@@ -4,6 +4,7 @@ python -m paper_repro train --config config/paper.yaml --experiment single_regio
 python -m paper_repro evaluate --run DIR --episodes 200 --noise SIGMA --out FILE.json
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
+python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
 python -m paper_repro probe-pallet [--json]
 """
 
@@ -18,10 +19,8 @@ import yaml
 DEFAULT_CONFIG = "config/extensions.yaml"  # the paper's experiments (config/paper.yaml) and ours
 
 
-def _train(args: argparse.Namespace) -> int:
-    from paper_repro.config import load_experiment
-    from paper_repro.run.train import train
-
+def _overrides(args: argparse.Namespace) -> dict:
+    """The experiment keys the command line changes: --episodes, --max-steps, ... and --set KEY=VALUE."""
     overrides = {
         key: value
         for key, value in (
@@ -37,7 +36,14 @@ def _train(args: argparse.Namespace) -> int:
         if not sep:
             raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key] = yaml.safe_load(value)
-    experiment = load_experiment(args.config, args.experiment, overrides)
+    return overrides
+
+
+def _train(args: argparse.Namespace) -> int:
+    from paper_repro.config import load_experiment
+    from paper_repro.run.train import train
+
+    experiment = load_experiment(args.config, args.experiment, _overrides(args))
     out = train(
         experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads,
         reuse_from=args.reuse_from, keep_checkpoint=args.keep_checkpoint,
@@ -84,6 +90,16 @@ def _report(args: argparse.Namespace) -> int:
     )  # fmt: skip
     for path in paths:
         print(path)
+    return 0
+
+
+def _crosscheck(args: argparse.Namespace) -> int:
+    from paper_repro.config import load_experiment
+    from paper_repro.run.crosscheck import crosscheck
+
+    experiment = load_experiment(args.config, args.experiment, _overrides(args))
+    summary = crosscheck(experiment, args.seed, args.out, eval_episodes=args.eval_episodes)
+    print(json.dumps(summary, indent=2))
     return 0
 
 
@@ -207,6 +223,19 @@ def main(argv: list[str] | None = None) -> int:
         "--source", choices=["train", "reference"], default="train", help="markdown: where the runs came from"
     )
     report.set_defaults(handler=_report)
+
+    check = commands.add_parser(
+        "crosscheck", help="Stable-Baselines3's DQN with an experiment's settings, on the test starts"
+    )
+    check.add_argument("--config", default=DEFAULT_CONFIG, help=f"config file (default: {DEFAULT_CONFIG})")
+    check.add_argument("--experiment", default="single_region", help="a one-robot experiment")
+    check.add_argument("--seed", type=int, default=0)
+    check.add_argument("--out", required=True, help="output directory (model.pt, episodes.csv, evaluation)")
+    for flag, what in (("--episodes", "M"), ("--max-steps", "T"), ("--iterations", "L"), ("--num-envs", "E")):
+        check.add_argument(flag, type=int, help=f"override {what}")
+    check.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any experiment key")
+    check.add_argument("--eval-episodes", type=int, default=200, help="test starts to evaluate on")
+    check.set_defaults(handler=_crosscheck)
 
     bench = commands.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
     bench.add_argument("what", choices=["sim", "learn", "all"])

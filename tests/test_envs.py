@@ -1,8 +1,11 @@
 """The Gymnasium env, vector env and PettingZoo env: the field's API checks, equality of the vector env
 with N single envs, the same episode from the same seed, stages, rendering."""
 
+import json
+
 import gymnasium
 import numpy as np
+import pandas as pd
 import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
@@ -113,3 +116,43 @@ def test_bad_arguments_name_themselves():
         TransportEnv(render_mode="human")
     with pytest.raises(ValueError, match="seed must be"):
         TransportVectorEnv(2).reset(seed=[1, 2, 3])
+
+
+def test_stable_baselines3_dqn_runs_on_the_task(tmp_path):
+    """Compatibility, not results: SB3's env checker on TransportEnv, and the crosscheck command for a
+    few hundred steps (L gradient steps per finished episode; SB3's network read back as ours)."""
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    from paper_repro.config import load_experiment
+    from paper_repro.learn.policy import load_model
+    from paper_repro.run.crosscheck import crosscheck
+
+    sb3_check_env(TransportEnv(max_steps=20), warn=True)
+    changes = {"episodes": 8, "max_steps": 30, "iterations": 5, "num_envs": 2, "batch_size": 32}
+    experiment = load_experiment("config/extensions.yaml", "single_region", changes)
+    summary = crosscheck(experiment, 0, tmp_path / "sb3", eval_episodes=2)
+    timing = json.loads((tmp_path / "sb3" / "timing.json").read_text())
+    assert timing["gradient_steps"] == 8 * 5 and timing["episodes"] >= 8
+    episodes = pd.read_csv(tmp_path / "sb3" / "episodes.csv")
+    assert set(range(8)) <= set(episodes["episode"]) and list(
+        episodes.sort_values("episode")["stage"][:8]
+    ) == [1, 1, 2, 2, 3, 3, 4, 4]
+    assert summary["episodes"] == 2 and (tmp_path / "sb3" / "eval_noise0.json").exists()
+    (net,), stored = load_model(tmp_path / "sb3" / "model.pt")
+    assert stored["experiment"]["name"] == "single_region_sb3" and net.n_inputs == 18
+
+
+def test_sb3_q_network_reads_back_as_ours():
+    import torch
+    from stable_baselines3 import DQN
+
+    from paper_repro.config import load_experiment
+    from paper_repro.run.crosscheck import StagedVecEnv, to_q_network
+
+    experiment = load_experiment("config/extensions.yaml", "single_region", {"num_envs": 2, "max_steps": 10})
+    env = StagedVecEnv(experiment, seed=0)
+    model = DQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": [64, 64]}, device="cpu")
+    obs = torch.as_tensor(env.reset())
+    with torch.no_grad():
+        torch.testing.assert_close(to_q_network(model, experiment)(obs), model.q_net(obs))
+    env.close()
