@@ -60,6 +60,7 @@ class StagedVecEnv(VecEnv):
             e.wall_penalty, nthread=1,
         )  # fmt: skip
         self.core.sim.reseed([seed * 1000 + k for k in range(e.num_envs)])
+        self.render_mode = None
         super().__init__(e.num_envs, self.core.single_observation_space, self.core.single_action_space)
         self.started, self.finished = 0, 0
         self.env_episode = np.zeros(e.num_envs, dtype=np.int64)
