@@ -81,7 +81,13 @@ class _Transport:
             self.sim.reseed(seeds)
         obs = self.sim.reset(stage=(options or {}).get("stage"))  # None: the stage of the last episode
         self.frames.reset(obs)
-        return self.observation(), self.info(*self.sim.poses())
+        n = self.sim.num_envs
+        no_contact = {
+            "pallet_wall": np.zeros(n, dtype=bool),
+            "robot_wall": np.zeros((n, self.num_robots), dtype=bool),
+            "reset": np.ones(n, dtype=bool),
+        }
+        return self.observation(), self.info(*self.sim.poses()) | no_contact
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         obs, reward, terminated, truncated, info = self.sim.step(self.actions(actions))
