@@ -12,7 +12,6 @@ from paper_repro.report.stats import mean_ci
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
-RESULTS = ROOT / "docs" / "results.md"
 TABLE3 = ["single_none", "single_region", "single_none_paper_as_written", "single_region_paper_as_written"]
 
 
@@ -80,19 +79,46 @@ def wall_time_block() -> str:
     return "\n".join(lines)
 
 
-def _block(name: str) -> str:
-    text = RESULTS.read_text()
+def _block(name: str, doc: str = "results.md") -> str:
+    text = (ROOT / "docs" / doc).read_text()
     match = re.search(rf"<!-- generated: {name} -->\n(.*?)\n<!-- end: {name} -->", text, re.S)
-    assert match, f"docs/results.md has no generated block {name!r}"
+    assert match, f"docs/{doc} has no generated block {name!r}"
     return match.group(1).strip()
 
 
-@pytest.mark.parametrize("name", ["table3", "final_vs_best", "wall_time"])
-def test_generated_blocks_match_the_committed_runs(name, tmp_path):
+def screening_block() -> str:
+    """Every two-robot screening run (data/reference/screening/): its test results and wall time."""
+    lines = [
+        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
+        "| validation (episodes 400, 800, ..., 4000) | wall time, s |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for run in sorted((REFERENCE / "screening").glob("*/seed*/model.pt")):
+        run = run.parent
+        rates = [
+            _json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")
+        ]
+        best = _json(run / "eval_best_noise0.json")["success_rate"]
+        evals = [line.split(",")[2] for line in (run / "evals.csv").read_text().splitlines()[1:]]
+        total = _json(run / "timing.json")["total"]
+        seed = run.name.removeprefix("seed")
+        validation = " ".join(f"{float(v):.2f}" for v in evals)
+        lines.append(
+            f"| {run.parent.name} | {seed} | {rates[0]:.3f} | {rates[1]:.3f} | {best:.3f} | {validation} "
+            f"| {total:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+BLOCKS = {"results.md": ("table3", "final_vs_best", "wall_time"), "findings.md": ("screening",)}
+
+
+@pytest.mark.parametrize("doc, name", [(doc, name) for doc, names in BLOCKS.items() for name in names])
+def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
     build = {"table3": lambda: table3_block(tmp_path), "final_vs_best": final_vs_best_block,
-             "wall_time": wall_time_block}[name]  # fmt: skip
+             "wall_time": wall_time_block, "screening": screening_block}[name]  # fmt: skip
     expected = build()
-    assert _block(name) == expected, f"docs/results.md block {name} is stale; it should read:\n{expected}"
+    assert _block(name, doc) == expected, f"docs/{doc} block {name} is stale; it should read:\n{expected}"
 
 
 def _rates(paths: list[Path]) -> list[float]:
