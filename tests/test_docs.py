@@ -110,13 +110,44 @@ def screening_block() -> str:
     return "\n".join(lines)
 
 
-BLOCKS = {"results.md": ("table3", "final_vs_best", "wall_time"), "findings.md": ("screening",)}
+def crosscheck_block() -> str:
+    """Stable-Baselines3's DQN (data/reference/crosscheck/) beside ours, seed 0: test results, learning
+    curve (training success per 250 episodes), wall time."""
+    runs = {
+        "ours (`single_region`)": REFERENCE / "single_region" / "seed0",
+        "Stable-Baselines3 DQN": REFERENCE / "crosscheck" / "single_region_sb3" / "seed0",
+    }
+    bins = range(0, 2000, 250)
+    lines = [
+        "| learner | greedy | epsilon 0.05 | steps per success | training success per 250 episodes | "
+        "wall time, s |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, run in runs.items():
+        greedy, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
+        rows = [line.split(",") for line in (run / "episodes.csv").read_text().splitlines()]
+        episode, success = rows[0].index("episode"), rows[0].index("success")
+        done = [(int(r[episode]), r[success] in ("1", "True")) for r in rows[1:] if int(r[episode]) < 2000]
+        curve = [sum(s for e, s in done if b <= e < b + 250) / 250 for b in bins]
+        total = _json(run / "timing.json")["total"]
+        lines.append(
+            f"| {name} | {greedy['success_rate']:.3f} | {eps['success_rate']:.3f} "
+            f"| {greedy['mean_steps_success']:.1f} | {' '.join(f'{c:.2f}' for c in curve)} | {total:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+BLOCKS = {
+    "results.md": ("table3", "final_vs_best", "wall_time", "crosscheck"),
+    "findings.md": ("screening",),
+}
 
 
 @pytest.mark.parametrize("doc, name", [(doc, name) for doc, names in BLOCKS.items() for name in names])
 def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
     build = {"table3": lambda: table3_block(tmp_path), "final_vs_best": final_vs_best_block,
-             "wall_time": wall_time_block, "screening": screening_block}[name]  # fmt: skip
+             "wall_time": wall_time_block, "screening": screening_block,
+             "crosscheck": crosscheck_block}[name]  # fmt: skip
     expected = build()
     assert _block(name, doc) == expected, f"docs/{doc} block {name} is stale; it should read:\n{expected}"
 
