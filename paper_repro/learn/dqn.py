@@ -92,9 +92,9 @@ class DQNTraining:
             demo_margin=e.demo_margin, bcq_threshold=e.bcq_threshold,
         )  # fmt: skip
         n_learners = e.num_robots if self.independent else 1
-        learner = LEARNERS[e.update]  # the hand-written update, or the autograd reference (tested equal)
+        learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
         self.learners = [
-            learner(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
+            learner_class(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
             for _ in range(n_learners)
         ]
         self._acting = [
