@@ -10,8 +10,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from paper_repro import rules
-from paper_repro.envs.render import top_down
-from paper_repro.envs.transport import _Transport, eq5_bounds
+from paper_repro.envs.transport import RENDER_MODES, TransportCore, check_render_mode, eq5_bounds
 from paper_repro.learn.policy import OBS_DIM
 from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
 
@@ -22,16 +21,15 @@ class TransportParallelEnv(ParallelEnv):
     """Two robots, the heavy pallet (``pallet_mass`` the paper's kg, 0.3), one episode at a time;
     ``state()`` is the joint observation Q_multi reads (Fig. 3)."""
 
-    metadata = {"name": "paper_repro_transport_v0", "render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"name": "paper_repro_transport_v0", "render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
         self, pallet_mass: float = 0.3, frames: int = 3, max_steps: int = DEFAULT_MAX_STEPS,
         control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
         wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
     ) -> None:  # fmt: skip
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self._core = _Transport(
+        check_render_mode(render_mode)
+        self._core = TransportCore(
             1, len(AGENTS), pallet_mass, frames, "multi_discrete", max_steps, control_period, action_noise,
             wall_penalty, nthread=1,
         )  # fmt: skip
@@ -59,12 +57,12 @@ class TransportParallelEnv(ParallelEnv):
         """``options={"stage": j}``: the region-growing stage of this episode and the next (first: H)."""
         _, info = self._core.reset(None if seed is None else [seed], options)
         self.agents = list(self.possible_agents)
-        return self._observations(), {agent: {k: v[0] for k, v in info.items()} for agent in self.agents}
+        return self._observations(), {agent: self._core.first(info) for agent in self.agents}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         joint = np.array([[actions[agent] for agent in self.possible_agents]])
         _, reward, terminated, truncated, info = self._core.step(joint)
-        shared = {k: v[0] for k, v in info.items()}
+        shared = self._core.first(info)
         agents = self.agents
         observations = self._observations()
         out = (
@@ -82,10 +80,7 @@ class TransportParallelEnv(ParallelEnv):
         return self._core.observation()[0]
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            return None
-        robots, pallet = self._core.sim.poses()
-        return top_down(robots[0], pallet[0])
+        return None if self.render_mode is None else self._core.pictures()[0]
 
     def close(self) -> None:
         self._core.sim.close()

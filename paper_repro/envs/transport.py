@@ -26,6 +26,7 @@ from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
 from paper_repro.sim import BatchedTransport
 
 JOINT_ACTIONS = ("discrete", "multi_discrete")
+RENDER_MODES = ("rgb_array",)
 PALLET_OF = {1: 0.1, 2: 0.3}  # the paper's pallet for one and for two robots (Sec. 7.2, 7.3)
 
 
@@ -37,8 +38,14 @@ def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
     return np.array([0.0, -1.0, -1.0, 0.0, -1.0, -1.0], dtype=np.float32), high
 
 
-class _Transport:
-    """What the single and the vector env share: the simulator, the frame stacks, the spaces."""
+def check_render_mode(render_mode: str | None) -> None:
+    if render_mode not in (None, *RENDER_MODES):
+        raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+
+
+class TransportCore:
+    """What the single, the vector and the multi-agent env share: the simulator, the frame stacks, the
+    spaces, the pictures."""
 
     def __init__(
         self, num_envs: int, num_robots: int, pallet_mass: float | None, frames: int, joint_action: str,
@@ -106,6 +113,16 @@ class _Transport:
     def info(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dict:
         return {"robot_poses": robot_poses, "pallet_pose": pallet_pose}
 
+    @staticmethod
+    def first(info: dict) -> dict:
+        """The first env's entries of a batch ``info`` (the one-episode envs)."""
+        return {k: v[0] for k, v in info.items()}
+
+    def pictures(self) -> list[np.ndarray]:
+        """The top-down view of every env (``render_mode="rgb_array"``)."""
+        robots, pallet = self.sim.poses()
+        return [top_down(r, p) for r, p in zip(robots, pallet, strict=True)]
+
 
 class TransportEnv(gymnasium.Env):
     """One episode of the paper's task (module docstring): ``num_robots`` 1 or 2, ``pallet_mass`` the
@@ -113,7 +130,7 @@ class TransportEnv(gymnasium.Env):
     ``joint_action`` ``discrete`` (36 joint actions) or ``multi_discrete`` (two robots). The numbers are
     those of ``BatchedTransport`` with one env; ``reset(seed=s)`` gives the same episode for the same s."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
         self, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
@@ -121,9 +138,8 @@ class TransportEnv(gymnasium.Env):
         control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
         wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
     ) -> None:  # fmt: skip
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self._core = _Transport(
+        check_render_mode(render_mode)
+        self._core = TransportCore(
             1, num_robots, pallet_mass, frames, joint_action, max_steps, control_period, action_noise,
             wall_penalty, nthread=1,
         )  # fmt: skip
@@ -134,18 +150,14 @@ class TransportEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         obs, info = self._core.reset(None if seed is None else [seed], options)
-        return obs[0], {k: v[0] for k, v in info.items()}
+        return obs[0], self._core.first(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self._core.step(np.asarray(action)[None])
-        info = {k: v[0] for k, v in info.items()}
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._core.first(info)
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            return None
-        robots, pallet = self._core.sim.poses()
-        return top_down(robots[0], pallet[0])
+        return None if self.render_mode is None else self._core.pictures()[0]
 
     def close(self) -> None:
         self._core.sim.close()
@@ -158,7 +170,7 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
     ``reset(seed=seed)``: the same numbers as ``num_envs`` copies of :class:`TransportEnv` (tested).
     The keyword arguments are :class:`TransportEnv`'s; ``nthread``: the simulator's threads."""
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES)}
 
     def __init__(
         self, num_envs: int, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
@@ -167,7 +179,7 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
         wall_penalty: str = rules.DEFAULT_WALL_PENALTY, nthread: int | None = None,
         render_mode: str | None = None,
     ) -> None:  # fmt: skip
-        self._core = _Transport(
+        self._core = TransportCore(
             num_envs, num_robots, pallet_mass, frames, joint_action, max_steps, control_period,
             action_noise, wall_penalty, nthread,
         )  # fmt: skip
@@ -191,10 +203,7 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
         return self._core.step(actions)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        if self.render_mode is None:
-            return None
-        robots, pallet = self._core.sim.poses()
-        return tuple(top_down(r, p) for r, p in zip(robots, pallet, strict=True))
+        return None if self.render_mode is None else tuple(self._core.pictures())
 
     def close_extras(self, **kwargs: Any) -> None:
         self._core.sim.close()

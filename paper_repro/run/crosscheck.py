@@ -39,7 +39,7 @@ from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv
 
 from paper_repro.config import Experiment
-from paper_repro.envs.transport import _Transport
+from paper_repro.envs.transport import TransportCore
 from paper_repro.learn import schedules
 from paper_repro.learn.policy import save_model
 from paper_repro.learn.qnet import QNetwork
@@ -55,7 +55,7 @@ class StagedVecEnv(VecEnv):
         e = self.experiment = experiment
         if e.num_robots != 1:
             raise ValueError(f"crosscheck: one robot only, experiment {e.name} has {e.num_robots}")
-        self.core = _Transport(
+        self.core = TransportCore(
             e.num_envs, 1, e.pallet_mass, e.frames, "discrete", e.max_steps, e.control_period, e.action_noise,
             e.wall_penalty, nthread=1,
         )  # fmt: skip
