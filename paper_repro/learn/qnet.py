@@ -343,6 +343,20 @@ class _Learner:
     device: torch.device
     online: QNetwork
 
+    def __init__(
+        self, n_inputs: int, n_actions: int, hidden: tuple[int, ...], settings: UpdateSettings,
+        device: str | torch.device, dueling: bool,
+    ) -> None:  # fmt: skip
+        self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
+        self.dueling, self.settings, self.device = dueling, settings, torch.device(device)
+
+    def _new_behaviour(self) -> BehaviourCloning | None:
+        """Discrete BCQ's G when ``bcq_threshold > 0`` (made after the online and the target net, in
+        both learners: the same initial weights from the same torch seed)."""
+        if self.settings.bcq_threshold <= 0.0:
+            return None
+        return BehaviourCloning(self.n_inputs, self.n_actions, self.hidden, self.settings, self.device)
+
     def sync_target(self) -> None:
         raise NotImplementedError
 
@@ -420,10 +434,7 @@ class DQNLearner(_Learner):
             raise ValueError(
                 f"the fast update does not implement {', '.join(unknown)}: use update: reference"
             )
-        self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
-        self.dueling = dueling
-        self.settings = settings
-        self.device = torch.device(device)
+        super().__init__(n_inputs, n_actions, hidden, settings, device, dueling)
         f32 = {"dtype": torch.float32, "device": self.device}
 
         # Flat layout: [W_0 | b_0 | W_1 | b_1 | ... (| w_V | b_V)], each block 64-byte aligned.
@@ -443,11 +454,7 @@ class DQNLearner(_Learner):
         self.target = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
         _bind_flat(self.target, self._theta_target, self._offsets)
         self.sync_target()
-        self.behaviour = (
-            BehaviourCloning(n_inputs, n_actions, self.hidden, settings, self.device)
-            if settings.bcq_threshold > 0.0
-            else None
-        )
+        self.behaviour = self._new_behaviour()
 
         # Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db); the
         # value output's (dueling) split off from the layers'.
@@ -786,17 +793,12 @@ class ReferenceLearner(_Learner):
         device: str | torch.device = "cpu",
         dueling: bool = False,
     ) -> None:
-        self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
-        self.dueling, self.settings, self.device = dueling, settings, torch.device(device)
+        super().__init__(n_inputs, n_actions, hidden, settings, device, dueling)
         # the construction order of DQNLearner (online, target, behaviour): the same initial weights
         self.online = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
         self.target = QNetwork(n_inputs, n_actions, self.hidden, dueling).to(self.device)
         self.sync_target()
-        self.behaviour = (
-            BehaviourCloning(n_inputs, n_actions, self.hidden, settings, self.device)
-            if settings.bcq_threshold > 0.0
-            else None
-        )
+        self.behaviour = self._new_behaviour()
         self.optimizer = reference_optimizer(self.online, settings)
         self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
         self._n_updates = 0
