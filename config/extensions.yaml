@@ -72,7 +72,7 @@ workflow:
   config_file: config/extensions.yaml
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
-  table3_epsilons: [0.05]    # Table 3 beside greedy: the evaluation epsilon of the paper's ref. 22
+  eval_epsilons: [0.05]      # Tables 3 and 4 beside greedy: the evaluation epsilon of the paper's ref. 22
   table4_remedies: [multi_region_reuse_margin]  # beyond the paper; provisional while the screening of
                              # docs/findings.md goes on (tied with CQL on demonstrations on seed 0)
   table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,

@@ -240,6 +240,20 @@ def test_table4_all_methods(tmp_path):
     assert df.set_index("experiment").loc["multi_region_reuse", "paper_inside"] is True  # 0.77 in [0.7, 0.8]
 
 
+def test_table4_epsilon_rows_follow_their_greedy_row(tmp_path):
+    evals = eval_set(tmp_path, ["multi_region_reuse", "multi_iql"])
+    for e, rate in (("multi_region_reuse", 0.85), ("multi_iql", 0.1)):
+        evals[e] += [write_eval(tmp_path, e, s, success_rate=rate, epsilon=0.05) for s in range(3)]
+    df = tables.table4(evals)
+    assert list(zip(df["experiment"], df["epsilon"], strict=True)) == [
+        ("multi_iql", 0.0), ("multi_iql", 0.05), ("multi_region_reuse", 0.0), ("multi_region_reuse", 0.05),
+    ]  # fmt: skip
+    assert list(df["mean"]) == pytest.approx([0.0, 0.1, 0.75, 0.85])
+    assert list(df["paper"]) == [0.01, 0.01, 0.77, 0.77]  # the paper's one value beside both evaluations
+    png, _ = figures.fig_success_rates(df, tmp_path / "fig_success_rates_epsilon")
+    check_png(png)
+
+
 def test_table5_sigma_rows(tmp_path):
     evals = noise_set(tmp_path)
     df = tables.table5({"multi_region_reuse": {k: evals[k] for k in [3.0, 0.0, 2.0, 1.0]}})  # any order in

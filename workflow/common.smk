@@ -24,7 +24,7 @@ REFERENCE = SOURCE == "reference"
 
 FIG5 = ["single_none", "single_region"]
 TABLE3 = [*FIG5, "single_none_paper_as_written", "single_region_paper_as_written"]
-TABLE3_EPSILONS = config["workflow"]["table3_epsilons"]  # Table 3 also epsilon-greedy (ref. 22: 0.05)
+EVAL_EPSILONS = config["workflow"]["eval_epsilons"]  # Tables 3 and 4 also epsilon-greedy (ref. 22: 0.05)
 TABLE4_PAPER = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 REMEDIES = config["workflow"]["table4_remedies"]  # beyond the paper: Tables 4 and 5, every seed
 TABLE4_AS_WRITTEN = config["workflow"]["table4_as_written"]  # beside Table 4, as_written_seeds only
@@ -35,6 +35,7 @@ TABLE5 = [NOISE_EXPERIMENT, *REMEDIES]
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 EXPERIMENT_PATTERN = "|".join(map(re.escape, EXPERIMENTS))  # the evaluate rule's trained experiments
+POLICY_PATTERN = r"noise[0-9.]+(_eps[0-9.]+)?"  # the forms of policy_label
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
 # Evaluations of the Q_single runs beyond their own experiment (computed from model.pt in both modes):
 SINGLE_ON_HEAVY = pv.SINGLE_ON_HEAVY  # one robot alone on the heavy pallet: must fail (Sec. 7.3)
@@ -79,10 +80,10 @@ def q_single_model(wildcards) -> str:
     return f"{run_dir(Q_SINGLE_SOURCE, wildcards.seed)}/model.pt"
 
 
-def q_single_eval_json(name, seed, sigma) -> str:
+def q_single_eval_json(name, seed, sigma, epsilon=None) -> str:
     """An evaluation of a seed's Q_single beyond its own experiment: always evaluated here, also in
     reference mode (from the committed model.pt), so it is never older than the scene."""
-    return f"data/eval/{name}/seed{seed}_{policy_label(sigma)}.json"
+    return f"data/eval/{name}/seed{seed}_{policy_label(sigma, epsilon)}.json"
 
 
 def out_dir_of(wildcards) -> str:
@@ -141,17 +142,24 @@ def table_evals(experiments, sigmas=(0,), epsilons=(None,)) -> list:
 
 
 def table3_evals() -> list:
-    """Table 3's experiments, greedy and with each epsilon of table3_epsilons."""
-    return table_evals(TABLE3, epsilons=(None, *TABLE3_EPSILONS))
+    """Table 3's experiments, greedy and with each epsilon of eval_epsilons."""
+    return table_evals(TABLE3, epsilons=(None, *EVAL_EPSILONS))
 
 
-def q_single_evals(name, sigmas=(0,)) -> list:
-    return [q_single_eval_json(name, s, sigma) for s in seeds_of(Q_SINGLE_SOURCE) for sigma in sigmas]
+def q_single_evals(name, sigmas=(0,), epsilons=(None,)) -> list:
+    return [
+        q_single_eval_json(name, s, sigma, eps)
+        for s in seeds_of(Q_SINGLE_SOURCE)
+        for sigma in sigmas
+        for eps in epsilons
+    ]
 
 
 def table4_evals() -> list:
-    """Table 4's five methods, the remedies and the as-written variants, then Q_single on each robot."""
-    return table_evals(TABLE4) + q_single_evals(Q_SINGLE_EACH)
+    """Table 4's five methods, the remedies and the as-written variants, then Q_single on each robot;
+    greedy and with each epsilon of eval_epsilons."""
+    epsilons = (None, *EVAL_EPSILONS)
+    return table_evals(TABLE4, epsilons=epsilons) + q_single_evals(Q_SINGLE_EACH, epsilons=epsilons)
 
 
 def table5_evals() -> list:

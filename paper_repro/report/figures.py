@@ -232,9 +232,12 @@ def _seed_count(df: pd.DataFrame) -> str:
 
 
 def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
-    """Table 4 as bars: mean success rate over seeds with its bootstrap CI, the seeds as dots and the
-    paper's Table 4 values as black diamonds."""
-    df = table4_df.reset_index(drop=True)
+    """Table 4 as bars: the greedy mean success rate over seeds with its bootstrap CI, the seeds as dots,
+    the epsilon-greedy means (rows with ``epsilon`` > 0) as open triangles and the paper's Table 4 values
+    as black diamonds."""
+    epsilon = table4_df["epsilon"] if "epsilon" in table4_df else pd.Series(0.0, index=table4_df.index)
+    df = table4_df[epsilon == 0].reset_index(drop=True)
+    epsilon_greedy = table4_df[epsilon > 0]
     x = np.arange(len(df), dtype=float)
     names = df["method"] if "method" in df else df["experiment"].map(lambda e: pv.LABELS.get(e, e))
     colors = [COLORS.get(e, "tab:blue") for e in df.get("experiment", [""] * len(df))]
@@ -264,6 +267,20 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
         label="paper (Table 4)",
         zorder=5,
     )
+    position = dict(zip(df["experiment"], x, strict=True)) if "experiment" in df else {}
+    for (eps, rows), marker in zip(epsilon_greedy.groupby("epsilon"), "^v<>", strict=False):
+        rows = rows[rows["experiment"].isin(position)]
+        ax.plot(
+            rows["experiment"].map(position),
+            rows["mean"],
+            marker,
+            mfc="w",
+            mec="k",
+            ms=8,
+            ls="none",
+            label=f"ours: epsilon {eps:g}, mean",
+            zorder=6,
+        )
     for xi, m in zip(x, mean, strict=True):
         if math.isfinite(m):
             ax.annotate(
@@ -273,7 +290,7 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
     ax.set(
         ylim=(-0.015, 1.05),
         ylabel="success rate (successful / test episodes)",
-        title="Table 4 (reproduced): success rate of two robots",
+        title="Table 4 (reproduced): success rate of two robots (bars: greedy)",
     )
     ax.grid(axis="y", alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()

@@ -171,18 +171,19 @@ def table3(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
 
 def table4(evals: Mapping[str, Sequence[str | Path]]) -> pd.DataFrame:
     """Table 4 (two robots, Sec. 7.3): success rate of ``multi_iql``, ``multi_dqn``, ``multi_region``,
-    ``multi_reuse`` and ``multi_region_reuse``, one row per method in the paper's order, then ours: the
-    remedies of policy reuse (``pv.REMEDIES``, beside the paper's value of region growing + reuse),
-    ``q_single_each`` (Q_single on each robot, no Q_multi: no paper value) and the ``*_paper_as_written``
-    variants (beside the paper's value of their method)."""
+    ``multi_reuse`` and ``multi_region_reuse``, one row per (method, evaluation epsilon) in the paper's
+    order, greedy (epsilon 0) first; then ours: the remedies of policy reuse (``pv.REMEDIES``, beside the
+    paper's value of region growing + reuse), ``q_single_each`` (Q_single on each robot, no Q_multi: no
+    paper value) and the ``*_paper_as_written`` variants (beside the paper's value of their method)."""
     experiments = _ordered(list(evals), list(pv.TABLE4_ROWS), "Table 4")
     rows = []
     for e in experiments:
-        by_seed = _by_seed(evals[e], experiment=e)
-        values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
-        row = _stat_row(values, pv.TABLE4_PAPER.get(e), _episodes(by_seed))
-        rows.append({"experiment": e, "method": pv.LABELS[e]} | row)
-    return _frame(rows, ["experiment", "method"], "Table 4. Success rate of two robots (Sec. 7.3)")
+        for eps, paths in _by_epsilon(evals[e]).items():
+            by_seed = _by_seed(paths, experiment=e)
+            values = {s: _value(summary, "success_rate") for s, summary in by_seed.items()}
+            row = _stat_row(values, pv.TABLE4_PAPER.get(e), _episodes(by_seed))
+            rows.append({"experiment": e, "method": pv.LABELS[e], "epsilon": eps} | row)
+    return _frame(rows, ["experiment", "method", "epsilon"], "Table 4. Success rate of two robots (Sec. 7.3)")
 
 
 def table5(evals: Mapping[str, Mapping[float, Sequence[str | Path]]]) -> pd.DataFrame:

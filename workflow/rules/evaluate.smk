@@ -7,7 +7,7 @@ rule evaluate:
     {policy} is noise{sigma} or noise{sigma}_eps{epsilon} (common.smk: policy_label)."""
     wildcard_constraints:
         experiment=EXPERIMENT_PATTERN,
-        policy=r"noise[0-9.]+(_eps[0-9.]+)?",
+        policy=POLICY_PATTERN,
     input:
         model=model_of,
     output:
@@ -51,21 +51,26 @@ rule evaluate_single_on_heavy:
 
 rule evaluate_q_single_each:
     """Table 4's zero-shot baseline: the seed's Q_single on each of two robots, each acting on its own
-    eq. 5 frames, no Q_multi, no training; with eq. 8 noise sigma (Table 5)."""
+    eq. 5 frames, no Q_multi, no training; {policy} as in rule evaluate (eq. 8 noise for Table 5, epsilon
+    for Table 4)."""
+    wildcard_constraints:
+        policy=POLICY_PATTERN,
     input:
         model=q_single_model,
     output:
-        summary=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_noise{{sigma}}.json",
-        episodes=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_noise{{sigma}}.csv",
+        summary=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_{{policy}}.json",
+        episodes=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_{{policy}}.csv",
+    params:
+        policy=evaluate_arguments,
     log:
-        f"logs/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_noise{{sigma}}.log",
+        f"logs/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_{{policy}}.log",
     benchmark:
-        f"benchmarks/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_noise{{sigma}}.tsv"
+        f"benchmarks/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_{{policy}}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=30,
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --robots 2 "
-        "--pallet-mass {HEAVY_PALLET} --noise {wildcards.sigma} --name {Q_SINGLE_EACH} "
+        "--pallet-mass {HEAVY_PALLET} {params.policy} --name {Q_SINGLE_EACH} "
         "--out {output.summary} > {log} 2>&1"
