@@ -78,7 +78,7 @@ workflow:
   table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
                       multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
   as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
-  noise_sigmas: [0, 1, 2, 3, 4, 5]   # Table 5, eq. 8
+  noise_sigmas: [0, 0.5, 1, 2, 3, 4, 5]   # Table 5, eq. 8 (0.5: between the paper's 0 and 1)
   record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
   fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7
   threads_per_run: 1

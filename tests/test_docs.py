@@ -107,6 +107,13 @@ def screening_block() -> str:
             f"| {run.parent.name} | {seed} | {rates[0]:.3f} | {rates[1]:.3f} | {best:.3f} | {validation} "
             f"| {total:.0f} |"
         )
+    for greedy in sorted((REFERENCE / "screening" / "q_single_each").glob("seed*_noise0.json")):
+        eps = greedy.with_name(greedy.stem + "_eps0.05.json")
+        rates = [_json(path)["success_rate"] for path in (greedy, eps)]
+        seed = greedy.name.removeprefix("seed").split("_")[0]
+        lines.append(
+            f"| q_single_each (no training) | {seed} | {rates[0]:.3f} | {rates[1]:.3f} | n/a | n/a | n/a |"
+        )
     return "\n".join(lines)
 
 

@@ -9,12 +9,14 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from paper_repro.report import paper_values as pv
+
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table 4 with 1 remedy) and the 5
-    "train": 35,  # two-robot as-written ones x seed 0; evaluations: 35 greedy, Table 3's 4 experiments x 3
-    "evaluate": 77,  # seeds at epsilon 0.05, Table 5's 5 noisy levels x 3 seeds x 2 (the paper's, the remedy)
+    "train": 35,  # two-robot as-written ones x seed 0; evaluations: 35 greedy, 35 at epsilon 0.05 (Tables 3
+    "evaluate": 106,  # and 4), Table 5's 6 noisy levels x 3 seeds x 2 (the paper's row, the remedy)
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
-    "evaluate_q_single_each": 18,  # Q_single on each robot: 3 seeds x Table 5's 6 noise levels
+    "evaluate_q_single_each": 24,  # Q_single on each robot: 3 seeds x (Table 5's 7 noise levels + epsilon)
     "record": 18,  # 2 episodes of each of 8 methods + 2 more Figure 7 episodes of region + reuse
     "table": 3,  # Tables 3, 4, 5
     "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
@@ -68,12 +70,18 @@ def test_reference_source_plans_no_training_and_uses_the_committed_seeds(tmp_pat
     result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
-    assert "train" not in planned and "evaluate" not in planned
+    assert "train" not in planned and "data/runs/" not in result.stdout
+    # Evaluated only where a committed run lacks an evaluation the config asks for, from its model.pt.
+    evaluated = re.findall(r"output: data/eval/(\w+)/seed(\d+)_(\S+)\.json", result.stdout)
+    runs = [(e, s, policy) for e, s, policy in evaluated if e not in (pv.Q_SINGLE_EACH, pv.SINGLE_ON_HEAVY)]
+    assert len(runs) == planned.get("evaluate", 0)
+    committed = [ROOT / f"data/reference/{e}/seed{s}/eval_{policy}.json" for e, s, policy in runs]
+    assert not any(path.exists() for path in committed)
     # A remedy without a committed run yet is left out (the paper's experiments must all be there).
     remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / "data/reference" / e / "seed0").exists()]
     assert planned["record"] == PAPER_JOBS["record"] - 2 + 2 * len(remedies) and planned["report"] == 1
     # The Q_single evaluations beyond its experiment are made from the committed networks, on this scene.
-    assert planned["evaluate_single_on_heavy"] == 3 and planned["evaluate_q_single_each"] == 18
+    assert planned["evaluate_single_on_heavy"] == 3 and planned["evaluate_q_single_each"] == 24
     assert "data/reference/single_region/seed2/model.pt" in result.stdout
 
 

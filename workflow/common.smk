@@ -60,9 +60,13 @@ def policy_label(sigma, epsilon=None) -> str:
 
 
 def eval_json(experiment, seed, sigma, epsilon=None) -> str:
-    if REFERENCE:
-        return f"data/reference/{experiment}/seed{seed}/eval_{policy_label(sigma, epsilon)}.json"
-    return f"data/eval/{experiment}/seed{seed}_{policy_label(sigma, epsilon)}.json"
+    """An evaluation of a run; in reference mode the committed one, or, where the committed run has none
+    (a noise level or epsilon added to the config later), one the evaluate rule makes from its model.pt."""
+    policy = policy_label(sigma, epsilon)
+    committed = f"data/reference/{experiment}/seed{seed}/eval_{policy}.json"
+    if REFERENCE and Path(committed).exists():
+        return committed
+    return f"data/eval/{experiment}/seed{seed}_{policy}.json"
 
 
 def evaluate_arguments(wildcards) -> str:
