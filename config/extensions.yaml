@@ -73,8 +73,9 @@ workflow:
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
   eval_epsilons: [0.05]      # Tables 3 and 4 beside greedy: the evaluation epsilon of the paper's ref. 22
-  table4_remedies: [multi_region_reuse_margin]  # beyond the paper; provisional while the screening of
-                             # docs/findings.md goes on (tied with CQL on demonstrations on seed 0)
+  table4_remedies: [multi_region_reuse_margin]  # beyond the paper: chosen by the screening of
+                             # docs/findings.md (final networks, seeds 0-1: the margin's 0.145 / 0.190
+                             # greedy against CQL on demonstrations' 0.145 / 0.155)
   table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
                       multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
   as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment

@@ -183,8 +183,9 @@ def readme_numbers() -> list[str]:
         ]
         cells.append(f"{means[0]:.3f} / {means[1]:.3f}")
     screening = REFERENCE / "screening"
-    reuse = _rates(sorted(screening.glob("multi_region_reuse/seed*/eval_noise0.json")))
-    cells.append(", ".join(f"{r:.3f}" for r in reuse) + " (seeds 0, 1; screening)")
+    for e in ("multi_region_reuse", "multi_region_reuse_margin"):
+        reuse = _rates(sorted(screening.glob(f"{e}/seed*/eval_noise0.json")))
+        cells.append(", ".join(f"{r:.3f}" for r in reuse) + " (seeds 0, 1; screening)")
     cells.append(
         ", ".join(f"{r:.3f}" for r in _rates(sorted(screening.glob("q_single_each/seed*_noise0.json"))))
     )
