@@ -269,7 +269,7 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
     )
     position = dict(zip(df["experiment"], x, strict=True)) if "experiment" in df else {}
     for (eps, rows), marker in zip(epsilon_greedy.groupby("epsilon"), "^v<>", strict=False):
-        rows = rows[rows["experiment"].isin(position)]
+        rows = rows[rows["experiment"].isin(list(position))]
         ax.plot(
             rows["experiment"].map(position),
             rows["mean"],
