@@ -40,7 +40,7 @@ def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
 
 def check_render_mode(render_mode: str | None) -> None:
     if render_mode not in (None, *RENDER_MODES):
-        raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        raise ValueError(f"render_mode must be None or one of {list(RENDER_MODES)}, got {render_mode!r}")
 
 
 class TransportCore:

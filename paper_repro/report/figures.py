@@ -6,6 +6,7 @@ Every function takes explicit inputs (run directories or ``episodes.csv`` paths,
 
 from __future__ import annotations
 
+import itertools
 import math
 import textwrap
 from collections.abc import Mapping, Sequence
@@ -268,7 +269,7 @@ def fig_success_rates(table4_df: pd.DataFrame, stem: str | Path) -> tuple[Path, 
         zorder=5,
     )
     position = dict(zip(df["experiment"], x, strict=True)) if "experiment" in df else {}
-    for (eps, rows), marker in zip(epsilon_greedy.groupby("epsilon"), "^v<>", strict=False):
+    for (eps, rows), marker in zip(epsilon_greedy.groupby("epsilon"), itertools.cycle("^v<>")):
         rows = rows[rows["experiment"].isin(list(position))]
         ax.plot(
             rows["experiment"].map(position),
