@@ -3,6 +3,7 @@ data/reference/ and must match the file (on a mismatch the message holds the blo
 
 import json
 import re
+from datetime import datetime
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,19 @@ from paper_repro.report.stats import mean_ci
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
 TABLE3 = ["single_none", "single_region", "single_none_paper_as_written", "single_region_paper_as_written"]
+TABLE4 = [
+    "multi_iql",
+    "multi_dqn",
+    "multi_region",
+    "multi_reuse",
+    "multi_region_reuse",
+    "multi_region_reuse_margin",
+]
+TABLE4_AS_WRITTEN = [f"{e}_paper_as_written" for e in TABLE4[:5]]  # seed 0 only
+TWO_ROBOTS = TABLE4 + TABLE4_AS_WRITTEN
+TABLE5 = ["multi_region_reuse", "multi_region_reuse_margin"]
+SIGMAS = ("0", "0.5", "1", "2", "3", "4", "5")  # Table 5's eq. 8 noise levels, as the file names write them
+Q_SINGLE_EACH = REFERENCE / "q_single_each"  # the workflow's evaluations of Q_single on each robot
 
 
 def seeds(experiment: str) -> list[int]:
@@ -40,14 +54,48 @@ def table3_block(tmp_path: Path) -> str:
     return md.read_text().strip()
 
 
-def final_vs_best_block() -> str:
+def _q_single_each(policy: str) -> list[Path]:
+    """Q_single on each robot (the seeds of its single_region run), one evaluation policy."""
+    return [Q_SINGLE_EACH / f"seed{s}_{policy}.json" for s in seeds("single_region")]
+
+
+def table4_block(tmp_path: Path) -> str:
+    """figures/table4.md as the workflow writes it (greedy and epsilon 0.05)."""
+    evals = {
+        e: [
+            REFERENCE / e / f"seed{s}" / f"eval_noise0{eps}.json"
+            for s in seeds(e)
+            for eps in ("", "_eps0.05")
+        ]
+        for e in TWO_ROBOTS
+    }
+    evals["q_single_each"] = _q_single_each("noise0") + _q_single_each("noise0_eps0.05")
+    _, md = tables.write_table(tables.table4(evals), tmp_path / "table4")
+    return md.read_text().strip()
+
+
+def table5_block(tmp_path: Path) -> str:
+    """figures/table5.md as the workflow writes it (greedy, each sigma of eq. 8)."""
+    evals = {
+        e: {
+            float(sigma): [REFERENCE / e / f"seed{s}" / f"eval_noise{sigma}.json" for s in seeds(e)]
+            for sigma in SIGMAS
+        }
+        for e in TABLE5
+    }
+    evals["q_single_each"] = {float(sigma): _q_single_each(f"noise{sigma}") for sigma in SIGMAS}
+    _, md = tables.write_table(tables.table5(evals), tmp_path / "table5")
+    return md.read_text().strip()
+
+
+def final_vs_best_block(experiments: list[str]) -> str:
     """Per run: the final network (model.pt) and the best validated one (model_best.pt) on the test starts."""
     lines = [
         "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validation (episode) "
         "| best validated network, greedy | median action gap, final |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for e in TABLE3:
+    for e in experiments:
         for s in seeds(e):
             run = REFERENCE / e / f"seed{s}"
             final, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
@@ -63,19 +111,60 @@ def final_vs_best_block() -> str:
     return "\n".join(lines)
 
 
-def wall_time_block() -> str:
+def wall_time_block(experiments: list[str]) -> str:
     """Per run: wall time and its split (timing.json)."""
     lines = [
         "| experiment | seed | wall time, s | simulation | gradient steps | validation | other |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for e in TABLE3:
+    for e in experiments:
         for s in seeds(e):
             t = _json(REFERENCE / e / f"seed{s}" / "timing.json")
             total = t["total"]
             other = total - t["simulation"] - t["updates"] - t["evaluation"]
             shares = [100 * v / total for v in (t["simulation"], t["updates"], t["evaluation"], other)]
             lines.append(f"| {e} | {s} | {total:.0f} | " + " | ".join(f"{v:.1f}%" for v in shares) + " |")
+    return "\n".join(lines)
+
+
+def workflow_run_block() -> str:
+    """The workflow run that made the committed files (data/reference/workflow_run/): its spans between
+    interruptions (sessions.log), each rule's time from its benchmark files, the peak disk use (disk.log)."""
+    run = REFERENCE / "workflow_run"
+    lines = ["| span | cores | wall time, min | how it ended |", "| --- | --- | --- | --- |"]
+    total, start = 0.0, None
+    for line in (run / "sessions.log").read_text().splitlines():
+        stamp, what = line.split(" ", 1)
+        t = datetime.fromisoformat(stamp)
+        if what.startswith("start"):
+            start, cores = t, what.split("cores=")[1].split()[0]
+            continue
+        seconds = (t - start).total_seconds()
+        total += seconds
+        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - {t:%H:%M:%S} | {cores} | {seconds / 60:.1f} | {what} |")
+    lines += ["", f"Sum of the spans: {total:.0f} s = {total / 3600:.2f} h.", ""]
+    lines += ["| rule | jobs | wall time, s (sum) | min - max | CPU time, s (sum) |"]
+    lines += ["| --- | --- | --- | --- | --- |"]
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for tsv in sorted((run / "benchmarks").glob("*/*.tsv")):
+        rule = {"report": "tables and figures"}.get(tsv.parent.name, tsv.parent.name)
+        if rule in ("train", "evaluate"):  # split by robots: multi_* and q_single_each have two
+            two = tsv.stem.startswith(("multi_", "q_single_each"))
+            rule = f"{rule}, {'two robots' if two else 'one robot'}"
+        header, *rows = (line.split("\t") for line in tsv.read_text().splitlines())
+        measured = dict(zip(header, rows[-1], strict=True))
+        groups.setdefault(rule, []).append((float(measured["s"]), float(measured["cpu_time"])))
+    for rule, times in sorted(groups.items()):
+        wall = [w for w, _ in times]
+        lines.append(
+            f"| {rule} | {len(times)} | {sum(wall):.0f} | {min(wall):.0f} - {max(wall):.0f} "
+            f"| {sum(c for _, c in times):.0f} |"
+        )
+    jobs = [time for times in groups.values() for time in times]
+    lines.append(f"| all | {len(jobs)} | {sum(w for w, _ in jobs):.0f} | | {sum(c for _, c in jobs):.0f} |")
+    samples = [line.split() for line in (run / "disk.log").read_text().splitlines()]
+    stamp, peak = max(samples, key=lambda s: int(s[1]))
+    lines += ["", f"Peak disk use of the outputs: {int(peak) / 1e9:.2f} GB ({stamp})."]
     return "\n".join(lines)
 
 
@@ -145,16 +234,28 @@ def crosscheck_block() -> str:
 
 
 BLOCKS = {
-    "results.md": ("table3", "final_vs_best", "wall_time", "crosscheck"),
+    "results.md": (
+        "table3", "final_vs_best", "wall_time", "crosscheck",
+        "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
+    ),
     "findings.md": ("screening",),
-}
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("doc, name", [(doc, name) for doc, names in BLOCKS.items() for name in names])
 def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
-    build = {"table3": lambda: table3_block(tmp_path), "final_vs_best": final_vs_best_block,
-             "wall_time": wall_time_block, "screening": screening_block,
-             "crosscheck": crosscheck_block}[name]  # fmt: skip
+    build = {
+        "table3": lambda: table3_block(tmp_path),
+        "table4": lambda: table4_block(tmp_path),
+        "table5": lambda: table5_block(tmp_path),
+        "final_vs_best": lambda: final_vs_best_block(TABLE3),
+        "final_vs_best_two_robots": lambda: final_vs_best_block(TWO_ROBOTS),
+        "wall_time": lambda: wall_time_block(TABLE3),
+        "wall_time_two_robots": lambda: wall_time_block(TWO_ROBOTS),
+        "screening": screening_block,
+        "crosscheck": crosscheck_block,
+        "workflow_run": workflow_run_block,
+    }[name]
     expected = build()
     assert _block(name, doc) == expected, f"docs/{doc} block {name} is stale; it should read:\n{expected}"
 
@@ -163,32 +264,32 @@ def _rates(paths: list[Path]) -> list[float]:
     return [_json(path)["success_rate"] for path in paths]
 
 
+def _mean_cell(rates: list[float]) -> str:
+    """A README cell: mean [95% percentile bootstrap interval over seeds] (per seed)."""
+    _, low, high = mean_ci(rates)
+    per_seed = ", ".join(f"{r:.3f}" for r in rates)
+    return f"{sum(rates) / len(rates):.3f} [{low:.3f}, {high:.3f}] ({per_seed})"
+
+
+def _run_rates(experiment: str, policy: str = "noise0") -> list[float]:
+    return _rates([REFERENCE / experiment / f"seed{s}" / f"eval_{policy}.json" for s in seeds(experiment)])
+
+
 def readme_numbers() -> list[str]:
     """The cells of the README's "Results at a glance" table, from the committed files."""
-    cells = []
-    for e in ("single_none", "single_region"):
-        rates = _rates([REFERENCE / e / f"seed{s}" / "eval_noise0.json" for s in seeds(e)])
-        _, low, high = mean_ci(rates)
-        per_seed = ", ".join(f"{r:.3f}" for r in rates)
-        cells.append(f"{sum(rates) / len(rates):.3f} [{low:.3f}, {high:.3f}] ({per_seed})")
-    for suffix, name in (("_eps0.05", ""), ("", "_paper_as_written")):
-        means = [
-            sum(rates) / len(rates)
-            for e in ("single_none", "single_region")
-            for rates in [
-                _rates(
-                    [REFERENCE / f"{e}{name}" / f"seed{s}" / f"eval_noise0{suffix}.json" for s in seeds(e)]
-                )
-            ]
-        ]
-        cells.append(f"{means[0]:.3f} / {means[1]:.3f}")
-    screening = REFERENCE / "screening"
-    for e in ("multi_region_reuse", "multi_region_reuse_margin"):
-        reuse = _rates(sorted(screening.glob(f"{e}/seed*/eval_noise0.json")))
-        cells.append(", ".join(f"{r:.3f}" for r in reuse) + " (seeds 0, 1; screening)")
-    cells.append(
-        ", ".join(f"{r:.3f}" for r in _rates(sorted(screening.glob("q_single_each/seed*_noise0.json"))))
-    )
+    cells = [_mean_cell(_run_rates(e)) for e in ("single_none", "single_region")]
+    for policy, name in (("noise0_eps0.05", ""), ("noise0", "_paper_as_written")):
+        means = [_run_rates(f"{e}{name}", policy) for e in ("single_none", "single_region")]
+        cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in means))
+    cells += [_mean_cell(_run_rates(e)) for e in ("multi_region_reuse", "multi_region_reuse_margin")]
+    cells.append(_mean_cell(_rates(_q_single_each("noise0"))))
+    means = [_run_rates(e) for e in ("multi_region", "multi_dqn", "multi_iql", "multi_reuse")]
+    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in means))
+    cells.append(" / ".join(f"{_run_rates(e)[0]:.3f}" for e in TABLE4_AS_WRITTEN))
+    sweep = [_run_rates("multi_region_reuse", f"noise{sigma}") for sigma in SIGMAS]
+    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in sweep))
+    sweep = [_rates(_q_single_each(f"noise{sigma}")) for sigma in SIGMAS]
+    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in sweep))
     return cells
 
 
