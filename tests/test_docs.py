@@ -40,16 +40,19 @@ def _json(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
+def _run_evals(experiment: str, policy: str) -> list[Path]:
+    """An experiment's committed evaluations (one per seed) under one evaluation policy."""
+    return [REFERENCE / experiment / f"seed{s}" / f"eval_{policy}.json" for s in seeds(experiment)]
+
+
+def _greedy_and_eps(experiments: list[str]) -> dict[str, list[Path]]:
+    """The greedy and epsilon-0.05 evaluations of each experiment, as tables.table3/table4 take them."""
+    return {e: _run_evals(e, "noise0") + _run_evals(e, "noise0_eps0.05") for e in experiments}
+
+
 def table3_block(tmp_path: Path) -> str:
     """figures/table3.md as the workflow writes it in reference mode (greedy and epsilon 0.05)."""
-    evals = {
-        e: [
-            REFERENCE / e / f"seed{s}" / f"eval_noise0{eps}.json"
-            for s in seeds(e)
-            for eps in ("", "_eps0.05")
-        ]
-        for e in TABLE3
-    }
+    evals = _greedy_and_eps(TABLE3)
     _, md = tables.write_table(tables.table3(evals), tmp_path / "table3")
     return md.read_text().strip()
 
@@ -61,14 +64,7 @@ def _q_single_each(policy: str) -> list[Path]:
 
 def table4_block(tmp_path: Path) -> str:
     """figures/table4.md as the workflow writes it (greedy and epsilon 0.05)."""
-    evals = {
-        e: [
-            REFERENCE / e / f"seed{s}" / f"eval_noise0{eps}.json"
-            for s in seeds(e)
-            for eps in ("", "_eps0.05")
-        ]
-        for e in TWO_ROBOTS
-    }
+    evals = _greedy_and_eps(TWO_ROBOTS)
     evals["q_single_each"] = _q_single_each("noise0") + _q_single_each("noise0_eps0.05")
     _, md = tables.write_table(tables.table4(evals), tmp_path / "table4")
     return md.read_text().strip()
@@ -76,13 +72,7 @@ def table4_block(tmp_path: Path) -> str:
 
 def table5_block(tmp_path: Path) -> str:
     """figures/table5.md as the workflow writes it (greedy, each sigma of eq. 8)."""
-    evals = {
-        e: {
-            float(sigma): [REFERENCE / e / f"seed{s}" / f"eval_noise{sigma}.json" for s in seeds(e)]
-            for sigma in SIGMAS
-        }
-        for e in TABLE5
-    }
+    evals = {e: {float(sigma): _run_evals(e, f"noise{sigma}") for sigma in SIGMAS} for e in TABLE5}
     evals["q_single_each"] = {float(sigma): _q_single_each(f"noise{sigma}") for sigma in SIGMAS}
     _, md = tables.write_table(tables.table5(evals), tmp_path / "table5")
     return md.read_text().strip()
@@ -272,7 +262,7 @@ def _mean_cell(rates: list[float]) -> str:
 
 
 def _run_rates(experiment: str, policy: str = "noise0") -> list[float]:
-    return _rates([REFERENCE / experiment / f"seed{s}" / f"eval_{policy}.json" for s in seeds(experiment)])
+    return _rates(_run_evals(experiment, policy))
 
 
 def readme_numbers() -> list[str]:
