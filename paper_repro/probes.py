@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from paper_repro import rules
+from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
 
 FORWARD, BACKWARD, FORWARD_LEFT, FORWARD_RIGHT = (
@@ -142,10 +143,10 @@ def pallet_displacements(
     if len(steps) != 1:
         raise ValueError(f"probes must all have the same number of actions, got lengths {sorted(steps)}")
     actions = np.stack([p.actions for p in probes])
-    with BatchedTransport(
-        len(probes), num_robots=1, pallet_mass=pallet_mass, control_period=control_period,
-        max_steps=actions.shape[1] + 1, nthread=nthread,
-    ) as sim:  # fmt: skip
+    settings = SceneSettings(
+        pallet_mass=pallet_mass, control_period=control_period, max_steps=actions.shape[1] + 1
+    )
+    with BatchedTransport(len(probes), settings, nthread=nthread) as sim:
         sim.set_poses(np.stack([p.robot for p in probes])[:, None], np.stack([p.pallet for p in probes]))
         start = sim.poses()[1][:, :2].copy()
         largest = np.zeros(len(probes))

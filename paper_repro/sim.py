@@ -17,7 +17,8 @@ from dm_control import mjcf
 from mujoco import rollout
 
 from paper_repro import rules
-from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS, TransportTask
+from paper_repro.scene.settings import ONE_ROBOT, SceneSettings
+from paper_repro.scene.task import TransportTask
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -30,37 +31,26 @@ class BatchedTransport:
     ``info["final_observation"]``) until it is reset: either explicitly with ``reset(mask=...)``, or by
     itself at the next ``step``, which then ignores that env's action, spawns it with the stage from
     ``set_stage`` and reports ``info["reset"]`` with reward 0 (gymnasium's next-step autoreset).
+    ``settings``: the scene (:class:`~paper_repro.scene.settings.SceneSettings`) compiled once for all envs.
     """
 
     def __init__(
         self,
         num_envs: int,
-        num_robots: int = 1,
-        pallet_mass: float = 0.1,
-        action_noise: float = 0.0,
+        settings: SceneSettings = ONE_ROBOT,
         seed: int | Sequence[int] = 0,
         nthread: int | None = None,
-        max_steps: int = DEFAULT_MAX_STEPS,
-        control_period: float = DEFAULT_CONTROL_PERIOD,
         stage: int = rules.NUM_STAGES,
-        wall_penalty: str = rules.DEFAULT_WALL_PENALTY,
     ) -> None:
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        self.task = TransportTask(
-            num_robots=num_robots,
-            pallet_mass=pallet_mass,
-            action_noise=action_noise,
-            control_period=control_period,
-            max_steps=max_steps,
-            wall_penalty=wall_penalty,
-        )
+        self.task = TransportTask(settings)
         self._physics = mjcf.Physics.from_mjcf_model(self.task.root_entity.mjcf_model)
         self.model: mujoco.MjModel = self._physics.model.ptr
         self.num_envs = int(num_envs)
+        self.settings = settings
         self.num_robots = self.task.num_robots
         self.max_steps = self.task.max_steps
-        self.action_noise = action_noise
         self.n_substeps = self.task.physics_steps_per_control_step
         self._robot_qpos, self._pallet_qpos = self.task.qpos_indices(self._physics)
         self._drive, self._turn = self.task.actuator_indices(self._physics)
@@ -101,6 +91,11 @@ class BatchedTransport:
         streams = [np.random.SeedSequence(int(s)).spawn(2) for s in seeds]
         self._spawn_rngs = [np.random.default_rng(spawn) for spawn, _ in streams]
         self._noise_rngs = [np.random.default_rng(noise) for _, noise in streams]
+
+    def set_action_noise(self, sigma: float) -> None:
+        """Eq. 8 sigma of the steps from now on (the one setting the compiled model does not depend on:
+        an evaluation sweeps it over one build)."""
+        self.settings = self.settings.replace(action_noise=sigma)
 
     # --- poses -------------------------------------------------------------------------------------
     def _poses_of(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,13 +164,13 @@ class BatchedTransport:
         when ``None``): an env's stream then follows its own episodes only."""
         v, w = rules.action_velocities(actions)
         if not self._per_env:
-            v, w = rules.add_action_noise(v, w, self.action_noise, self._noise_rngs[0])
+            v, w = rules.add_action_noise(v, w, self.settings.action_noise, self._noise_rngs[0])
         else:
             moving = np.ones(len(actions), dtype=bool) if moving is None else moving
             v, w = v.copy(), w.copy()
             for k in np.flatnonzero(moving):
                 v[k : k + 1], w[k : k + 1] = rules.add_action_noise(
-                    v[k : k + 1], w[k : k + 1], self.action_noise, self._noise_rngs[k]
+                    v[k : k + 1], w[k : k + 1], self.settings.action_noise, self._noise_rngs[k]
                 )
         ctrl = np.zeros((len(actions), self.model.nu))
         ctrl[:, self._drive] = v
@@ -225,7 +220,7 @@ class BatchedTransport:
         # Eq. 7 over the whole control step.
         robots, pallet = self.poses()
         reward, terminated = rules.reward(
-            prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.task.wall_penalty
+            prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.settings.wall_penalty
         )
         reward = np.where(moving, reward, 0.0)
         terminated &= moving

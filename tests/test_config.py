@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from paper_repro.config import ConfigError, Experiment, load_config, load_experiment, resolve
-from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD
+from paper_repro.scene.settings import DEFAULT_CONTROL_PERIOD
 
 
 def _paper() -> dict:

@@ -15,6 +15,7 @@ from dm_control import mjcf
 from paper_repro import probes, rules
 from paper_repro.config import load_experiment
 from paper_repro.scene import turtlebot
+from paper_repro.scene.settings import SceneSettings
 from paper_repro.scene.task import TransportTask
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP
 from paper_repro.sim import BatchedTransport
@@ -24,7 +25,7 @@ FAR_PALLET = [4.5, -2.2, 0.0]
 
 
 def _world(num_robots: int, pallet_mass: float):
-    task = TransportTask(num_robots=num_robots, pallet_mass=pallet_mass)
+    task = TransportTask(SceneSettings(num_robots=num_robots, pallet_mass=pallet_mass))
     return task, mjcf.Physics.from_mjcf_model(task.root_entity.mjcf_model)
 
 
@@ -147,7 +148,7 @@ def test_one_robot_steers_while_pushing_the_light_pallet():
     A light pallet of 7.6 N friction held it to 0.32 rad, and to 0.001 rad with a 0.576 N m yaw limit."""
     pallet = probes.OPEN_FLOOR
     start = probes.contact_pose(pallet, "-x", 0.0)
-    with BatchedTransport(2, pallet_mass=0.1, control_period=0.5, nthread=1) as sim:
+    with BatchedTransport(2, SceneSettings(pallet_mass=0.1, control_period=0.5), nthread=1) as sim:
         sim.set_poses(np.stack([start, start])[:, None], np.stack([pallet, pallet]))
         for _ in range(6):
             sim.step(np.array([[probes.FORWARD_LEFT], [probes.FORWARD_RIGHT]]))

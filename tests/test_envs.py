@@ -14,16 +14,17 @@ from pettingzoo.test import parallel_api_test
 import paper_repro.envs  # noqa: F401  (registers the ids)
 from paper_repro import rules
 from paper_repro.envs import TransportEnv, TransportParallelEnv, TransportVectorEnv
+from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"num_robots": 1}, {"num_robots": 2}, {"num_robots": 2, "joint_action": "multi_discrete"}]
+    ("num_robots", "kwargs"), [(1, {}), (2, {}), (2, {"joint_action": "multi_discrete"})]
 )
-def test_gymnasium_env_checker_passes(kwargs):
-    env = TransportEnv(max_steps=20, render_mode="rgb_array", **kwargs)
+def test_gymnasium_env_checker_passes(num_robots, kwargs):
+    env = TransportEnv(SceneSettings(num_robots=num_robots, max_steps=20), **kwargs, render_mode="rgb_array")
     check_env(env, skip_render_check=False)
     obs, info = env.reset(seed=0)
-    frames = kwargs["num_robots"] * 3 * 6
+    frames = num_robots * 3 * 6
     assert obs.shape == (frames,) and env.observation_space.contains(obs)
     assert set(info) >= {"robot_poses", "pallet_pose"}
     image = env.render()
@@ -32,7 +33,7 @@ def test_gymnasium_env_checker_passes(kwargs):
         and image.shape == (248, 308, 3)
         and len(np.unique(image.reshape(-1, 3), axis=0)) >= 4
     )
-    wanted = {1: 6, 2: 36}[kwargs["num_robots"]] if "joint_action" not in kwargs else None
+    wanted = {1: 6, 2: 36}[num_robots] if "joint_action" not in kwargs else None
     if wanted is not None:
         assert env.action_space.n == wanted
     else:
@@ -40,10 +41,11 @@ def test_gymnasium_env_checker_passes(kwargs):
 
 
 def test_registered_ids_make_and_make_vec():
-    env = gymnasium.make("paper_repro/Transport-v0", max_steps=10)
-    assert env.action_space.n == 6 and env.unwrapped._core.sim.num_robots == 1
+    env = gymnasium.make("paper_repro/Transport-v0", settings=SceneSettings(max_steps=10))
+    assert env.action_space.n == 6 and env.unwrapped._core.sim.settings == SceneSettings(max_steps=10)
     two = gymnasium.make("paper_repro/TwoRobotTransport-v0")
     assert two.action_space.n == 36 and two.observation_space.shape == (36,)
+    assert two.unwrapped._core.sim.settings == TWO_ROBOTS  # the heavy pallet of Sec. 7.3
     vec = gymnasium.make_vec("paper_repro/Transport-v0", num_envs=4, vectorization_mode="vector_entry_point")
     obs, _ = vec.reset(seed=1)
     assert obs.shape == (4, 18) and isinstance(vec.unwrapped, TransportVectorEnv)
@@ -54,9 +56,9 @@ def test_registered_ids_make_and_make_vec():
 def test_vector_env_equals_n_single_envs_step_for_step():
     """TransportVectorEnv against Gymnasium's own SyncVectorEnv of TransportEnvs (next-step autoreset),
     with eq. 8 noise and T = 6 so that episodes end and restart inside the comparison."""
-    kwargs = {"num_robots": 2, "max_steps": 6, "action_noise": 0.5}
-    ours = TransportVectorEnv(3, **kwargs)
-    theirs = SyncVectorEnv([lambda: TransportEnv(**kwargs)] * 3, autoreset_mode=AutoresetMode.NEXT_STEP)
+    settings = SceneSettings(num_robots=2, max_steps=6, action_noise=0.5)
+    ours = TransportVectorEnv(3, settings)
+    theirs = SyncVectorEnv([lambda: TransportEnv(settings)] * 3, autoreset_mode=AutoresetMode.NEXT_STEP)
     obs_a, _ = ours.reset(seed=7, options={"stage": 2})
     obs_b, _ = theirs.reset(seed=7, options={"stage": 2})
     np.testing.assert_array_equal(obs_a, obs_b)
@@ -70,7 +72,7 @@ def test_vector_env_equals_n_single_envs_step_for_step():
 
 
 def test_the_same_seed_gives_the_same_episode():
-    env = TransportEnv(num_robots=1, max_steps=30)
+    env = TransportEnv(SceneSettings(num_robots=1, max_steps=30))
     runs = []
     for seed in (3, 3, 4):
         obs, _ = env.reset(seed=seed)
@@ -86,7 +88,7 @@ def test_the_same_seed_gives_the_same_episode():
 
 
 def test_stage_option_spawns_in_the_stage_region():
-    env = TransportEnv(num_robots=1)
+    env = TransportEnv(SceneSettings(num_robots=1))
     region = rules.region(1)  # [x_min, x_max, y_min, y_max] of stage 1
     for seed in range(5):
         _, info = env.reset(seed=seed, options={"stage": 1})
@@ -95,7 +97,7 @@ def test_stage_option_spawns_in_the_stage_region():
 
 
 def test_pettingzoo_parallel_api_and_team_reward():
-    env = TransportParallelEnv(max_steps=15, render_mode="rgb_array")
+    env = TransportParallelEnv(TWO_ROBOTS.replace(max_steps=15), render_mode="rgb_array")
     parallel_api_test(env, num_cycles=40)
     observations, _ = env.reset(seed=0)
     assert set(observations) == {"robot_0", "robot_1"} and observations["robot_0"].shape == (18,)
@@ -109,13 +111,17 @@ def test_pettingzoo_parallel_api_and_team_reward():
 
 def test_bad_arguments_name_themselves():
     with pytest.raises(ValueError, match="joint_action"):
-        TransportEnv(num_robots=2, joint_action="pairs")
+        TransportEnv(SceneSettings(num_robots=2), joint_action="pairs")
     with pytest.raises(ValueError, match="frames"):
         TransportEnv(frames=0)
     with pytest.raises(ValueError, match="render_mode"):
         TransportEnv(render_mode="human")
     with pytest.raises(ValueError, match="seed must be"):
         TransportVectorEnv(2).reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="settings.num_robots must be 2"):
+        TransportParallelEnv(SceneSettings())
+    with pytest.raises(TypeError, match="settings must be a SceneSettings"):
+        TransportEnv(2)
 
 
 def test_stable_baselines3_dqn_runs_on_the_task(tmp_path):
@@ -127,7 +133,7 @@ def test_stable_baselines3_dqn_runs_on_the_task(tmp_path):
     from paper_repro.learn.policy import load_model
     from paper_repro.run.crosscheck import crosscheck
 
-    sb3_check_env(TransportEnv(max_steps=20), warn=True)
+    sb3_check_env(TransportEnv(SceneSettings(max_steps=20)), warn=True)
     changes = {"episodes": 8, "max_steps": 30, "iterations": 5, "num_envs": 2, "batch_size": 32}
     experiment = load_experiment("config/extensions.yaml", "single_region", changes)
     summary = crosscheck(experiment, 0, tmp_path / "sb3", eval_episodes=2)

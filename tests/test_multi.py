@@ -60,9 +60,9 @@ def test_with_psi_one_both_robots_act_by_q_single_on_their_own_frame(single_run)
     actions, demonstration = training.act(np.zeros(2), np.zeros(2))
     assert not demonstration.any()
     training.act_rng.bit_generator.state = rng_state
-    joint = epsilon_greedy(training.online_networks, training.frames, np.zeros(2), training.act_rng, "cpu")
+    joint = epsilon_greedy(training.acting_networks, training.frames, np.zeros(2), training.act_rng, "cpu")
     np.testing.assert_array_equal(actions, joint)
-    index = greedy(training.online_networks[0], training.frames.joint(), "cpu")
+    index = greedy(training.acting_networks[0], training.frames.joint(), "cpu")
     np.testing.assert_array_equal(encode_joint_actions(actions), index)
 
 
@@ -232,8 +232,10 @@ def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(singl
     """The Table 4 baseline (``evaluate --robots 2``): no Q_multi, each robot greedy by Q_single."""
     from paper_repro.run.evaluate import evaluation_setup
 
-    experiment, _, policy, starts = evaluation_setup(single_run, 4, pallet_mass=0.3, num_robots=2)
-    assert (experiment.num_robots, experiment.pallet_mass) == (2, 0.3)
+    setup = evaluation_setup(single_run, 4, pallet_mass=0.3, num_robots=2)
+    experiment, policy, starts = setup.experiment, setup.policy, setup.starts
+    assert (setup.scene.num_robots, setup.scene.pallet_mass) == (2, 0.3)
+    assert (experiment.num_robots, experiment.pallet_mass) == (1, 0.1)  # what Q_single was trained on
     assert starts[0].shape == (4, 2, 3)
     (q_single,), _ = load_model(single_run)
     obs = np.random.default_rng(0).normal(size=(4, 2, 6)).astype(np.float32)
@@ -259,4 +261,4 @@ def test_evaluation_overrides_name_what_is_wrong(single_run, tmp_path):
     multi = train(_tiny("multi_dqn", episodes=2), 0, tmp_path / "m", device="cpu", quiet=True, nthread=1)
     with pytest.raises(ValueError, match="num_robots=1: .* is a 2-robot run"):
         evaluation_setup(multi, 4, num_robots=1)
-    assert evaluation_setup(multi, 4, num_robots=2)[0].num_robots == 2  # its own count is fine
+    assert evaluation_setup(multi, 4, num_robots=2).scene.num_robots == 2  # its own count is fine

@@ -39,3 +39,23 @@ def test_epsilon_without_curriculum_spans_all_episodes():
 def test_psi_falls_from_one_to_zero():
     assert schedules.psi(0, 4000) == 1.0 and schedules.psi(3999, 4000) == 0.0
     assert schedules.psi(1000, 4001) == pytest.approx(0.75)
+
+
+def test_schedule_of_an_experiment_clamps_episodes_outside_the_run_to_its_ends():
+    """The one Schedule of the training loop and of the SB3 cross-check: an idle env's episode -1 counts as
+    episode 0, an SB3 episode started after the M-th as episode M - 1."""
+    from paper_repro.config import load_experiment
+
+    e = load_experiment("config/paper.yaml", "single_region")
+    schedule = schedules.Schedule.of(e)
+    args = (e.episodes, e.num_stages, e.curriculum)
+    for episode in (0, 1, 499, 500, e.episodes - 1):
+        assert schedule.stage(episode) == schedules.stage(episode, *args)
+        assert schedule.epsilon(episode) == schedules.epsilon(
+            episode, *args, e.epsilon_initial, e.epsilon_final
+        )
+        assert schedule.psi(episode) == schedules.psi(episode, e.episodes)
+    assert (schedule.stage(-1), schedule.epsilon(-1), schedule.psi(-1)) == (1, e.epsilon_initial, 1.0)
+    last = e.episodes - 1
+    late = (schedule.stage(e.episodes + 5), schedule.epsilon(e.episodes + 5), schedule.psi(e.episodes + 5))
+    assert late == (schedule.stage(last), schedule.epsilon(last), 0.0)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from paper_repro import rules, scene
-from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD
+from paper_repro.scene.settings import DEFAULT_CONTROL_PERIOD, SceneSettings
 from paper_repro.sim import BatchedTransport
 
 # (num_robots, pallet_mass, robots, pallet): the robots first push the pallet into a wall.
@@ -20,11 +20,15 @@ def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
-    env = scene.load(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty)
+    env = scene.load(
+        SceneSettings(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty)
+    )
     env.reset()
     env.task.set_poses(env.physics, robots, pallet)
     sim = BatchedTransport(
-        1, num_robots=num_robots, pallet_mass=mass, max_steps=1000, nthread=1, wall_penalty=wall_penalty
+        1,
+        SceneSettings(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty),
+        nthread=1,
     )
     sim.set_poses(np.array([robots]), np.array([pallet]))
     pallet_walls = robot_walls = 0
@@ -55,25 +59,31 @@ def _random_rollout(sim: BatchedTransport, steps: int, seed: int = 0):
 
 
 def test_same_seed_same_spawns_and_trajectories_whatever_the_thread_count():
-    a = _random_rollout(BatchedTransport(6, num_robots=2, pallet_mass=0.3, seed=3, nthread=0), 40)
-    b = _random_rollout(BatchedTransport(6, num_robots=2, pallet_mass=0.3, seed=3, nthread=2), 40)
-    c = _random_rollout(BatchedTransport(6, num_robots=2, pallet_mass=0.3, seed=4, nthread=2), 40)
+    a = _random_rollout(
+        BatchedTransport(6, SceneSettings(num_robots=2, pallet_mass=0.3), seed=3, nthread=0), 40
+    )
+    b = _random_rollout(
+        BatchedTransport(6, SceneSettings(num_robots=2, pallet_mass=0.3), seed=3, nthread=2), 40
+    )
+    c = _random_rollout(
+        BatchedTransport(6, SceneSettings(num_robots=2, pallet_mass=0.3), seed=4, nthread=2), 40
+    )
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     assert not np.array_equal(a[0], c[0])
 
 
 def test_action_noise_is_seeded():
-    a = _random_rollout(BatchedTransport(3, action_noise=1.0, seed=1), 10)
-    b = _random_rollout(BatchedTransport(3, action_noise=1.0, seed=1), 10)
-    quiet = _random_rollout(BatchedTransport(3, action_noise=0.0, seed=1), 10)
+    a = _random_rollout(BatchedTransport(3, SceneSettings(action_noise=1.0), seed=1), 10)
+    b = _random_rollout(BatchedTransport(3, SceneSettings(action_noise=1.0), seed=1), 10)
+    quiet = _random_rollout(BatchedTransport(3, SceneSettings(action_noise=0.0), seed=1), 10)
     np.testing.assert_array_equal(a[-1], b[-1])
     np.testing.assert_array_equal(a[0], quiet[0])  # noise draws do not shift the spawns
     assert not np.allclose(a[-2], quiet[-2])
 
 
 def test_finished_envs_reset_at_the_next_step_with_the_set_stage():
-    sim = BatchedTransport(5, max_steps=3, seed=0)
+    sim = BatchedTransport(5, SceneSettings(max_steps=3), seed=0)
     sim.reset(stage=4)
     zeros = np.zeros((5, 1), dtype=int)
     for _ in range(2):
@@ -113,7 +123,7 @@ def test_success_terminates_and_explicit_reset_of_some_envs():
 
 
 def test_bad_input_raises_value_errors():
-    sim = BatchedTransport(2, num_robots=2, pallet_mass=0.3)
+    sim = BatchedTransport(2, SceneSettings(num_robots=2, pallet_mass=0.3))
     sim.reset()
     with pytest.raises(ValueError, match=r"actions must have shape \(2, 2\)"):
         sim.step(np.zeros((2, 1), dtype=int))
@@ -126,16 +136,16 @@ def test_bad_input_raises_value_errors():
     with pytest.raises(ValueError, match="num_envs must be a positive integer"):
         BatchedTransport(0)
     with pytest.raises(ValueError, match="num_robots must be one of"):
-        BatchedTransport(1, num_robots=3)
+        BatchedTransport(1, SceneSettings(num_robots=3))
     with pytest.raises(ValueError, match="pallet_mass must be"):
-        BatchedTransport(1, pallet_mass=-1.0)
+        BatchedTransport(1, SceneSettings(pallet_mass=-1.0))
     with pytest.raises(ValueError, match="action_noise must be"):
-        BatchedTransport(1, action_noise=-1.0)
+        BatchedTransport(1, SceneSettings(action_noise=-1.0))
 
 
 def test_model_is_the_composer_scene():
-    sim = BatchedTransport(1, num_robots=2)
-    env = scene.load(num_robots=2)
+    sim = BatchedTransport(1, SceneSettings(num_robots=2))
+    env = scene.load(SceneSettings(num_robots=2))
     assert sim.model.nq == env.physics.model.nq == 9
     assert sim.n_substeps == round(DEFAULT_CONTROL_PERIOD / sim.model.opt.timestep) == 25
     names = [sim.model.body(i).name for i in range(sim.model.nbody)]

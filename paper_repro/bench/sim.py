@@ -9,6 +9,7 @@ import numpy as np
 from mujoco import rollout
 
 from paper_repro import scene
+from paper_repro.scene.settings import TWO_ROBOTS
 from paper_repro.sim import BatchedTransport
 
 
@@ -23,7 +24,7 @@ def bench_sim(
 ) -> dict:
     """Env steps/s of the three paths for the two-robot scene, measured one after another in one run."""
     rng = np.random.default_rng(seed)
-    sim = BatchedTransport(num_envs, num_robots=2, pallet_mass=0.3, seed=seed, nthread=nthread)
+    sim = BatchedTransport(num_envs, TWO_ROBOTS, seed=seed, nthread=nthread)
     sim.reset()
     actions = rng.integers(0, 6, (control_steps, num_envs, 2))
     sim.step(actions[0])  # warm-up
@@ -50,7 +51,7 @@ def bench_sim(
         raw = _per_second(num_envs * control_steps, run_raw)
     sim.close()
 
-    env = scene.load(num_robots=2, pallet_mass=0.3, seed=seed)
+    env = scene.load(TWO_ROBOTS, seed=seed)
     env.reset()
     composer_actions = rng.integers(0, 6, (composer_steps, 2))
 

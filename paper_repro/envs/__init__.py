@@ -11,26 +11,28 @@
 
     env = gymnasium.make("paper_repro/Transport-v0")
     obs, info = env.reset(seed=0, options={"stage": 1})  # region-growing stage 1 of 4
+    noisy = gymnasium.make("paper_repro/Transport-v0", settings=SceneSettings(action_noise=0.5))
 """
 
 from gymnasium.envs.registration import register
 
 from paper_repro.envs.multiagent import TransportParallelEnv
 from paper_repro.envs.transport import TransportEnv, TransportVectorEnv
+from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 
-__all__ = ["TransportEnv", "TransportParallelEnv", "TransportVectorEnv"]
+__all__ = ["SceneSettings", "TransportEnv", "TransportParallelEnv", "TransportVectorEnv"]
 
 register(
     id="paper_repro/Transport-v0",
     entry_point="paper_repro.envs.transport:TransportEnv",
     vector_entry_point="paper_repro.envs.transport:TransportVectorEnv",
     max_episode_steps=None,  # T is the env's own truncation (max_steps)
-    kwargs={"num_robots": 1},
+    kwargs={"settings": SceneSettings()},
 )
 register(
     id="paper_repro/TwoRobotTransport-v0",
     entry_point="paper_repro.envs.transport:TransportEnv",
     vector_entry_point="paper_repro.envs.transport:TransportVectorEnv",
     max_episode_steps=None,
-    kwargs={"num_robots": 2},
+    kwargs={"settings": TWO_ROBOTS},
 )

@@ -12,27 +12,26 @@ from pettingzoo import ParallelEnv
 from paper_repro import rules
 from paper_repro.envs.transport import RENDER_MODES, TransportCore, check_render_mode, eq5_bounds
 from paper_repro.learn.policy import OBS_DIM
-from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
+from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 
 AGENTS = ("robot_0", "robot_1")
 
 
 class TransportParallelEnv(ParallelEnv):
-    """Two robots, the heavy pallet (``pallet_mass`` the paper's kg, 0.3), one episode at a time;
-    ``state()`` is the joint observation Q_multi reads (Fig. 3)."""
+    """Two robots and, by default, the heavy pallet (``settings``: :class:`SceneSettings` with
+    ``num_robots=2``), one episode at a time; ``state()`` is the joint observation Q_multi reads (Fig. 3)."""
 
     metadata = {"name": "paper_repro_transport_v0", "render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
-        self, pallet_mass: float = 0.3, frames: int = 3, max_steps: int = DEFAULT_MAX_STEPS,
-        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
-        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
-    ) -> None:  # fmt: skip
+        self, settings: SceneSettings = TWO_ROBOTS, frames: int = 3, render_mode: str | None = None
+    ) -> None:
         check_render_mode(render_mode)
-        self._core = TransportCore(
-            1, len(AGENTS), pallet_mass, frames, "multi_discrete", max_steps, control_period, action_noise,
-            wall_penalty, nthread=1,
-        )  # fmt: skip
+        if settings.num_robots != len(AGENTS):
+            raise ValueError(
+                f"settings.num_robots must be {len(AGENTS)} (one agent per robot), got {settings.num_robots}"
+            )
+        self._core = TransportCore(1, settings, frames, "multi_discrete", nthread=1)
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.render_mode = render_mode

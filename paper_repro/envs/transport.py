@@ -22,12 +22,11 @@ from gymnasium.vector.utils import batch_space
 from paper_repro import rules
 from paper_repro.envs.render import top_down
 from paper_repro.learn.policy import OBS_DIM, FrameStack, decode_joint_actions
-from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD, DEFAULT_MAX_STEPS
+from paper_repro.scene.settings import ONE_ROBOT, SceneSettings
 from paper_repro.sim import BatchedTransport
 
 JOINT_ACTIONS = ("discrete", "multi_discrete")
 RENDER_MODES = ("rgb_array",)
-PALLET_OF = {1: 0.1, 2: 0.3}  # the paper's pallet for one and for two robots (Sec. 7.2, 7.3)
 
 
 def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -48,22 +47,15 @@ class TransportCore:
     spaces, the pictures."""
 
     def __init__(
-        self, num_envs: int, num_robots: int, pallet_mass: float | None, frames: int, joint_action: str,
-        max_steps: int, control_period: float, action_noise: float, wall_penalty: str,
-        nthread: int | None,
-    ) -> None:  # fmt: skip
-        rules.check_num_robots(num_robots)
+        self, num_envs: int, settings: SceneSettings, frames: int, joint_action: str, nthread: int | None
+    ) -> None:
         if joint_action not in JOINT_ACTIONS:
             raise ValueError(f"joint_action must be one of {JOINT_ACTIONS}, got {joint_action!r}")
         if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
             raise ValueError(f"frames must be a positive integer, got {frames!r}")
-        self.num_robots, self.joint_action = num_robots, joint_action
-        pallet_mass = PALLET_OF[num_robots] if pallet_mass is None else pallet_mass
-        self.sim = BatchedTransport(
-            num_envs, num_robots=num_robots, pallet_mass=pallet_mass,
-            action_noise=action_noise, seed=list(range(num_envs)), nthread=nthread, max_steps=max_steps,
-            control_period=control_period, wall_penalty=wall_penalty,
-        )  # fmt: skip
+        self.sim = BatchedTransport(num_envs, settings, seed=list(range(num_envs)), nthread=nthread)
+        num_robots = self.num_robots = settings.num_robots
+        self.joint_action = joint_action
         self.frames = FrameStack(num_envs, num_robots, frames)
         low, high = eq5_bounds()
         repeat = num_robots * frames
@@ -125,24 +117,20 @@ class TransportCore:
 
 
 class TransportEnv(gymnasium.Env):
-    """One episode of the paper's task (module docstring): ``num_robots`` 1 or 2, ``pallet_mass`` the
-    paper's kg (default: 0.1 for one robot, 0.3 for two), ``frames`` eq. 5 vectors per robot (Fig. 3: 3),
-    ``joint_action`` ``discrete`` (36 joint actions) or ``multi_discrete`` (two robots). The numbers are
-    those of ``BatchedTransport`` with one env; ``reset(seed=s)`` gives the same episode for the same s."""
+    """One episode of the paper's task (module docstring): ``settings`` the scene (:class:`SceneSettings`:
+    robots, pallet, noise, control period, T, wall penalty; default one robot and the light pallet),
+    ``frames`` eq. 5 vectors per robot (Fig. 3: 3), ``joint_action`` ``discrete`` (36 joint actions) or
+    ``multi_discrete`` (two robots). The numbers are those of ``BatchedTransport`` with one env;
+    ``reset(seed=s)`` gives the same episode for the same s."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
-        self, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
-        joint_action: str = "discrete", max_steps: int = DEFAULT_MAX_STEPS,
-        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
-        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, render_mode: str | None = None,
+        self, settings: SceneSettings = ONE_ROBOT, frames: int = 3,
+        joint_action: str = "discrete", render_mode: str | None = None,
     ) -> None:  # fmt: skip
         check_render_mode(render_mode)
-        self._core = TransportCore(
-            1, num_robots, pallet_mass, frames, joint_action, max_steps, control_period, action_noise,
-            wall_penalty, nthread=1,
-        )  # fmt: skip
+        self._core = TransportCore(1, settings, frames, joint_action, nthread=1)
         self.observation_space = self._core.single_observation_space
         self.action_space = self._core.single_action_space
         self.render_mode = render_mode
@@ -173,16 +161,11 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES)}
 
     def __init__(
-        self, num_envs: int, num_robots: int = 1, pallet_mass: float | None = None, frames: int = 3,
-        joint_action: str = "discrete", max_steps: int = DEFAULT_MAX_STEPS,
-        control_period: float = DEFAULT_CONTROL_PERIOD, action_noise: float = 0.0,
-        wall_penalty: str = rules.DEFAULT_WALL_PENALTY, nthread: int | None = None,
-        render_mode: str | None = None,
+        self, num_envs: int, settings: SceneSettings = ONE_ROBOT, frames: int = 3,
+        joint_action: str = "discrete", nthread: int | None = None, render_mode: str | None = None,
     ) -> None:  # fmt: skip
-        self._core = TransportCore(
-            num_envs, num_robots, pallet_mass, frames, joint_action, max_steps, control_period,
-            action_noise, wall_penalty, nthread,
-        )  # fmt: skip
+        check_render_mode(render_mode)
+        self._core = TransportCore(num_envs, settings, frames, joint_action, nthread)
         self.num_envs = num_envs
         self.single_observation_space = self._core.single_observation_space
         self.single_action_space = self._core.single_action_space

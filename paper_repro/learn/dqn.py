@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -32,16 +34,17 @@ from paper_repro.learn.policy import (
 )
 from paper_repro.learn.qnet import LEARNERS, UPDATE_STATS, QFunction, UpdateSettings
 from paper_repro.learn.replay import ReplayMemory
+from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv
-# after_step(training, the rows of the episodes that ended, episodes finished before the step)
-AfterStep = Callable[["DQNTraining", list[dict], int], None]
 
 
 @dataclass
 class Timers:
-    """Wall time of the run in s, over every session of a resumed run."""
+    """Wall time of the run in s, over every session of a resumed run. Its fields change only through
+    :meth:`timed` and :meth:`update_total`: the loop times the simulator and the updates, its hooks
+    (``run.train.RunHooks``) the evaluations and checkpoints."""
 
     simulation: float = 0.0
     """In the simulator (steps and spawns)."""
@@ -52,7 +55,40 @@ class Timers:
     checkpoints: float = 0.0
     """Writing checkpoints."""
     total: float = 0.0
-    """Everything, up to the last time the caller brought it up to date."""
+    """Everything, up to the last :meth:`update_total`."""
+
+    def __post_init__(self) -> None:
+        self._session = (self.total, time.perf_counter())  # the total so far and this session's start
+
+    @contextmanager
+    def timed(self, part: str) -> Iterator[None]:
+        """Add the time spent in the ``with`` block to ``part`` (simulation, updates, evaluation,
+        checkpoints)."""
+        if part not in ("simulation", "updates", "evaluation", "checkpoints"):
+            raise ValueError(f"part must be simulation, updates, evaluation or checkpoints, got {part!r}")
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            setattr(self, part, getattr(self, part) + time.perf_counter() - start)
+
+    def update_total(self) -> float:
+        """Bring ``total`` up to now (the sessions before this one and this one so far) and return it."""
+        before, start = self._session
+        self.total = before + time.perf_counter() - start
+        return self.total
+
+
+class LoopHooks(Protocol):
+    """What :meth:`DQNTraining.run` hands its rows to (``run.train.RunHooks``: the logs, the validation,
+    the checkpoints)."""
+
+    def episodes_ended(
+        self, training: DQNTraining, episodes: list[dict], updates: list[dict], finished_before: int
+    ) -> None:
+        """After a control step at which episodes ended: their rows of ``episodes.csv``, the rows of
+        ``updates.csv`` their gradient steps made (one per :data:`UPDATE_LOG_EVERY` steps), and the
+        number of episodes finished before the step."""
 
 
 class DQNTraining:
@@ -74,11 +110,7 @@ class DQNTraining:
         self.device = torch.device(device)
         torch.manual_seed(seed)
         sim_seed, act_seed, replay_seed = np.random.SeedSequence(seed).generate_state(3)
-        self.sim = BatchedTransport(
-            e.num_envs, num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=e.action_noise,
-            seed=int(sim_seed), nthread=nthread, max_steps=e.max_steps, control_period=e.control_period,
-            wall_penalty=e.wall_penalty,
-        )  # fmt: skip
+        self.sim = BatchedTransport(e.num_envs, SceneSettings.of(e), seed=int(sim_seed), nthread=nthread)
         # Algorithm 1 (2), lines 1-3: replay memory, online network, target network = online network;
         # one of each over the joint action, or one per robot over its own (IQL).
         self.independent = e.learner == "iql"
@@ -128,11 +160,11 @@ class DQNTraining:
         self.updates = 0  # gradient iterations so far (each steps every learner once)
         self.env_episode = np.full(e.num_envs, -1)  # episode index of each env; -1: idle (all M started)
         self.env_single = np.zeros(e.num_envs, dtype=bool)  # reuse_choice episode: Q_single drives the env
+        self.schedule = schedules.Schedule.of(e)  # stage, epsilon and psi of each episode
         self.timers = Timers()
-        self.update_rows: list[dict] = []  # updates.csv rows not yet written by the caller
 
     @property
-    def online_networks(self) -> list[QFunction]:
+    def acting_networks(self) -> list[QFunction]:
         """The networks that act: one joint Q-network, or one per robot (IQL); with discrete BCQ each
         restricted to the actions its behaviour-cloning net supports."""
         return self._acting
@@ -141,23 +173,13 @@ class DQNTraining:
     def done(self) -> bool:
         return self.finished >= self.experiment.episodes
 
-    def _stage(self, episode: int) -> int:
-        e = self.experiment
-        return schedules.stage(max(episode, 0), e.episodes, e.num_stages, e.curriculum)
-
-    def _epsilon(self, episode: int) -> float:
-        e = self.experiment
-        return schedules.epsilon(
-            max(episode, 0), e.episodes, e.num_stages, e.curriculum, e.epsilon_initial, e.epsilon_final
-        )
-
     def _psi(self, episode: int) -> float:
-        return schedules.psi(max(episode, 0), self.experiment.episodes) if self.q_single is not None else 0.0
+        return self.schedule.psi(episode) if self.q_single is not None else 0.0
 
     @property
     def current_stage(self) -> int:
         """Stage of the most recently started episode."""
-        return self._stage(self.started - 1)
+        return self.schedule.stage(self.started - 1)
 
     def start_episodes(self, mask: np.ndarray | None = None) -> None:
         """Algorithm 1 lines 5-7 (Algorithm 2: 6-9): the envs of ``mask`` (all when ``None``) start the
@@ -172,10 +194,9 @@ class DQNTraining:
         if self.q_single is not None and self.experiment.reuse_choice == "episode":
             psi = np.array([self._psi(ep) for ep in self.env_episode])
             self.env_single = np.where(mask, self.act_rng.random(len(mask)) < psi, self.env_single)
-        stages = np.array([self._stage(ep) for ep in self.env_episode])
-        start = time.perf_counter()
-        obs = self.sim.reset(stage=stages, mask=mask)
-        self.timers.simulation += time.perf_counter() - start
+        stages = np.array([self.schedule.stage(ep) for ep in self.env_episode])
+        with self.timers.timed("simulation"):
+            obs = self.sim.reset(stage=stages, mask=mask)
         self.frames.reset(obs, mask)
         self.stats.reset(mask, *self.sim.poses())
 
@@ -184,7 +205,7 @@ class DQNTraining:
         17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14), the coin
         drawn at this step or at the start of the episode (``reuse_choice``). Also ``(E,)``: whether
         Q_single chose every robot's action (a demonstration)."""
-        actions = epsilon_greedy(self.online_networks, self.frames, epsilon, self.act_rng, self.device)
+        actions = epsilon_greedy(self.acting_networks, self.frames, epsilon, self.act_rng, self.device)
         if self.q_single is None:
             return actions, np.zeros(len(actions), dtype=bool)
         if self.experiment.reuse_choice == "episode":
@@ -207,40 +228,38 @@ class DQNTraining:
             return [own[:, k] for k in range(len(self.learners))]
         return [self.frames.joint()]
 
-    def run(self, after_step: AfterStep | None = None) -> None:
+    def run(self, hooks: LoopHooks | None = None) -> None:
         """Algorithm 1 (with policy reuse: Algorithm 2) until all M episodes have finished. The E envs
         step together, each through its own episode; an ended episode makes room for the next one.
-        ``after_step(self, episodes, finished_before)`` follows every control step (the logs, validation
-        and checkpoints of ``run.train.RunHooks``)."""
+        ``hooks`` receive the rows of every step at which episodes ended (:class:`LoopHooks`)."""
         if self.started == 0:
             self.start_episodes()  # lines 5-8 (Algorithm 2: 6-10) of the first E episodes
         while not self.done:  # line 4 (5): for episode = 1 to M
-            finished_before = self.finished
-            episodes = self.step()
-            if after_step is not None:
-                after_step(self, episodes, finished_before)
+            self.step(hooks)
 
-    def step(self) -> list[dict]:
+    def step(self, hooks: LoopHooks | None = None) -> list[dict]:
         """One control step t of every env (Algorithm 1 lines 10-14, Algorithm 2 lines 12-24), then lines
         15-18 (25-28) for every episode that ended and lines 5-8 (6-10) of the episodes that follow;
-        returns the ended episodes' rows of ``episodes.csv``."""
+        returns the ended episodes' rows of ``episodes.csv`` (also handed to ``hooks`` with the rows of
+        ``updates.csv``)."""
+        finished_before = self.finished
         active = self.env_episode >= 0
-        epsilon = np.array([self._epsilon(ep) for ep in self.env_episode])  # line 8 (10)
+        epsilon = np.array([self.schedule.epsilon(ep) for ep in self.env_episode])  # line 8 (10)
         psi = np.array([self._psi(ep) for ep in self.env_episode])  # Algorithm 2: from 1 to 0 over M
         s_t = self._inputs()
         actions, demonstration = self.act(epsilon, psi)  # line 10 (12-14, 18)
-        start = time.perf_counter()
-        obs, reward, terminated, truncated, info = self.sim.step(actions, active=active)  # lines 11-12
-        self.timers.simulation += time.perf_counter() - start
+        with self.timers.timed("simulation"):
+            obs, reward, terminated, truncated, info = self.sim.step(actions, active=active)  # lines 11-12
         self.frames.push(obs)  # line 14 (21, 23-24): s_t <- s_{t+1}, in the frame stack of Fig. 3
         self.stats.update(reward, info, active)
         self._store(s_t, actions, reward, terminated, truncated, active, demonstration)  # line 13 (22)
         ended = np.flatnonzero(active & (terminated | truncated))  # line 9 (11): a success, or t = T
         rows = [self._episode_row(env, epsilon[env], psi[env], terminated[env]) for env in ended]
-        for _ in ended:
-            self._learn_after_episode()  # lines 15-18 (25-28)
+        updates = [row for _ in ended for row in self._learn_after_episode()]  # lines 15-18 (25-28)
         if len(ended):
             self.start_episodes(np.isin(np.arange(len(active)), ended))  # the next episodes' lines 5-8
+            if hooks is not None:
+                hooks.episodes_ended(self, rows, updates, finished_before)
         return rows
 
     def _store(
@@ -269,34 +288,35 @@ class DQNTraining:
         episode = int(self.env_episode[env])
         return {
             "episode": episode,
-            "stage": self._stage(episode),
+            "stage": self.schedule.stage(episode),
             "epsilon": float(epsilon),
             "psi": float(psi),
             **self.stats.record(env, bool(success)),
         }
 
-    def _learn_after_episode(self) -> None:
+    def _learn_after_episode(self) -> list[dict]:
         """Algorithm 1 lines 15-18 (Algorithm 2: 25-28): L gradient steps on random mini-batches (line 16:
         sample, line 17: the step of eq. 4; every learner for IQL); every K episodes the target networks
-        become copies of the online ones (line 18)."""
+        become copies of the online ones (line 18). Returns the rows of ``updates.csv`` of these steps."""
         e = self.experiment
         self.finished += 1
+        rows = []
         if len(self.replays[0]) >= max(e.replay_warmup, 1):
-            start = time.perf_counter()
-            if self.updates == 0 and e.q_single_init_steps > 0:
-                self._init_from_q_single()
-            for _ in range(e.iterations):
-                for learner, replay in zip(self.learners, self.replays, strict=True):
-                    learner.update(*replay.sample(e.batch_size, self.replay_rng))
-                self.updates += 1
-                if self.updates % UPDATE_LOG_EVERY == 0:
-                    stats = [learner.pop_stats() for learner in self.learners]
-                    means = {k: float(np.mean([s[k] for s in stats])) for k in UPDATE_STATS}
-                    self.update_rows.append({"update": self.updates, "episode": self.finished} | means)
-            self.timers.updates += time.perf_counter() - start
+            with self.timers.timed("updates"):
+                if self.updates == 0 and e.q_single_init_steps > 0:
+                    self._init_from_q_single()
+                for _ in range(e.iterations):
+                    for learner, replay in zip(self.learners, self.replays, strict=True):
+                        learner.update(*replay.sample(e.batch_size, self.replay_rng))
+                    self.updates += 1
+                    if self.updates % UPDATE_LOG_EVERY == 0:
+                        stats = [learner.pop_stats() for learner in self.learners]
+                        means = {k: float(np.mean([s[k] for s in stats])) for k in UPDATE_STATS}
+                        rows.append({"update": self.updates, "episode": self.finished} | means)
         if self.finished % e.target_update == 0:
             for learner in self.learners:
                 learner.sync_target()
+        return rows
 
     def _init_from_q_single(self) -> None:
         """Before the first update (beyond the paper): Q_multi(S, a1 * 6 + a2) is fitted to Q_single(s1, a1)

@@ -182,13 +182,21 @@ def save_model(path: Path, nets: list[QFunction], experiment: dict[str, Any], se
     )
 
 
-def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
-    """The networks and the stored file contents of a ``model.pt`` (clear errors if it is not one)."""
-    path = Path(path)
+def model_path(run: str | Path) -> Path:
+    """The ``model.pt`` of a run: ``run`` itself (a model file: ``model.pt``, ``model_best.pt``, ...), or the
+    one in the run directory ``run``; ``FileNotFoundError`` when there is none."""
+    path = Path(run)
     if path.is_dir():
         path = path / "model.pt"
     if not path.exists():
-        raise FileNotFoundError(f"no trained model at {path}")
+        raise FileNotFoundError(f"no trained model at {path} (expected a run directory with model.pt)")
+    return path
+
+
+def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
+    """The networks and the stored file contents of a ``model.pt`` or of a run directory's (clear errors
+    if it is not one)."""
+    path = model_path(path)
     try:
         stored = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for a damaged file

@@ -5,7 +5,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
+from typing import Any
 
 
 def stage(episode: int, episodes: int, num_stages: int, curriculum: str) -> int:
@@ -38,3 +41,42 @@ def epsilon(
 def psi(episode: int, episodes: int) -> float:
     """Probability of acting with Q_single (Algorithm 2): linear from 1.0 to 0.0 over the M episodes."""
     return 1.0 - episode / max(episodes - 1, 1)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """The per-episode schedules of one experiment (the training loop's and the SB3 cross-check's): an
+    episode index outside 0..M-1 (an idle env's -1, an SB3 episode started after the M-th) counts as the
+    nearest episode of the run."""
+
+    episodes: int
+    """M."""
+    num_stages: int
+    """H."""
+    curriculum: str
+    """``region`` or ``none``."""
+    epsilon_initial: float
+    epsilon_final: float
+
+    @classmethod
+    def of(cls, experiment: Any) -> Schedule:
+        """The schedule of an experiment (``config.Experiment``, or anything with these fields)."""
+        return cls(**{f.name: getattr(experiment, f.name) for f in dataclasses.fields(cls)})
+
+    def _clamped(self, episode: int) -> int:
+        return min(max(int(episode), 0), self.episodes - 1)
+
+    def stage(self, episode: int) -> int:
+        """Algorithm 1, line 5: the region-growing stage j of ``episode``."""
+        return stage(self._clamped(episode), self.episodes, self.num_stages, self.curriculum)
+
+    def epsilon(self, episode: int) -> float:
+        """Algorithm 1, line 8: the exploration probability of ``episode``."""
+        return epsilon(
+            self._clamped(episode), self.episodes, self.num_stages, self.curriculum, self.epsilon_initial,
+            self.epsilon_final,
+        )  # fmt: skip
+
+    def psi(self, episode: int) -> float:
+        """Algorithm 2: the probability that Q_single acts in ``episode``."""
+        return psi(self._clamped(episode), self.episodes)

@@ -13,7 +13,7 @@ How each setting of an experiment maps onto SB3 (``DQN`` 2.9), and where SB3 can
   copies after the training of the step at which the finished episodes pass a multiple of K (ours copies
   between the L-step blocks of two episodes that end at the same step: the same count, another order).
 * epsilon: SB3 has one exploration rate, from a schedule of training progress; here the schedule is our
-  per-stage one (:func:`paper_repro.learn.schedules.epsilon`) of the most recently started episode (ours:
+  per-stage one (:class:`paper_repro.learn.schedules.Schedule`) of the most recently started episode (ours:
   each env acts with the epsilon of its own episode). SB3 also draws one coin per step for all E envs
   (all explore, or none), ours one per env.
 * region growing: each new episode spawns in the stage of its index (:class:`StagedVecEnv`), as ours.
@@ -44,6 +44,7 @@ from paper_repro.learn import schedules
 from paper_repro.learn.policy import save_model
 from paper_repro.learn.qnet import QNetwork
 from paper_repro.run.evaluate import evaluate_run
+from paper_repro.scene.settings import SceneSettings
 
 
 class StagedVecEnv(VecEnv):
@@ -55,38 +56,25 @@ class StagedVecEnv(VecEnv):
         e = self.experiment = experiment
         if e.num_robots != 1:
             raise ValueError(f"crosscheck: one robot only, experiment {e.name} has {e.num_robots}")
-        self.core = TransportCore(
-            e.num_envs, 1, e.pallet_mass, e.frames, "discrete", e.max_steps, e.control_period, e.action_noise,
-            e.wall_penalty, nthread=1,
-        )  # fmt: skip
+        self.core = TransportCore(e.num_envs, SceneSettings.of(e), e.frames, "discrete", nthread=1)
         self.core.sim.reseed([seed * 1000 + k for k in range(e.num_envs)])
         self.render_mode = None
         super().__init__(e.num_envs, self.core.single_observation_space, self.core.single_action_space)
+        self.schedule = schedules.Schedule.of(e)  # the training loop's stage and epsilon of each episode
         self.started, self.finished = 0, 0
         self.env_episode = np.zeros(e.num_envs, dtype=np.int64)
         self.returns, self.rows = np.zeros(e.num_envs), []
 
-    def stage_of(self, episode: int) -> int:
-        e = self.experiment
-        return schedules.stage(min(episode, e.episodes - 1), e.episodes, e.num_stages, e.curriculum)
-
-    def epsilon_of(self, episode: int) -> float:
-        e = self.experiment
-        episode = min(max(episode, 0), e.episodes - 1)
-        return schedules.epsilon(
-            episode, e.episodes, e.num_stages, e.curriculum, e.epsilon_initial, e.epsilon_final
-        )
-
     def epsilon(self, progress_remaining: float | None = None) -> float:
         """Our per-stage epsilon of the most recently started episode (SB3's ``exploration_schedule``:
         its argument, the training progress, is not used)."""
-        return self.epsilon_of(self.started - 1)
+        return self.schedule.epsilon(self.started - 1)
 
     def _start(self, mask: np.ndarray) -> np.ndarray:
         for env in np.flatnonzero(mask):
             self.env_episode[env] = self.started
             self.started += 1
-        stages = np.array([self.stage_of(ep) for ep in self.env_episode])
+        stages = np.array([self.schedule.stage(ep) for ep in self.env_episode])
         obs = self.core.sim.reset(stage=stages, mask=mask)
         self.core.frames.reset(obs, mask)
         self.returns[mask] = 0.0
@@ -111,7 +99,8 @@ class StagedVecEnv(VecEnv):
             episode = int(self.env_episode[env])
             self.rows.append(
                 {
-                    "episode": episode, "stage": self.stage_of(episode), "epsilon": self.epsilon_of(episode),
+                    "episode": episode, "stage": self.schedule.stage(episode),
+                    "epsilon": self.schedule.epsilon(episode),
                     "reward": float(self.returns[env]), "steps": int(info["steps"][env]),
                     "success": bool(terminated[env]),
                 }

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,7 @@ from paper_repro.config import Experiment
 from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
 from paper_repro.learn.policy import QPolicy, load_model
 from paper_repro.learn.qnet import action_gaps
-from paper_repro.scene.pallet import pallet_physics
+from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
 
 TEST_SEED = 2022  # the fixed 200 test starts of Tables 3-5 (the paper's year)
@@ -42,21 +42,15 @@ def fixed_starts(
 
 def evaluate_policy(
     policy: QPolicy,
-    experiment: Experiment,
+    settings: SceneSettings,
     starts: tuple[np.ndarray, np.ndarray],
-    noise: float = 0.0,
     seed: int = TEST_SEED,
     nthread: int | None = None,
     on_step: Callable[[np.ndarray, dict, np.ndarray], None] | None = None,
 ) -> list[dict]:
-    """One episode from each start with the experiment's pallet, drive and episode length
-    (``on_step``: see ``run_episodes``)."""
-    e = experiment
-    sim = BatchedTransport(
-        len(starts[1]), num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
-        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period, wall_penalty=e.wall_penalty,
-    )  # fmt: skip
-    with sim:
+    """One episode from each start in the scene of ``settings`` (pallet, drive, noise, episode length;
+    ``on_step``: see ``run_episodes``)."""
+    with BatchedTransport(len(starts[1]), settings, seed=seed, nthread=nthread) as sim:
         return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
 
 
@@ -94,16 +88,31 @@ def q_statistics(q: np.ndarray) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class EvaluationSetup:
+    """What an evaluation of a stored network needs (``evaluate_run`` and the recordings share it)."""
+
+    experiment: Experiment
+    """The experiment the network was trained in (``model.pt``)."""
+    scene: SceneSettings
+    """The scene it is evaluated in: the experiment's, with the pallet and robot count asked for."""
+    seed: int
+    """The training seed."""
+    policy: QPolicy
+    """The network's policy at the evaluation epsilon."""
+    starts: tuple[np.ndarray, np.ndarray]
+    """The fixed whole-arena test starts (robots, pallet)."""
+
+
 def evaluation_setup(
     run: str | Path,
     episodes: int,
     epsilon: float | None = None,
     pallet_mass: float | None = None,
     num_robots: int | None = None,
-) -> tuple[Experiment, dict, QPolicy, tuple[np.ndarray, np.ndarray]]:
-    """What an evaluation of a run needs (``evaluate_run`` and the recordings share it): its experiment,
-    the stored ``model.pt`` contents, its policy with the evaluation epsilon (the experiment's unless
-    given) and the ``episodes`` fixed whole-arena test starts.
+) -> EvaluationSetup:
+    """The evaluation of a run (its ``model.pt`` or directory): its policy with the evaluation epsilon (the
+    experiment's unless given) and the ``episodes`` fixed whole-arena test starts.
 
     ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?).
     ``num_robots=2`` for a one-robot run puts its Q_single on each of two robots, each acting on its own
@@ -114,26 +123,22 @@ def evaluation_setup(
     experiment = Experiment.from_dict(stored["experiment"])
     eps = experiment.eval_epsilon if epsilon is None else epsilon
     rules.check_non_negative("epsilon", eps)
+    scene = SceneSettings.of(experiment)
     if pallet_mass is not None:
-        pallet_physics(pallet_mass)  # one of the paper's two pallets, or an error naming pallet_mass
-        experiment = dataclasses.replace(experiment, pallet_mass=float(pallet_mass))
+        scene = scene.replace(pallet_mass=pallet_mass)
     if num_robots is not None and num_robots != experiment.num_robots:
-        rules.check_num_robots(num_robots)
+        scene = scene.replace(num_robots=num_robots)
         if experiment.num_robots != 1:
             raise ValueError(
                 f"num_robots={num_robots}: {run} is a {experiment.num_robots}-robot run; only a one-robot "
                 "run's Q_single can drive each of several robots"
             )
         nets = nets * num_robots  # one network per robot, each on its own frames (as IQL acts)
-        experiment = dataclasses.replace(experiment, num_robots=int(num_robots))
-    policy = QPolicy(nets, experiment.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED)
-    e = experiment
-    return (
-        experiment,
-        stored,
-        policy,
-        fixed_starts(e.num_robots, int(episodes), e.num_stages, e.num_stages, TEST_SEED),
+    policy = QPolicy(nets, scene.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED)
+    starts = fixed_starts(
+        scene.num_robots, int(episodes), experiment.num_stages, experiment.num_stages, TEST_SEED
     )
+    return EvaluationSetup(experiment, scene, stored["seed"], policy, starts)
 
 
 def evaluate_run(
@@ -145,27 +150,25 @@ def evaluate_run(
     writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass`` and ``num_robots``: see
     :func:`evaluation_setup`; ``name``: what the tables call this evaluation (default: the experiment)."""
     rules.check_non_negative("noise", noise)
-    experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
-    eps = policy.epsilon
+    setup = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
+    policy, scene = setup.policy, setup.scene.replace(action_noise=noise)
     visited: list[np.ndarray] = []  # Q(s, .) of every state an action was taken in
 
     def keep_q(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
         q = policy.q_values()
         visited.append(q[running].reshape(-1, q.shape[-1]))
 
-    rows = evaluate_policy(
-        policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread, on_step=keep_q
-    )
+    rows = evaluate_policy(policy, scene, setup.starts, seed=TEST_SEED, nthread=nthread, on_step=keep_q)
     summary = {
         **summarize(rows),
         "q_statistics": q_statistics(np.concatenate(visited)),
-        "evaluation": experiment.name if name is None else name,
-        "experiment": experiment.name,
-        "seed": stored["seed"],
+        "evaluation": setup.experiment.name if name is None else name,
+        "experiment": setup.experiment.name,
+        "seed": setup.seed,
         "noise": noise,
-        "epsilon": eps,
-        "pallet_mass": experiment.pallet_mass,
-        "num_robots": experiment.num_robots,
+        "epsilon": policy.epsilon,
+        "pallet_mass": scene.pallet_mass,
+        "num_robots": scene.num_robots,
         "test_seed": TEST_SEED,
     }
     if out is not None:

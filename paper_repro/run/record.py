@@ -92,14 +92,6 @@ class Trajectory:
 
 
 # --- Input checks --------------------------------------------------------------------------------------
-def _model_path(run: str | Path) -> Path:
-    path = Path(run)
-    model = path / "model.pt" if path.is_dir() else path
-    if not model.exists():
-        raise FileNotFoundError(f"run: no trained model at {model} (expected a run directory with model.pt)")
-    return model
-
-
 def _check_total(total: int) -> int:
     if isinstance(total, bool) or not isinstance(total, int | np.integer) or total < 1:
         raise ValueError(f"total must be a positive integer (the evaluation's episode count), got {total!r}")
@@ -132,7 +124,8 @@ def trace_episodes(
     episodes = _check_episodes(episodes, total)
     # Exactly evaluate_run: all `total` starts are drawn at once (the first k starts of a smaller set
     # differ), and the noise and exploration streams are drawn for the whole batch.
-    e, stored, policy, starts = evaluation_setup(_model_path(run), total, epsilon)
+    setup = evaluation_setup(run, total, epsilon)
+    policy, starts = setup.policy, setup.starts
     wanted = sorted(set(episodes))
     robots = {k: [starts[0][k].copy()] for k in wanted}
     pallet = {k: [starts[1][k].copy()] for k in wanted}
@@ -145,13 +138,14 @@ def trace_episodes(
                 pallet[k].append(info["pallet_pose"][k].copy())
                 rewards[k].append(float(reward[k]))
 
-    rows = evaluate_policy(policy, e, starts, noise=noise, seed=TEST_SEED, nthread=nthread, on_step=on_step)
+    scene = setup.scene.replace(action_noise=noise)
+    rows = evaluate_policy(policy, scene, starts, seed=TEST_SEED, nthread=nthread, on_step=on_step)
     traces = {
         k: Trajectory(
-            experiment=e.name,
-            seed=int(stored["seed"]),
+            experiment=setup.experiment.name,
+            seed=int(setup.seed),
             episode=k,
-            control_period=e.control_period,
+            control_period=scene.control_period,
             robot_poses=np.stack(robots[k]),
             pallet_pose=np.stack(pallet[k]),
             reward=np.array(rewards[k]),

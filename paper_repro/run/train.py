@@ -16,7 +16,7 @@ import logging
 import os
 import shutil
 import sys
-import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,7 @@ from paper_repro.learn.policy import QPolicy, load_model, save_model
 from paper_repro.learn.qnet import UPDATE_STATS, QFunction
 from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
+from paper_repro.scene.settings import SceneSettings
 
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
 UPDATE_COLUMNS = ("update", "episode", *UPDATE_STATS)
@@ -84,9 +85,11 @@ class CsvLog:
         self._file.close()
 
 
-def _atomic_save(obj: object, path: Path) -> None:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` into ``path`` + ``.tmp``, then the one rename that replaces ``path``: a kill at any
+    moment leaves the old file or the new one whole, never a part."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
+    write(tmp)
     os.replace(tmp, path)
 
 
@@ -142,8 +145,8 @@ class _Evaluator:
 
     def __init__(self, experiment: Experiment, nthread: int | None) -> None:
         self.experiment = experiment
-        self.validation = dataclasses.replace(  # the experiment with the validation episode length
-            experiment, max_steps=min(experiment.eval_max_steps or experiment.max_steps, experiment.max_steps)
+        self.scene = SceneSettings.of(experiment).replace(  # validation episodes end at eval_max_steps
+            max_steps=min(experiment.eval_max_steps or experiment.max_steps, experiment.max_steps)
         )
         self.nthread = nthread
         self._starts: dict[int, tuple] = {}
@@ -159,13 +162,13 @@ class _Evaluator:
     def __call__(self, training: DQNTraining) -> dict:
         e = self.experiment
         policy = QPolicy(
-            training.online_networks, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
+            training.acting_networks, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
         )
         stage = training.current_stage
 
         def success_and_steps(region: int) -> dict:
             rows = evaluate_policy(
-                policy, self.validation, self.starts(region), seed=VALIDATION_SEED, nthread=self.nthread
+                policy, self.scene, self.starts(region), seed=VALIDATION_SEED, nthread=self.nthread
             )
             return summarize(rows)
 
@@ -222,7 +225,69 @@ class OpenRun:
 
     @property
     def checkpoint_path(self) -> Path:
-        return self.out / "checkpoint" / "state.pt"
+        return checkpoint_path(self.out)
+
+
+def checkpoint_path(out: Path) -> Path:
+    """``state.pt`` of a run directory's checkpoint (the replay chunks lie beside it)."""
+    return out / "checkpoint" / "state.pt"
+
+
+def _q_single_for(experiment: Experiment, reuse_from: str | Path | None) -> tuple[QFunction, int] | None:
+    """Algorithm 2, line 4: the Q_single of ``reuse_from`` when the experiment reuses a policy; an error
+    when one is missing or given without need."""
+    if experiment.policy_reuse:
+        if reuse_from is None:
+            raise ValueError(
+                f"experiment {experiment.name} reuses a single-robot policy: give --reuse-from RUN_DIR"
+            )
+        return load_q_single(reuse_from, experiment)
+    if reuse_from is not None:
+        raise ValueError(f"experiment {experiment.name} does not use policy reuse; drop --reuse-from")
+    return None
+
+
+def _is_finished(out: Path, config: dict, log: logging.Logger) -> bool:
+    """Whether ``out`` holds the finished run of ``config`` (its model.pt); a finished run of another
+    config is an error."""
+    if not (out / "model.pt").exists():
+        return False
+    stored = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else None
+    if stored is None or {k: stored.get(k) for k in config} != config:
+        raise ConfigError(f"{out} holds a finished run of another config; choose another --out or delete it")
+    log.info("run already complete: nothing to do")
+    return True
+
+
+def _start_logs(out: Path, config: dict, device: str, log: logging.Logger) -> None:
+    """A new run: no logs of an earlier attempt, ``config.json`` (the run's identity, device, torch)."""
+    for name in ("episodes.csv", "updates.csv", "evals.csv"):
+        (out / name).unlink(missing_ok=True)
+    (out / "config.json").write_text(
+        json.dumps({**config, "device": device, "torch": torch.__version__}, indent=2) + "\n"
+    )
+    experiment = config["experiment"]
+    log.info("start %s seed %d on %s: %s", experiment["name"], config["seed"], device, json.dumps(experiment))
+
+
+def _resume(run: OpenRun, state: dict) -> None:
+    """The run of a checkpoint: the training state, the replay chunks it lists, the best validation so
+    far, and the logs cut back to the sizes it recorded."""
+    directory = run.checkpoint_path.parent
+    try:
+        run.training.load_state_dict(state["training"], directory)
+    except ValueError as exc:
+        raise ConfigError(
+            f"checkpoint {directory} is damaged ({exc}); delete it to start from zero"
+        ) from None
+    remove_unlisted(directory, state["training"]["replays"])
+    run.best = state["best"]
+    for name, size in state["csv_sizes"].items():
+        run.logs[name].truncate(size)
+    run.log.info(
+        "resume %s seed %d at episode %d from %s", run.experiment.name, run.seed, run.training.finished,
+        run.checkpoint_path,
+    )  # fmt: skip
 
 
 def open_run(
@@ -235,108 +300,72 @@ def open_run(
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(device)
     log = _logger(out)
-    q_single = None
-    if experiment.policy_reuse:
-        if reuse_from is None:
-            raise ValueError(
-                f"experiment {experiment.name} reuses a single-robot policy: give --reuse-from RUN_DIR"
-            )
-        q_single = load_q_single(reuse_from, experiment)  # Algorithm 2, line 4
-    elif reuse_from is not None:
-        raise ValueError(f"experiment {experiment.name} does not use policy reuse; drop --reuse-from")
+    q_single = _q_single_for(experiment, reuse_from)
     reuse = None if reuse_from is None else stored_path(reuse_from)
     config = {"experiment": experiment.to_dict(), "seed": seed, "reuse_from": reuse}
-    checkpoint_path = out / "checkpoint" / "state.pt"
-    if (out / "model.pt").exists():
-        stored = json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else None
-        if stored is None or {k: stored.get(k) for k in config} != config:
-            raise ConfigError(
-                f"{out} holds a finished run of another config; choose another --out or delete it"
-            )
-        log.info("run already complete: nothing to do")
+    if _is_finished(out, config, log):
         return None
-
     training = DQNTraining(experiment, seed, device=device, nthread=nthread, q_single=q_single)
-    state = _load_checkpoint(checkpoint_path, config) if checkpoint_path.exists() else None
+    checkpoint = checkpoint_path(out)
+    state = _load_checkpoint(checkpoint, config) if checkpoint.exists() else None
     if state is None:
-        for name in ("episodes.csv", "updates.csv", "evals.csv"):
-            (out / name).unlink(missing_ok=True)
-        (out / "config.json").write_text(
-            json.dumps({**config, "device": device, "torch": torch.__version__}, indent=2) + "\n"
-        )
-        log.info(
-            "start %s seed %d on %s: %s", experiment.name, seed, device, json.dumps(experiment.to_dict())
-        )
+        _start_logs(out, config, device, log)
     logs = {
         "episodes": CsvLog(out / "episodes.csv", EPISODE_COLUMNS),
         "updates": CsvLog(out / "updates.csv", UPDATE_COLUMNS),
         "evals": CsvLog(out / "evals.csv", EVAL_COLUMNS),
     }
-    best = {"episode": -1, "whole_success": -1.0}
+    run = OpenRun(out, experiment, seed, config, training, logs, {"episode": -1, "whole_success": -1.0}, log)
     if state is not None:
-        try:
-            training.load_state_dict(state["training"], checkpoint_path.parent)
-        except ValueError as exc:
-            raise ConfigError(
-                f"checkpoint {checkpoint_path.parent} is damaged ({exc}); delete it to start from zero"
-            ) from None
-        remove_unlisted(checkpoint_path.parent, state["training"]["replays"])
-        best = state["best"]
-        for name, size in state["csv_sizes"].items():
-            logs[name].truncate(size)
-        log.info(
-            "resume %s seed %d at episode %d from %s", experiment.name, seed, training.finished,
-            checkpoint_path,
-        )  # fmt: skip
-    return OpenRun(out, experiment, seed, config, training, logs, best, log)
+        _resume(run, state)
+    return run
 
 
 class RunHooks:
-    """What happens around Algorithm 1 / 2 after each control step (``DQNTraining.run``): the rows of
-    episodes.csv and updates.csv, the progress bar, the periodic validation (evals.csv, model_best.pt)
-    and the checkpoints; the wall time of the session."""
+    """What happens around Algorithm 1 / 2 after each control step at which episodes ended
+    (``DQNTraining.run``, ``learn.dqn.LoopHooks``): the rows of episodes.csv and updates.csv, the progress
+    bar, the periodic validation (evals.csv, model_best.pt) and the checkpoints."""
 
     def __init__(self, run: OpenRun, quiet: bool, nthread: int | None) -> None:
         self.run, self.evaluator = run, _Evaluator(run.experiment, nthread)
-        self.total_before, self.session_start = run.training.timers.total, time.perf_counter()
         self.recent: collections.deque[int] = collections.deque(maxlen=100)
         self.bar = tqdm(
             total=run.experiment.episodes, initial=run.training.finished, unit="ep",
             disable=quiet or not sys.stderr.isatty(), desc=f"{run.experiment.name} seed {run.seed}",
         )  # fmt: skip
 
-    def session_time(self) -> float:
-        return self.total_before + time.perf_counter() - self.session_start
-
-    def after_step(self, training: DQNTraining, episodes: list[dict], finished_before: int) -> None:
-        run, e, timers = self.run, self.run.experiment, training.timers
+    def episodes_ended(
+        self, training: DQNTraining, episodes: list[dict], updates: list[dict], finished_before: int
+    ) -> None:
+        run, e = self.run, self.run.experiment
         for episode in episodes:
             run.logs["episodes"].write(episode)
             self.recent.append(episode["success"])
-        for update in training.update_rows:
+        for update in updates:
             run.logs["updates"].write(update)
-        training.update_rows.clear()
-        if not episodes:
-            return
         self.bar.update(training.finished - finished_before)
         self.bar.set_postfix(
             stage=training.current_stage, eps=f"{episodes[-1]['epsilon']:.2f}",
             success100=f"{sum(self.recent) / len(self.recent):.2f}",
         )  # fmt: skip
         if _crossed(finished_before, training.finished, e.eval_every) or training.done:
-            start = time.perf_counter()
-            evaluation = self.evaluator(training)
-            run.logs["evals"].write(evaluation)
-            if evaluation["whole_success"] >= run.best["whole_success"]:  # the latest among equals
-                run.best.update(evaluation)
-                _save_model(run.out / "model_best.pt", training, e, run.seed)
-            timers.evaluation += time.perf_counter() - start
+            with training.timers.timed("evaluation"):
+                self._validate(training)
         if _crossed(finished_before, training.finished, e.checkpoint_every) and not training.done:
-            start = time.perf_counter()
-            timers.total = self.session_time()
-            _save_checkpoint(run.checkpoint_path, run.config, training, run.logs, run.best)
-            timers.checkpoints += time.perf_counter() - start
+            with training.timers.timed("checkpoints"):
+                training.timers.update_total()
+                _save_checkpoint(run.checkpoint_path, run.config, training, run.logs, run.best)
             run.log.info("checkpoint at episode %d", training.finished)
+
+    def _validate(self, training: DQNTraining) -> None:
+        """One periodic evaluation into evals.csv; model_best.pt when it is the best so far (the latest
+        among equals)."""
+        run = self.run
+        evaluation = self.evaluator(training)
+        run.logs["evals"].write(evaluation)
+        if evaluation["whole_success"] >= run.best["whole_success"]:
+            run.best.update(evaluation)
+            _save_model(run.out / "model_best.pt", training, run.experiment, run.seed)
 
     def close(self) -> None:
         self.bar.close()
@@ -344,15 +373,14 @@ class RunHooks:
             csv_log.close()
 
 
-def finish_run(run: OpenRun, hooks: RunHooks, keep_checkpoint: bool = False) -> None:
+def finish_run(run: OpenRun, keep_checkpoint: bool = False) -> None:
     """The end of a run: model_last.pt (the final network), model.pt (a copy of it or of model_best.pt,
     per select_best; written last, it marks the run finished), timing.json; the checkpoint goes unless
     ``keep_checkpoint``."""
     training, experiment, out, log = run.training, run.experiment, run.out, run.log
     _save_model(out / "model_last.pt", training, experiment, run.seed)
     chosen = "model_best.pt" if experiment.select_best else "model_last.pt"
-    shutil.copyfile(out / chosen, out / "model.pt.tmp")
-    os.replace(out / "model.pt.tmp", out / "model.pt")
+    atomic_write(out / "model.pt", lambda tmp: shutil.copyfile(out / chosen, tmp))
     log.info(
         "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
         chosen, run.best["episode"], run.best["whole_success"],
@@ -360,7 +388,7 @@ def finish_run(run: OpenRun, hooks: RunHooks, keep_checkpoint: bool = False) -> 
     if not keep_checkpoint:
         shutil.rmtree(run.checkpoint_path.parent, ignore_errors=True)
     timers = training.timers
-    timers.total = hooks.session_time()
+    timers.update_total()
     other = timers.total - timers.simulation - timers.updates
     log.info(
         "done: %d episodes, %d gradient steps; wall time %.1f s = simulation %.1f s (%.0f%%) "
@@ -400,17 +428,15 @@ def train(
         return Path(out_dir)
     hooks = RunHooks(run, quiet, nthread)
     try:
-        run.training.run(hooks.after_step)
+        run.training.run(hooks)
     finally:
         hooks.close()
-    finish_run(run, hooks, keep_checkpoint)
+    finish_run(run, keep_checkpoint)
     return run.out
 
 
 def _save_model(path: Path, training: DQNTraining, experiment: Experiment, seed: int) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    save_model(tmp, training.online_networks, experiment.to_dict(), seed)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: save_model(tmp, training.acting_networks, experiment.to_dict(), seed))
 
 
 def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict, best: dict) -> None:
@@ -424,7 +450,7 @@ def _save_checkpoint(path: Path, config: dict, training: DQNTraining, logs: dict
         "csv_sizes": {name: csv_log.size() for name, csv_log in logs.items()},
         "best": dict(best),
     }
-    _atomic_save(state, path)
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
     remove_unlisted(path.parent, state["training"]["replays"])
 
 

@@ -9,26 +9,9 @@ from dm_env import specs
 
 from paper_repro import rules
 from paper_repro.scene.pallet import Pallet
+from paper_repro.scene.settings import ONE_ROBOT, SceneSettings
 from paper_repro.scene.turtlebot import Turtlebot
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP, Warehouse
-
-# s; the calibrated default of config/paper.yaml (tested equal). The ROBOTIS TurtleBot3 DQN steps at its
-# 5 Hz LiDAR rate, 0.2 s: the *_paper_as_written experiments; it learned nothing in T = 1000 steps
-# (docs/modelling.md).
-DEFAULT_CONTROL_PERIOD = 0.5
-DEFAULT_MAX_STEPS = 1000  # T in Table 2
-
-
-def check_control_period(control_period: float, physics_timestep: float = PHYSICS_TIMESTEP) -> int:
-    """Physics substeps per control step; ``ValueError`` unless the period is a positive multiple of the
-    physics timestep."""
-    n = round(control_period / physics_timestep)
-    if not control_period > 0 or n < 1 or abs(n * physics_timestep - control_period) > 1e-9:
-        raise ValueError(
-            f"control_period must be a positive multiple of the physics timestep {physics_timestep} s, "
-            f"got {control_period!r}"
-        )
-    return n
 
 
 class TransportTask(composer.Task):
@@ -37,34 +20,26 @@ class TransportTask(composer.Task):
     Action: one integer 0..5 per robot (Table 1). Observation ``state``: eq. 5 per robot, ``(R, 6)``.
     Reward: eq. 7, with wall contacts collected over every physics substep of the control step. The
     episode ends on success (discount 0) or after ``max_steps`` control steps (truncation, discount 1).
+    ``settings``: the robots, pallet, noise, control period, T and wall penalty (:class:`SceneSettings`).
     """
 
     def __init__(
         self,
-        num_robots: int = 1,
-        pallet_mass: float = 0.1,
+        settings: SceneSettings = ONE_ROBOT,
         stage: int = rules.NUM_STAGES,
-        action_noise: float = 0.0,
-        control_period: float = DEFAULT_CONTROL_PERIOD,
-        max_steps: int = DEFAULT_MAX_STEPS,
-        wall_penalty: str = rules.DEFAULT_WALL_PENALTY,
     ) -> None:
-        self._num_robots = rules.check_num_robots(num_robots)
-        self.wall_penalty = rules.check_wall_penalty(wall_penalty)
-        self._action_noise = rules.check_non_negative("action_noise", action_noise)
+        if not isinstance(settings, SceneSettings):
+            raise TypeError(f"settings must be a SceneSettings, got {type(settings).__name__}: {settings!r}")
+        self.settings = settings
         self.stage = stage
-        check_control_period(control_period)
-        if not isinstance(max_steps, int | np.integer) or max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-        self._max_steps = int(max_steps)
 
         self._arena = Warehouse()
-        self._robots = [Turtlebot(name=f"robot_{i}") for i in range(self._num_robots)]
+        self._robots = [Turtlebot(name=f"robot_{i}") for i in range(self.settings.num_robots)]
         for robot in self._robots:
             self._arena.attach(robot)
-        self._pallet = Pallet(mass=pallet_mass)
+        self._pallet = Pallet(mass=settings.pallet_mass)
         self._arena.attach(self._pallet)
-        self.set_timesteps(control_timestep=control_period, physics_timestep=PHYSICS_TIMESTEP)
+        self.set_timesteps(control_timestep=settings.control_period, physics_timestep=PHYSICS_TIMESTEP)
 
         self._index_cache = None
         self._task_observables = {"state": observable.Generic(self.observation)}
@@ -82,11 +57,11 @@ class TransportTask(composer.Task):
 
     @property
     def num_robots(self) -> int:
-        return self._num_robots
+        return self.settings.num_robots
 
     @property
     def max_steps(self) -> int:
-        return self._max_steps
+        return int(self.settings.max_steps)
 
     @property
     def stage(self) -> int:
@@ -128,8 +103,8 @@ class TransportTask(composer.Task):
         """Place every body at rest: ``robots`` ``[(x, y, yaw), ...]``, ``pallet`` ``(x, y, yaw)``."""
         robots = np.asarray(robots, dtype=float)
         pallet = np.asarray(pallet, dtype=float)
-        if robots.shape != (self._num_robots, 3):
-            raise ValueError(f"robots must have shape ({self._num_robots}, 3), got {robots.shape}")
+        if robots.shape != (self.num_robots, 3):
+            raise ValueError(f"robots must have shape ({self.num_robots}, 3), got {robots.shape}")
         if pallet.shape != (3,):
             raise ValueError(f"pallet must have shape (3,), got {pallet.shape}")
         robot_idx, pallet_idx = self.qpos_indices(physics)
@@ -149,35 +124,35 @@ class TransportTask(composer.Task):
         self._reward = 0.0
         self._success = False
         self._pallet_wall = False
-        self._robot_wall = np.zeros(self._num_robots, dtype=bool)
+        self._robot_wall = np.zeros(self.num_robots, dtype=bool)
 
     def initialize_episode(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         """Spawn the pallet and robots in the current stage's region (Algorithm 1, line 6)."""
         rng = np.random.default_rng(random_state.randint(2**32, dtype=np.uint64))
-        robots, pallet = rules.sample_spawn(rng, 1, self._num_robots, self._stage)
+        robots, pallet = rules.sample_spawn(rng, 1, self.num_robots, self._stage)
         self.set_poses(physics, robots[0], pallet[0])
         self._reset_episode_counters()
 
     def action_spec(self, physics: mjcf.Physics) -> specs.BoundedArray:
         return specs.BoundedArray(
-            shape=(self._num_robots,),
+            shape=(self.num_robots,),
             dtype=np.int64,
             minimum=0,
             maximum=rules.NUM_ACTIONS - 1,
-            name="\t".join(f"robot_{i}" for i in range(self._num_robots)),
+            name="\t".join(f"robot_{i}" for i in range(self.settings.num_robots)),
         )
 
     def before_step(
         self, physics: mjcf.Physics, action: np.ndarray, random_state: np.random.RandomState
     ) -> None:
-        v, w = rules.action_velocities(rules.check_actions(action, (self._num_robots,)))
-        v, w = rules.add_action_noise(v, w, self._action_noise, random_state)  # eq. 8
+        v, w = rules.action_velocities(rules.check_actions(action, (self.num_robots,)))
+        v, w = rules.add_action_noise(v, w, self.settings.action_noise, random_state)  # eq. 8
         drive, turn = self.actuator_indices(physics)
         physics.data.ctrl[drive] = v
         physics.data.ctrl[turn] = w
         self._prev_poses = self.poses(physics)
         self._pallet_wall = False
-        self._robot_wall = np.zeros(self._num_robots, dtype=bool)
+        self._robot_wall = np.zeros(self.num_robots, dtype=bool)
 
     def after_substep(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         pallet_wall, robot_wall = rules.wall_contacts(*self.poses(physics))
@@ -186,7 +161,11 @@ class TransportTask(composer.Task):
 
     def after_step(self, physics: mjcf.Physics, random_state: np.random.RandomState) -> None:
         reward, success = rules.reward(
-            *self._prev_poses, *self.poses(physics), self._pallet_wall, self._robot_wall, self.wall_penalty
+            *self._prev_poses,
+            *self.poses(physics),
+            self._pallet_wall,
+            self._robot_wall,
+            self.settings.wall_penalty,
         )
         self._reward, self._success = float(reward), bool(success)
         self._steps += 1
@@ -195,7 +174,7 @@ class TransportTask(composer.Task):
         return self._reward
 
     def should_terminate_episode(self, physics: mjcf.Physics) -> bool:
-        return self._success or self._steps >= self._max_steps
+        return self._success or self._steps >= self.max_steps
 
     def get_discount(self, physics: mjcf.Physics) -> float:
         return 0.0 if self._success else 1.0
