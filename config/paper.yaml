@@ -5,8 +5,10 @@
 # another.
 
 defaults:
-  # Table 2, except gamma (0.999 in Table 2: the action gap vanishes and every run collapses, docs/findings.md)
-  gamma: 0.97
+  # The learner keys (gamma, lr, loss, double_dqn, grad_clip, n_step, the remedies of policy reuse) are not
+  # here: their defaults, calibrated where eq. 4 as written collapses, are those of
+  # paper_repro/learn/settings.py (LearnerSettings, each field saying what Table 2 / eq. 4 has and why);
+  # the *_paper_as_written experiments of extensions.yaml restore Table 2 and eq. 4 exactly.
   epsilon_initial: 1.0
   epsilon_final: 0.1
   batch_size: 512
@@ -14,22 +16,9 @@ defaults:
   target_update: 20          # K, episodes
   num_stages: 4              # H
   max_steps: 1000            # T
-  # Calibrated where the paper is silent or eq. 4 as written collapses (docs/results.md, docs/findings.md);
-  # the *_paper_as_written experiments below restore eq. 4 and Table 2 exactly.
-  loss: huber                # the DQN of the paper's ref. 22
-  double_dqn: true           # ref. 25
-  grad_clip: 10
-  conservative_alpha: 0.0    # beyond the paper: the CQL(H) term of the *_conservative experiments
-  advantage_alpha: 0.0       # beyond the paper: the advantage-learning target (Bellemare et al. 2016)
-  n_step: 5                  # beyond the paper: n-step returns in the replay (1: eq. 4's one-step target)
-  dueling: false             # beyond the paper: a value and an advantage output (Wang et al. 2016)
-  # beyond the paper, against policy reuse's extrapolation error (docs/findings.md); off by default
-  conservative_data: all     # the CQL(H) term on every transition, or only on Q_single's (demonstrations)
-  demo_margin_weight: 0.0    # DQfD's large-margin loss on Q_single's transitions (Hester et al. 2018)
-  demo_margin: 0.05          # its margin: about 5 action gaps of Q_single, a sixth of mean Q (eq. 7's scale)
-  bcq_threshold: 0.0         # discrete BCQ's tau (Fujimoto et al. 2019: 0.3)
+  # Beyond the paper
+  dueling: false             # a value and an advantage output (Wang et al. 2016)
   q_single_init_steps: 0     # regression steps fitting Q_multi to Q_single(s1, a1) + Q_single(s2, a2)
-  lr: 0.0001                 # Table 2: 0.001
   update: fast               # the hand-written gradient step; reference: autograd (tested equal)
   replay_warmup: 0
   learner: dqn

@@ -3,7 +3,8 @@ title: paper_repro configuration
 description: >
   Validates config/paper.yaml, config/extensions.yaml, config/smoke.yaml and any user config. `defaults` holds Table 2 and the
   modelling defaults; each entry of `experiments` changes a few keys, optionally starting from another
-  experiment (`inherit`). After resolution every experiment must define every key of `experiment`.
+  experiment (`inherit`). After resolution every experiment must define every key of `experiment` but the
+  learner keys (gamma, lr, loss, ...), whose defaults are those of paper_repro.learn.settings.LearnerSettings.
 type: object
 required: [defaults, experiments]
 additionalProperties: false
@@ -88,5 +89,6 @@ $defs:
       checkpoint_every: {type: integer, minimum: 1, description: finished episodes between checkpoints}
       select_best: {type: boolean, description: model.pt is the best on the whole-arena validation starts}
   experiment:
-    # its required keys are every field of paper_repro.config.Experiment (added when the schema is loaded)
+    # its required keys are the fields of paper_repro.config.Experiment without a default (every key but
+    # the learner keys of paper_repro.learn.settings.LearnerSettings; added when the schema is loaded)
     allOf: [{$ref: "#/$defs/partial_experiment"}]

@@ -1,8 +1,9 @@
 """Experiment definitions: load a config file, resolve inheritance, validate, apply overrides.
 
 A config (``config/paper.yaml``: the paper's experiments; ``config/extensions.yaml``: ours on top of it) has
-``defaults`` (Table 2 and the modelling defaults) and
-``experiments``; an experiment lists the keys it changes and may start from another (``inherit``).
+``defaults`` (Table 2 and the modelling defaults; the learner keys have theirs in
+``learn.settings.LearnerSettings``, which :class:`Experiment` inherits) and ``experiments``; an
+experiment lists the keys it changes and may start from another (``inherit``).
 ``overrides`` change keys of every experiment (``config/smoke.yaml``); ``workflow`` holds what the
 Snakefile needs (seeds, evaluation sizes); ``base`` names a file to start from.
 ``config/schema.yaml`` is the one schema: the workflow validates against it too.
@@ -18,7 +19,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from paper_repro import rules
+from paper_repro.learn.settings import LearnerSettings
 
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "config" / "schema.yaml"
 
@@ -27,29 +28,11 @@ class ConfigError(ValueError):
     """A config file that cannot be used; the message names the file and the key."""
 
 
-# Keys added after runs were stored, with the value those runs used (model.pt and config.json of older runs).
-KEYS_ADDED_LATER = {
-    "wall_penalty": rules.DEFAULT_WALL_PENALTY,
-    "reuse_epsilon": 0.0,
-    "reuse_choice": "step",
-    "conservative_alpha": 0.0,
-    "advantage_alpha": 0.0,
-    "dueling": False,
-    "n_step": 1,
-    "eval_max_steps": None,
-    "conservative_data": "all",
-    "demo_margin_weight": 0.0,
-    "demo_margin": 0.8,
-    "bcq_threshold": 0.0,
-    "q_single_init_steps": 0,
-    "q_single_source": "single_region",
-    "update": "fast",
-}
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """Everything one training run needs (Table 2 plus what the paper leaves open)."""
+@dataclass(frozen=True, kw_only=True)
+class Experiment(LearnerSettings):
+    """Everything one training run needs (Table 2 plus what the paper leaves open). The learner keys and
+    their defaults are :class:`~paper_repro.learn.settings.LearnerSettings`'s; every other key comes from
+    the config file."""
 
     name: str
     """Experiment name, a row of Tables 3-4 (e.g. ``single_region``)."""
@@ -92,10 +75,6 @@ class Experiment:
     """Consecutive eq. 5 frames of each robot in the Q-network input (Fig. 3: 3 for two robots)."""
     hidden: tuple[int, ...]
     """Hidden layer sizes of the Q-network MLP ("three FC layers", Fig. 3)."""
-    gamma: float
-    """Discount factor (Table 2: 0.999)."""
-    lr: float
-    """Adam learning rate (Table 2: 0.001)."""
     batch_size: int
     """Mini-batch size (Table 2: 512)."""
     replay_capacity: int
@@ -106,36 +85,9 @@ class Experiment:
     """Epsilon at the start of each stage (Table 2: 1.0)."""
     epsilon_final: float
     """Epsilon at the end of each stage (Table 2: 0.1)."""
-    loss: str
-    """``mse``: eq. 4 as written; ``huber``: the Huber loss of the paper's ref. 22."""
-    double_dqn: bool
-    """Double-DQN targets (the paper's ref. 25) instead of eq. 4's max over the target network."""
-    grad_clip: float | None
-    """Maximum L2 norm of the gradient, ``None`` for no clipping."""
-    conservative_alpha: float
-    """Weight of the CQL(H) term added to the loss (Kumar et al. 2020; beyond the paper, 0: off):
-    keeps Q of the joint actions the data never took below those it took (docs/findings.md, policy reuse)."""
-    advantage_alpha: float
-    """alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper, 0: off): the
-    target loses alpha (max_b Q^-(s, b) - Q^-(s, a)), which keeps the action gap open as Q converges."""
-    n_step: int
-    """n of the n-step returns stored in the replay (``learn.nstep``; beyond the paper, 1: eq. 4's
-    one-step target)."""
     dueling: bool
     """A dueling head (Wang et al. 2016; beyond the paper): the hidden layers feed a value output and an
     advantage output, Q = V + A - mean A."""
-    conservative_data: str
-    """The transitions the CQL(H) term covers: ``all``, or ``demonstrations``: those whose action Q_single
-    chose (policy reuse), where eq. 4's max over joint actions it never took extrapolates."""
-    demo_margin_weight: float
-    """lambda of DQfD's large-margin loss on the demonstrations (Hester et al. 2018; beyond the paper,
-    0: off): Q_single's joint action is kept ``demo_margin`` above every other of its state."""
-    demo_margin: float
-    """l of the large-margin loss (DQfD: 0.8, for rewards clipped to +-1; eq. 7 pays 1 for a success)."""
-    bcq_threshold: float
-    """tau of discrete BCQ (Fujimoto et al. 2019; beyond the paper, 0: off): the target's max runs only
-    over the actions that a behaviour-cloning network of the memory gives at least tau times the
-    probability of the likeliest one."""
     q_single_init_steps: int
     """Policy reuse: regression steps that fit Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) +
     Q_single(s2, a2) on the stored states before the first update (0: off)."""
@@ -173,12 +125,23 @@ class Experiment:
         return out
 
     @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> Experiment:
-        """Inverse of :meth:`to_dict`, validated against the schema."""
+    def from_dict(cls, values: dict[str, Any], where: str | None = None) -> Experiment:
+        """Inverse of :meth:`to_dict` (a stored run: ``config.json``, ``model.pt``), validated against the
+        schema. Every key must be there: a stored run is never completed with today's defaults.
+        ``where`` names the source in an error (default: the experiment)."""
+        where = where or f"experiment {values.get('name')!r}"
+        missing = sorted({f.name for f in dataclasses.fields(cls)} - set(values))
+        if missing:
+            raise ConfigError(f"{where}: missing key(s) {', '.join(missing)}")
+        return cls._from_keys(values, where)
+
+    @classmethod
+    def _from_keys(cls, values: dict[str, Any], where: str) -> Experiment:
+        """The experiment of ``values`` (``name`` and keys), validated; a key it lacks that has a default
+        (a learner key: :class:`LearnerSettings`) takes it, one without is an error naming it."""
         values = dict(values)
         name = values.pop("name")
-        values = {**KEYS_ADDED_LATER, **values}
-        _validate(values, _schema()["$defs"]["experiment"], f"experiment {name!r}")
+        _validate(values, _schema()["$defs"]["experiment"], where)
         return cls(name=name, **{**values, "hidden": tuple(values["hidden"])})
 
     def replace(self, **changes: Any) -> Experiment:
@@ -188,11 +151,14 @@ class Experiment:
 
 
 def _schema() -> dict:
-    """config/schema.yaml, with every field of :class:`Experiment` required of a resolved experiment."""
+    """config/schema.yaml, with every field of :class:`Experiment` that has no default (every key but the
+    learner keys) required of a resolved experiment."""
     with SCHEMA_PATH.open() as f:
         schema = yaml.safe_load(f)
     schema["$defs"]["experiment"]["required"] = [
-        f.name for f in dataclasses.fields(Experiment) if f.name != "name"
+        f.name
+        for f in dataclasses.fields(Experiment)
+        if f.name != "name" and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
     ]
     return schema
 
@@ -267,7 +233,8 @@ def experiment_names(config: dict) -> list[str]:
 
 
 def resolve(config: dict, name: str, where: str = "config") -> Experiment:
-    """The experiment ``name``: defaults, then each ``inherit`` ancestor, then its own keys."""
+    """The experiment ``name``: defaults, then each ``inherit`` ancestor, then its own keys (a learner key
+    none of them sets: its :class:`LearnerSettings` default)."""
     experiments = config["experiments"]
     if name not in experiments:
         raise ConfigError(f"{where}: unknown experiment {name!r}; valid names: {', '.join(experiments)}")
@@ -287,8 +254,7 @@ def resolve(config: dict, name: str, where: str = "config") -> Experiment:
     for ancestor in reversed(chain):
         values.update({k: v for k, v in experiments[ancestor].items() if k != "inherit"})
     values.update(config.get("overrides") or {})  # e.g. the smoke config's reduced episodes
-    _validate(values, _schema()["$defs"]["experiment"], f"{where}: experiments.{name}")
-    return Experiment.from_dict({"name": name, **values})
+    return Experiment._from_keys({"name": name, **values}, f"{where}: experiments.{name}")
 
 
 def load_experiment(path: str | Path, name: str, overrides: dict[str, Any] | None = None) -> Experiment:

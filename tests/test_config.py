@@ -1,13 +1,27 @@
 """Config files: inheritance, validation errors that name the key, overrides."""
 
+import ast
 import dataclasses
+import inspect
+import json
 from pathlib import Path
 
 import pytest
 import yaml
 
-from paper_repro.config import ConfigError, Experiment, load_config, load_experiment, resolve
+from paper_repro.config import (
+    ConfigError,
+    Experiment,
+    load_config,
+    load_experiment,
+    resolve,
+    validate_config,
+)
+from paper_repro.learn.settings import LearnerSettings
 from paper_repro.scene.task import DEFAULT_CONTROL_PERIOD
+
+CONFIG_FILES = sorted(Path("config").glob("*.yaml"))
+LEARNER_KEYS = [f.name for f in dataclasses.fields(LearnerSettings)]
 
 
 def _paper() -> dict:
@@ -28,6 +42,7 @@ def test_paper_as_written_holds_table2_and_eq4():
     assert (e.num_stages, e.episodes, e.max_steps, e.iterations) == (4, 2000, 1000, 100)
     assert (e.num_robots, e.pallet_mass, e.curriculum) == (1, 0.1, "region")
     assert (e.loss, e.double_dqn, e.grad_clip, e.frames, e.control_period) == ("mse", False, None, 1, 0.2)
+    assert (e.n_step, e.advantage_alpha, e.dueling) == (1, 0.0, False)  # eq. 4's one-step target
     assert load_experiment("config/extensions.yaml", "single_none_paper_as_written").curriculum == "none"
 
 
@@ -44,21 +59,82 @@ def test_calibrated_default_changes_only_the_calibrated_keys():
     )
 
 
-def test_one_control_period_default_and_every_key_in_the_schema():
-    """The scene's default control period is the config's; the schema describes every Experiment field."""
+def test_one_control_period_default():
+    """The scene's default control period is the config's."""
     assert _paper()["defaults"]["control_period"] == DEFAULT_CONTROL_PERIOD
+
+
+def test_the_schema_describes_every_experiment_field_and_nothing_else():
     with open("config/schema.yaml") as f:
-        properties = yaml.safe_load(f)["$defs"]["partial_experiment"]["properties"]
+        properties = set(yaml.safe_load(f)["$defs"]["partial_experiment"]["properties"]) - {"inherit"}
     fields = {f.name for f in dataclasses.fields(Experiment)} - {"name"}
-    assert set(properties) - {"inherit"} == fields
+    assert sorted(fields - properties) == [], "Experiment fields without an entry in config/schema.yaml"
+    assert sorted(properties - fields) == [], "config/schema.yaml keys that are no Experiment field"
+    assert set(LEARNER_KEYS) <= fields  # Experiment inherits them
+    # the learner keys' defaults are valid values of the schema
+    validate_config({"defaults": dataclasses.asdict(LearnerSettings()), "experiments": {"e": {}}})
 
 
-def test_config_readme_documents_every_key():
+def test_no_config_file_restates_a_learner_default():
+    """A learner key's one default is its LearnerSettings field; a config's defaults never hold one."""
+    for path in CONFIG_FILES:
+        with path.open() as f:
+            document = yaml.safe_load(f)
+        for section in ("defaults", "overrides"):
+            stated = sorted(set(document.get(section) or {}) & set(LEARNER_KEYS))
+            assert stated == [], f"{path}: {section} states the learner key(s) {stated}"
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """The docstring under each field of a dataclass (its own fields), on one line."""
+    (node,) = ast.parse(inspect.getsource(cls)).body
+    docs = {}
+    for field, doc in zip(node.body[:-1], node.body[1:], strict=True):
+        documented = isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant)
+        if isinstance(field, ast.AnnAssign) and documented:
+            docs[field.target.id] = " ".join(doc.value.value.split())
+    return docs
+
+
+def _cell(value) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def _key_tables() -> dict[str, list[str]]:
+    """config/README.md's two key tables as they must read: a row per key in field order with its
+    default and its field docstring (the learner keys' defaults from LearnerSettings)."""
+    defaults = _paper()["defaults"]
+    docs = _field_docs(Experiment)
+    learner_docs = _field_docs(LearnerSettings)
+    experiment = [
+        f"| `{k}` | {f'`{_cell(defaults[k])}`' if k in defaults else 'per experiment'} | {doc} |"
+        for k, doc in docs.items()
+        if k != "name"
+    ]
+    default = LearnerSettings()
+    learner = [f"| `{k}` | `{_cell(getattr(default, k))}` | {doc} |" for k, doc in learner_docs.items()]
+    return {"## Experiment keys": experiment, "## Learner keys": learner}
+
+
+def test_config_readme_tables_are_the_dataclasses():
+    """Each key table of config/README.md is generated from the fields' docstrings and defaults."""
+    lines = Path("config/README.md").read_text().splitlines()
+    for heading, expected in _key_tables().items():
+        start = lines.index(heading)
+        table = []
+        for line in lines[start + 1 :]:
+            if line.startswith("## "):
+                break
+            if line.startswith("| `"):
+                table.append(line)
+        assert table == expected, f"config/README.md, {heading}, should read:\n" + "\n".join(expected)
+
+
+def test_config_readme_documents_every_workflow_key():
     text = Path("config/README.md").read_text()
     with open("config/schema.yaml") as f:
         workflow = yaml.safe_load(f)["properties"]["workflow"]["properties"]
-    keys = [f.name for f in dataclasses.fields(Experiment) if f.name != "name"] + list(workflow)
-    assert [k for k in keys if f"| `{k}` |" not in text] == []
+    assert [k for k in workflow if f"| `{k}` |" not in text] == []
 
 
 def test_inheritance_changes_only_the_listed_keys():
@@ -93,9 +169,19 @@ def test_unknown_key_is_rejected(tmp_path):
 
 def test_missing_key_is_named(tmp_path):
     doc = _paper()
-    del doc["defaults"]["gamma"]
-    with pytest.raises(ConfigError, match=r"missing key\(s\) gamma"):
+    del doc["defaults"]["batch_size"]
+    with pytest.raises(ConfigError, match=r"missing key\(s\) batch_size"):
         load_experiment(_write(tmp_path, doc), "single_none")
+
+
+def test_a_learner_key_no_file_sets_takes_its_default_but_a_stored_run_must_hold_it():
+    e = load_experiment("config/paper.yaml", "single_region")
+    assert (e.gamma, e.demo_margin) == (LearnerSettings().gamma, LearnerSettings().demo_margin)
+    stored = e.to_dict()
+    assert Experiment.from_dict(stored) == e
+    del stored["demo_margin"]
+    with pytest.raises(ConfigError, match=r"run/config.json: missing key\(s\) demo_margin"):
+        Experiment.from_dict(stored, where="run/config.json")
 
 
 def test_inherit_errors(tmp_path):

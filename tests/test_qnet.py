@@ -1,6 +1,7 @@
-"""The fast DQN update (eq. 4) equals the plain autograd reference; stats, checkpoints, settings."""
+"""The fast DQN update (eq. 4) equals the plain autograd reference; stats, checkpoints."""
 
 import copy
+import dataclasses
 import io
 import itertools
 import math
@@ -14,13 +15,20 @@ from paper_repro.learn.qnet import (
     DQNLearner,
     QNetwork,
     ReferenceLearner,
-    UpdateSettings,
     action_gaps,
     reference_optimizer,
     reference_update,
 )
+from paper_repro.learn.settings import UpdateSettings
 
 N_IN, N_ACT, BATCH = 36, 36, 64
+# Eq. 4 with Table 2 (no Huber loss, double DQN, clipping, n-step returns): what each test below changes
+# starts from it, so that it exercises only what it names (UpdateSettings() is the calibrated default).
+EQ4 = UpdateSettings(gamma=0.999, lr=1e-3, loss="mse", double_dqn=False, grad_clip=None, n_step=1)
+
+
+def eq4(**changes) -> UpdateSettings:
+    return dataclasses.replace(EQ4, **changes)
 
 
 @pytest.fixture(autouse=True)
@@ -67,7 +75,7 @@ def test_fast_update_equals_reference(
 ) -> None:
     """Every combination of loss, target, clipping, the CQL(H) term (alpha > 0), the advantage-learning
     target and the dueling head."""
-    settings = UpdateSettings(
+    settings = eq4(
         loss=loss,
         double_dqn=double_dqn,
         grad_clip=grad_clip,
@@ -98,7 +106,7 @@ def test_fast_update_equals_reference(
 @pytest.mark.parametrize("n_step", [2, 5])
 def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
     """The bootstrap discount gamma^n (advantage learning and a dueling head beside it)."""
-    settings = UpdateSettings(gamma=0.9, n_step=n_step, double_dqn=True, advantage_alpha=0.5)
+    settings = eq4(gamma=0.9, n_step=n_step, double_dqn=True, advantage_alpha=0.5)
     torch.manual_seed(22)
     learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=True)
     online, target, optimizer = reference_copy(learner, settings)
@@ -109,10 +117,10 @@ def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
         learner.update(*batch)
         assert learner.pop_stats()["td_loss"] == pytest.approx(ref_stats["td_loss"], rel=1e-5)
     assert_nets_close(learner.online, online)
-    one_step = UpdateSettings(gamma=0.9**n_step)  # gamma^n on the bootstrap is all that n changes
+    one_step = eq4(gamma=0.9**n_step)  # gamma^n on the bootstrap is all that n changes
     obs, actions, rewards, next_obs, terminated = make_batch(gen)
     losses = []
-    for s in (UpdateSettings(gamma=0.9, n_step=n_step), one_step):
+    for s in (eq4(gamma=0.9, n_step=n_step), one_step):
         torch.manual_seed(24)
         fresh = DQNLearner(N_IN, N_ACT, settings=s)
         fresh.update(obs, actions, rewards, next_obs, terminated)
@@ -129,7 +137,7 @@ def test_fast_update_equals_reference_with_demonstrations(
 ) -> None:
     """The remedies of policy reuse on a batch that flags demonstrations: the CQL(H) term on all rows or
     on the demonstrations, DQfD's large margin, discrete BCQ's restricted target."""
-    settings = UpdateSettings(
+    settings = eq4(
         double_dqn=double_dqn, conservative_alpha=0.7, conservative_data=conservative_data,
         demo_margin_weight=margin_weight, demo_margin=0.4, bcq_threshold=bcq_threshold, grad_clip=5.0,
     )  # fmt: skip
@@ -159,8 +167,8 @@ def test_demonstration_terms_vanish_without_demonstrations() -> None:
     batch = make_batch(gen)
     nets = []
     for settings in (
-        UpdateSettings(),
-        UpdateSettings(conservative_alpha=1.0, conservative_data="demonstrations", demo_margin_weight=1.0),
+        EQ4,
+        eq4(conservative_alpha=1.0, conservative_data="demonstrations", demo_margin_weight=1.0),
     ):
         torch.manual_seed(33)
         learner = DQNLearner(N_IN, N_ACT, settings=settings)
@@ -172,7 +180,7 @@ def test_demonstration_terms_vanish_without_demonstrations() -> None:
 def test_large_margin_lifts_the_demonstrated_action() -> None:
     """Trained on the margin loss alone (terminal zero rewards), the demonstrated action ends at least
     the margin above every other action of its state (DQfD, Hester et al. 2018)."""
-    settings = UpdateSettings(lr=1e-2, demo_margin_weight=1.0, demo_margin=0.5)
+    settings = eq4(lr=1e-2, demo_margin_weight=1.0, demo_margin=0.5)
     torch.manual_seed(34)
     learner = DQNLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(35)
@@ -188,7 +196,7 @@ def test_large_margin_lifts_the_demonstrated_action() -> None:
 
 def test_behaviour_cloning_allows_what_the_memory_did() -> None:
     """G of discrete BCQ trained on one action per state allows that action and bans the rest."""
-    settings = UpdateSettings(lr=1e-2, bcq_threshold=0.3)
+    settings = eq4(lr=1e-2, bcq_threshold=0.3)
     torch.manual_seed(36)
     learner = DQNLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(37)
@@ -207,7 +215,7 @@ def test_behaviour_cloning_allows_what_the_memory_did() -> None:
 def test_regress_fits_the_targets_and_syncs_the_target_net() -> None:
     """Q_multi initialised from Q_single: the online net fits given Q-values, the target net copies it."""
     torch.manual_seed(38)
-    learner = DQNLearner(N_IN, N_ACT, settings=UpdateSettings(lr=3e-3))
+    learner = DQNLearner(N_IN, N_ACT, settings=eq4(lr=3e-3))
     gen = torch.Generator().manual_seed(39)
     obs = torch.randn(64, N_IN, generator=gen)
     q_targets = torch.tanh(obs[:, :N_ACT]) + 0.5
@@ -224,7 +232,7 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
     """``update: reference`` (autograd, torch.optim.Adam) and ``update: fast``: the same initial weights
     from the same torch seed, the same weights and statistics after the same batches, and a state_dict
     that resumes the reference learner exactly."""
-    settings = UpdateSettings(
+    settings = eq4(
         gamma=0.97, n_step=5, loss="huber", double_dqn=True, grad_clip=10.0, conservative_alpha=0.5,
         conservative_data="demonstrations", demo_margin_weight=0.5, bcq_threshold=0.3 if bcq else 0.0,
     )  # fmt: skip
@@ -256,7 +264,7 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
 def test_fast_update_refuses_a_variant_it_does_not_implement(monkeypatch) -> None:
     """A setting the hand-written update does not know is an error naming it (the reference runs it)."""
     monkeypatch.setattr(DQNLearner, "IMPLEMENTS", DQNLearner.IMPLEMENTS - {"demo_margin_weight"})
-    settings = UpdateSettings(demo_margin_weight=1.0)
+    settings = eq4(demo_margin_weight=1.0)
     with pytest.raises(ValueError, match="does not implement demo_margin_weight: use update: reference"):
         DQNLearner(N_IN, N_ACT, settings=settings)
     DQNLearner(N_IN, N_ACT, settings=UpdateSettings())  # at its default the setting changes nothing
@@ -265,7 +273,7 @@ def test_fast_update_refuses_a_variant_it_does_not_implement(monkeypatch) -> Non
 
 def test_fast_update_equals_reference_over_many_steps() -> None:
     """Float32 agreement does not drift over a longer run (20 steps, target synced every 5)."""
-    settings = UpdateSettings()
+    settings = EQ4
     torch.manual_seed(2)
     learner = DQNLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
@@ -295,7 +303,7 @@ def test_terminal_rows_do_not_bootstrap() -> None:
 
 
 def test_state_dict_round_trip_continues_bit_identically() -> None:
-    settings = UpdateSettings(loss="huber", double_dqn=True, grad_clip=1.0)
+    settings = eq4(loss="huber", double_dqn=True, grad_clip=1.0)
     gen = torch.Generator().manual_seed(6)
     batches = [make_batch(gen) for _ in range(6)]
     torch.manual_seed(7)
@@ -374,7 +382,7 @@ def test_advantage_learning_target_by_hand() -> None:
     rewards = torch.tensor([0.5, -1.0, 0.0, 2.0])
     terminated = torch.tensor([False, False, True, True])
     for alpha in (0.0, 0.6):
-        settings = UpdateSettings(gamma=0.9, advantage_alpha=alpha, loss="mse", lr=1e-3)
+        settings = eq4(gamma=0.9, advantage_alpha=alpha, loss="mse", lr=1e-3)
         online, target = copy.deepcopy(net), copy.deepcopy(net)
         q_sa = online(obs).gather(1, actions[:, None]).squeeze(1).detach()
         stats = reference_update(online, target, reference_optimizer(online, settings),
@@ -388,7 +396,7 @@ def test_advantage_learning_target_by_hand() -> None:
 def test_pop_stats_match_hand_computation() -> None:
     torch.manual_seed(9)
     gamma = 0.9
-    learner = DQNLearner(N_IN, N_ACT, settings=UpdateSettings(gamma=gamma))
+    learner = DQNLearner(N_IN, N_ACT, settings=eq4(gamma=gamma))
     net = QNetwork(N_IN, N_ACT)
     net.load_state_dict(learner.online.state_dict())
     obs, actions, rewards, next_obs, terminated = make_batch(torch.Generator().manual_seed(10))
@@ -416,7 +424,7 @@ def test_pop_stats_match_hand_computation() -> None:
 
 def test_pop_stats_average_over_updates() -> None:
     torch.manual_seed(11)
-    settings = UpdateSettings()
+    settings = EQ4
     learner = DQNLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(12)
@@ -455,35 +463,9 @@ def test_update_rejects_bad_shapes() -> None:
         learner.update(obs, actions.int(), rewards, next_obs, terminated)
 
 
-@pytest.mark.parametrize(
-    ("kwargs", "field"),
-    [
-        ({"loss": "l1"}, "loss"),
-        ({"gamma": 1.5}, "gamma"),
-        ({"lr": 0.0}, "lr"),
-        ({"huber_delta": -1.0}, "huber_delta"),
-        ({"grad_clip": 0.0}, "grad_clip"),
-        ({"advantage_alpha": 1.0}, "advantage_alpha"),
-        ({"n_step": 0}, "n_step"),
-        ({"adam_betas": (0.9, 1.0)}, "adam_betas"),
-        ({"adam_eps": -1.0}, "adam_eps"),
-    ],
-)
-def test_settings_validation(kwargs: dict, field: str) -> None:
-    with pytest.raises(ValueError, match=field):
-        UpdateSettings(**kwargs)
-
-
-def test_settings_defaults_are_table_2() -> None:
-    s = UpdateSettings()
-    assert (s.gamma, s.lr, s.loss, s.double_dqn, s.grad_clip) == (0.999, 1e-3, "mse", False, None)
-    with pytest.raises(ValueError, match="'mse', 'huber'"):
-        UpdateSettings(loss="l2")
-
-
 @pytest.mark.parametrize(("hidden", "dueling"), itertools.product([(), (16,), (32, 16, 8)], [False, True]))
 def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...], dueling: bool) -> None:
-    settings = UpdateSettings(double_dqn=True)
+    settings = eq4(double_dqn=True)
     torch.manual_seed(15)
     learner = DQNLearner(N_IN, N_ACT, hidden=hidden, settings=settings, dueling=dueling)
     online = QNetwork(N_IN, N_ACT, hidden, dueling=dueling)

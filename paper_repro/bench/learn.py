@@ -9,24 +9,22 @@ layer but the first).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import statistics
 import time
 from collections.abc import Callable
 
 import torch
 
-from paper_repro.learn.qnet import (
-    DQNLearner,
-    QNetwork,
-    UpdateSettings,
-    reference_optimizer,
-    reference_update,
-)
+from paper_repro.learn.qnet import DQNLearner, QNetwork, reference_optimizer, reference_update
+from paper_repro.learn.settings import UpdateSettings
 
 BATCH = 512
 HIDDEN = (64, 64)
 NETS = {"single": (6, 6), "multi": (36, 36)}  # (n_inputs, n_actions)
-VARIANT = UpdateSettings(loss="huber", double_dqn=True, grad_clip=1.0)
+# eq. 4 with Table 2 (gamma 0.999, lr 0.001, squared TD error, no double DQN, no clipping, one-step target)
+EQ4 = UpdateSettings(gamma=0.999, lr=1e-3, loss="mse", double_dqn=False, grad_clip=None, n_step=1)
+VARIANT = dataclasses.replace(EQ4, loss="huber", double_dqn=True, grad_clip=1.0)
 
 
 def _sync(device: torch.device) -> None:
@@ -134,7 +132,7 @@ def bench_learn(device: str = "cpu", seconds: float = 2.0, threads: int | None =
     try:
         result: dict = {"device": str(dev), "torch_threads": torch.get_num_threads(), "batch": BATCH}
         for name, (n_inputs, n_actions) in NETS.items():
-            result[name] = _bench_net(n_inputs, n_actions, UpdateSettings(), dev, seconds)
+            result[name] = _bench_net(n_inputs, n_actions, EQ4, dev, seconds)
         result["multi_huber_double_clip"] = _bench_net(*NETS["multi"], VARIANT, dev, seconds)
     finally:
         torch.set_num_threads(previous)

@@ -30,8 +30,9 @@ from paper_repro.learn.policy import (
     greedy,
     joint_action_count,
 )
-from paper_repro.learn.qnet import LEARNERS, UPDATE_STATS, QFunction, UpdateSettings
+from paper_repro.learn.qnet import LEARNERS, UPDATE_STATS, QFunction
 from paper_repro.learn.replay import ReplayMemory
+from paper_repro.learn.settings import UpdateSettings
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv
@@ -85,12 +86,7 @@ class DQNTraining:
         per_learner = 1 if self.independent else e.num_robots
         n_inputs = per_learner * e.frames * OBS_DIM
         n_actions = joint_action_count(per_learner)
-        settings = UpdateSettings(
-            gamma=e.gamma, lr=e.lr, loss=e.loss, double_dqn=e.double_dqn, grad_clip=e.grad_clip,
-            conservative_alpha=e.conservative_alpha, advantage_alpha=e.advantage_alpha, n_step=e.n_step,
-            conservative_data=e.conservative_data, demo_margin_weight=e.demo_margin_weight,
-            demo_margin=e.demo_margin, bcq_threshold=e.bcq_threshold,
-        )  # fmt: skip
+        settings = UpdateSettings.from_experiment(e)
         n_learners = e.num_robots if self.independent else 1
         learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
         self.learners = [

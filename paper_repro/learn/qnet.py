@@ -47,15 +47,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-LOSSES = ("mse", "huber")
-CONSERVATIVE_DATA = ("all", "demonstrations")
+from paper_repro.learn.settings import UpdateSettings
+
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
 _MEAN = 1  # aten loss reduction code for 'mean'
 # What one update reports (pop_stats, reference_update): means of the TD loss, Q(s, a), max Q(s, .) of the
@@ -139,75 +138,6 @@ def action_gaps(q: torch.Tensor) -> torch.Tensor:
     """Per row of ``Q(s, .)`` the action gap: best minus second-best value (>= 0)."""
     top2 = torch.topk(q, 2, dim=-1).values
     return top2[..., 0] - top2[..., 1]
-
-
-@dataclass(frozen=True)
-class UpdateSettings:
-    """Settings of one DQN gradient step (defaults: eq. 4 with Table 2 of the paper)."""
-
-    gamma: float = 0.999
-    """discount factor gamma (Table 2: 0.999)"""
-    lr: float = 1e-3
-    """Adam learning rate (Table 2: 0.001)"""
-    loss: str = "mse"
-    """"mse": squared TD error, eq. 4 as written; "huber": Huber loss of the TD error (``F.huber_loss``,
-    equal to ``F.smooth_l1_loss`` at delta 1: the error clipping of Mnih et al. 2015)"""
-    huber_delta: float = 1.0
-    """Huber delta: 0.5 td^2 for |td| <= delta, delta (|td| - delta / 2) beyond (loss="huber" only)"""
-    double_dqn: bool = False
-    """Double DQN target (van Hasselt et al. 2016): argmax by the online net, value by the target net"""
-    grad_clip: float | None = None
-    """max global L2 norm of the gradient (``torch.nn.utils.clip_grad_norm_`` semantics); None: no clip"""
-    conservative_alpha: float = 0.0
-    """weight of the CQL(H) term (module docstring); 0: eq. 4 alone"""
-    advantage_alpha: float = 0.0
-    """alpha_AL of the advantage-learning target (module docstring), in [0, 1); 0: eq. 4's target"""
-    n_step: int = 1
-    """n of the n-step returns in the batch (``learn.nstep``): the bootstrap is discounted by gamma^n"""
-    conservative_data: str = "all"
-    """the rows the CQL(H) term covers: "all", or "demonstrations" (those whose action Q_single chose)"""
-    demo_margin_weight: float = 0.0
-    """lambda of DQfD's large-margin loss on the demonstrations (module docstring); 0: off"""
-    demo_margin: float = 0.8
-    """l of the large-margin loss: how far the demonstrated action must stay above the others (DQfD: 0.8)"""
-    bcq_threshold: float = 0.0
-    """tau of discrete BCQ (module docstring; Fujimoto et al. 2019: 0.3), in [0, 1); 0: off (every action)"""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    """Adam (beta1, beta2) (torch defaults)"""
-    adam_eps: float = 1e-8
-    """Adam epsilon (torch default)"""
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma!r}")
-        if not self.lr > 0.0:
-            raise ValueError(f"lr must be > 0, got {self.lr!r}")
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        if not self.huber_delta > 0.0:
-            raise ValueError(f"huber_delta must be > 0, got {self.huber_delta!r}")
-        if self.grad_clip is not None and not self.grad_clip > 0.0:
-            raise ValueError(f"grad_clip must be None or > 0, got {self.grad_clip!r}")
-        if not self.conservative_alpha >= 0.0:
-            raise ValueError(f"conservative_alpha must be >= 0, got {self.conservative_alpha!r}")
-        if isinstance(self.n_step, bool) or not isinstance(self.n_step, int) or self.n_step < 1:
-            raise ValueError(f"n_step must be an integer >= 1, got {self.n_step!r}")
-        if self.conservative_data not in CONSERVATIVE_DATA:
-            raise ValueError(
-                f"conservative_data must be one of {CONSERVATIVE_DATA}, got {self.conservative_data!r}"
-            )
-        if not self.demo_margin_weight >= 0.0:
-            raise ValueError(f"demo_margin_weight must be >= 0, got {self.demo_margin_weight!r}")
-        if not self.demo_margin >= 0.0:
-            raise ValueError(f"demo_margin must be >= 0, got {self.demo_margin!r}")
-        if not 0.0 <= self.bcq_threshold < 1.0:
-            raise ValueError(f"bcq_threshold must be in [0, 1), got {self.bcq_threshold!r}")
-        if not 0.0 <= self.advantage_alpha < 1.0:
-            raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
-        if len(self.adam_betas) != 2 or not all(0.0 <= b < 1.0 for b in self.adam_betas):
-            raise ValueError(f"adam_betas must be two values in [0, 1), got {self.adam_betas!r}")
-        if not self.adam_eps >= 0.0:
-            raise ValueError(f"adam_eps must be >= 0, got {self.adam_eps!r}")
 
 
 # (obs, actions, rewards, next_obs, terminated[, demonstration]): ReplayMemory.sample's tensors
