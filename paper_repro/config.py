@@ -92,9 +92,9 @@ class Experiment(LearnerSettings):
     """Policy reuse: regression steps that fit Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) +
     Q_single(s2, a2) on the stored states before the first update (0: off)."""
     update: str
-    """Which implementation of the gradient step runs: ``fast`` (``learn.qnet.DQNLearner``, hand-written,
-    2.5-3x faster) or ``reference`` (``ReferenceLearner``: autograd and ``torch.optim.Adam``, where every
-    variant lands first); tested equal."""
+    """Which implementation of the gradient step runs: ``fast`` (``learn.fast_update.FastLearner``,
+    hand-written, 2.5-3x faster) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd and
+    ``torch.optim.Adam``, where every variant lands first); tested equal."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float

@@ -11,8 +11,8 @@ import torch
 import paper_repro
 from paper_repro.config import load_experiment
 from paper_repro.learn.dqn import DQNTraining
+from paper_repro.learn.networks import SupportedQNetwork, supported_actions
 from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model
-from paper_repro.learn.qnet import SupportedQNetwork, supported_actions
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import load_q_single, stored_path, train
 

@@ -16,7 +16,9 @@ from collections.abc import Callable
 
 import torch
 
-from paper_repro.learn.qnet import DQNLearner, QNetwork, reference_optimizer, reference_update
+from paper_repro.learn.fast_update import FastLearner
+from paper_repro.learn.networks import QNetwork, reference_optimizer
+from paper_repro.learn.reference_update import reference_update
 from paper_repro.learn.settings import UpdateSettings
 
 BATCH = 512
@@ -86,7 +88,7 @@ def _bench_net(
         torch.randn(BATCH, n_inputs, generator=gen).to(device),
         (torch.rand(BATCH, generator=gen) < 0.05).to(device),
     )
-    learner = DQNLearner(n_inputs, n_actions, HIDDEN, settings, device)
+    learner = FastLearner(n_inputs, n_actions, HIDDEN, settings, device)
     online = QNetwork(n_inputs, n_actions, HIDDEN).to(device)
     target = copy.deepcopy(online)
     optimizer = reference_optimizer(online, settings)

@@ -21,6 +21,8 @@ from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
+from paper_repro.learn.learner import UPDATE_STATS
+from paper_repro.learn.networks import QFunction
 from paper_repro.learn.nstep import NStepReturns
 from paper_repro.learn.policy import (
     OBS_DIM,
@@ -30,9 +32,9 @@ from paper_repro.learn.policy import (
     greedy,
     joint_action_count,
 )
-from paper_repro.learn.qnet import LEARNERS, UPDATE_STATS, QFunction
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.learn.settings import UpdateSettings
+from paper_repro.learn.updates import LEARNERS
 from paper_repro.sim import BatchedTransport
 
 UPDATE_LOG_EVERY = 100  # gradient steps per row of updates.csv

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from paper_repro import rules
-from paper_repro.learn.qnet import QFunction, QNetwork, SupportedQNetwork
+from paper_repro.learn.networks import QFunction, QNetwork, SupportedQNetwork
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
 OBS_DIM = 6  # eq. 5

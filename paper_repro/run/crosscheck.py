@@ -41,8 +41,8 @@ from stable_baselines3.common.vec_env import VecEnv
 from paper_repro.config import Experiment
 from paper_repro.envs.transport import TransportCore
 from paper_repro.learn import schedules
+from paper_repro.learn.networks import QNetwork
 from paper_repro.learn.policy import save_model
-from paper_repro.learn.qnet import QNetwork
 from paper_repro.run.evaluate import evaluate_run
 
 

@@ -14,8 +14,8 @@ import torch
 from paper_repro import rules
 from paper_repro.config import Experiment
 from paper_repro.learn.episodes import EPISODE_FIELDS, run_episodes
+from paper_repro.learn.networks import action_gaps
 from paper_repro.learn.policy import QPolicy, load_model
-from paper_repro.learn.qnet import action_gaps
 from paper_repro.scene.pallet import pallet_physics
 from paper_repro.sim import BatchedTransport
 

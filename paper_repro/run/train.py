@@ -28,8 +28,9 @@ from tqdm import tqdm
 from paper_repro.config import ConfigError, Experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
+from paper_repro.learn.learner import UPDATE_STATS
+from paper_repro.learn.networks import QFunction
 from paper_repro.learn.policy import QPolicy, load_model, save_model
-from paper_repro.learn.qnet import UPDATE_STATS, QFunction
 from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
 

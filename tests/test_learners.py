@@ -1,4 +1,5 @@
-"""The fast DQN update (eq. 4) equals the plain autograd reference; stats, checkpoints."""
+"""The fast DQN update (eq. 4) equals the plain autograd reference; statistics, checkpoints, the shared
+learner interface."""
 
 import copy
 import dataclasses
@@ -10,15 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from paper_repro.learn.qnet import (
-    UPDATE_STATS,
-    DQNLearner,
-    QNetwork,
-    ReferenceLearner,
-    action_gaps,
-    reference_optimizer,
-    reference_update,
-)
+from paper_repro.learn.fast_update import FastLearner
+from paper_repro.learn.learner import UPDATE_STATS
+from paper_repro.learn.networks import QNetwork, action_gaps, reference_optimizer
+from paper_repro.learn.reference_update import ReferenceLearner, reference_update
 from paper_repro.learn.settings import UpdateSettings
 
 N_IN, N_ACT, BATCH = 36, 36, 64
@@ -52,7 +48,7 @@ def make_batch(gen: torch.Generator, batch: int = BATCH, float_terminal: bool = 
     )
 
 
-def reference_copy(learner: DQNLearner, settings: UpdateSettings):
+def reference_copy(learner: FastLearner, settings: UpdateSettings):
     online = QNetwork(N_IN, N_ACT, dueling=learner.dueling)
     online.load_state_dict(learner.online.state_dict())
     target = copy.deepcopy(online)
@@ -84,7 +80,7 @@ def test_fast_update_equals_reference(
         advantage_alpha=advantage_alpha,
     )
     torch.manual_seed(0)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
+    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(1)
     for step in range(6):
@@ -108,7 +104,7 @@ def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
     """The bootstrap discount gamma^n (advantage learning and a dueling head beside it)."""
     settings = eq4(gamma=0.9, n_step=n_step, double_dqn=True, advantage_alpha=0.5)
     torch.manual_seed(22)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=True)
+    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=True)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(23)
     for _ in range(4):
@@ -122,7 +118,7 @@ def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
     losses = []
     for s in (eq4(gamma=0.9, n_step=n_step), one_step):
         torch.manual_seed(24)
-        fresh = DQNLearner(N_IN, N_ACT, settings=s)
+        fresh = FastLearner(N_IN, N_ACT, settings=s)
         fresh.update(obs, actions, rewards, next_obs, terminated)
         losses.append(fresh.pop_stats()["td_loss"])
     assert losses[0] == pytest.approx(losses[1], rel=1e-6)
@@ -142,7 +138,7 @@ def test_fast_update_equals_reference_with_demonstrations(
         demo_margin_weight=margin_weight, demo_margin=0.4, bcq_threshold=bcq_threshold, grad_clip=5.0,
     )  # fmt: skip
     torch.manual_seed(30)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
+    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
     online, target, optimizer = reference_copy(learner, settings)
     behaviour = copy.deepcopy(learner.behaviour)
     gen = torch.Generator().manual_seed(31)
@@ -171,7 +167,7 @@ def test_demonstration_terms_vanish_without_demonstrations() -> None:
         eq4(conservative_alpha=1.0, conservative_data="demonstrations", demo_margin_weight=1.0),
     ):
         torch.manual_seed(33)
-        learner = DQNLearner(N_IN, N_ACT, settings=settings)
+        learner = FastLearner(N_IN, N_ACT, settings=settings)
         learner.update(*batch, torch.zeros(BATCH, dtype=torch.bool))
         nets.append(learner.online)
     assert_nets_close(*nets)
@@ -182,7 +178,7 @@ def test_large_margin_lifts_the_demonstrated_action() -> None:
     the margin above every other action of its state (DQfD, Hester et al. 2018)."""
     settings = eq4(lr=1e-2, demo_margin_weight=1.0, demo_margin=0.5)
     torch.manual_seed(34)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(35)
     obs, actions, _, next_obs, _ = make_batch(gen, batch=16)
     rewards, terminated = torch.zeros(16), torch.ones(16, dtype=torch.bool)
@@ -198,7 +194,7 @@ def test_behaviour_cloning_allows_what_the_memory_did() -> None:
     """G of discrete BCQ trained on one action per state allows that action and bans the rest."""
     settings = eq4(lr=1e-2, bcq_threshold=0.3)
     torch.manual_seed(36)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(37)
     obs, actions, rewards, next_obs, terminated = make_batch(gen, batch=16)
     assert learner.behaviour.allowed(obs).float().mean() > 0.5  # untrained: close to uniform
@@ -215,7 +211,7 @@ def test_behaviour_cloning_allows_what_the_memory_did() -> None:
 def test_regress_fits_the_targets_and_syncs_the_target_net() -> None:
     """Q_multi initialised from Q_single: the online net fits given Q-values, the target net copies it."""
     torch.manual_seed(38)
-    learner = DQNLearner(N_IN, N_ACT, settings=eq4(lr=3e-3))
+    learner = FastLearner(N_IN, N_ACT, settings=eq4(lr=3e-3))
     gen = torch.Generator().manual_seed(39)
     obs = torch.randn(64, N_IN, generator=gen)
     q_targets = torch.tanh(obs[:, :N_ACT]) + 0.5
@@ -237,7 +233,7 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
         conservative_data="demonstrations", demo_margin_weight=0.5, bcq_threshold=0.3 if bcq else 0.0,
     )  # fmt: skip
     learners = []
-    for kind in (DQNLearner, ReferenceLearner):
+    for kind in (FastLearner, ReferenceLearner):
         torch.manual_seed(40)
         learners.append(kind(N_IN, N_ACT, settings=settings, dueling=True))
     fast, reference = learners
@@ -263,11 +259,11 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
 
 def test_fast_update_refuses_a_variant_it_does_not_implement(monkeypatch) -> None:
     """A setting the hand-written update does not know is an error naming it (the reference runs it)."""
-    monkeypatch.setattr(DQNLearner, "IMPLEMENTS", DQNLearner.IMPLEMENTS - {"demo_margin_weight"})
+    monkeypatch.setattr(FastLearner, "IMPLEMENTS", FastLearner.IMPLEMENTS - {"demo_margin_weight"})
     settings = eq4(demo_margin_weight=1.0)
     with pytest.raises(ValueError, match="does not implement demo_margin_weight: use update: reference"):
-        DQNLearner(N_IN, N_ACT, settings=settings)
-    DQNLearner(N_IN, N_ACT, settings=UpdateSettings())  # at its default the setting changes nothing
+        FastLearner(N_IN, N_ACT, settings=settings)
+    FastLearner(N_IN, N_ACT, settings=UpdateSettings())  # at its default the setting changes nothing
     ReferenceLearner(N_IN, N_ACT, settings=settings)
 
 
@@ -275,7 +271,7 @@ def test_fast_update_equals_reference_over_many_steps() -> None:
     """Float32 agreement does not drift over a longer run (20 steps, target synced every 5)."""
     settings = EQ4
     torch.manual_seed(2)
-    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(3)
     for step in range(20):
@@ -296,7 +292,7 @@ def test_terminal_rows_do_not_bootstrap() -> None:
     results = []
     for nxt in (next_obs, 100.0 * torch.randn(BATCH, N_IN, generator=gen)):
         torch.manual_seed(5)
-        learner = DQNLearner(N_IN, N_ACT)
+        learner = FastLearner(N_IN, N_ACT)
         learner.update(obs, actions, rewards, nxt, done)
         results.append(learner.state_dict()["online"])
     assert torch.equal(results[0], results[1])
@@ -307,9 +303,9 @@ def test_state_dict_round_trip_continues_bit_identically() -> None:
     gen = torch.Generator().manual_seed(6)
     batches = [make_batch(gen) for _ in range(6)]
     torch.manual_seed(7)
-    straight = DQNLearner(N_IN, N_ACT, settings=settings)
+    straight = FastLearner(N_IN, N_ACT, settings=settings)
     torch.manual_seed(7)
-    first = DQNLearner(N_IN, N_ACT, settings=settings)
+    first = FastLearner(N_IN, N_ACT, settings=settings)
     for i, batch in enumerate(batches):
         straight.update(*batch)
         if i == 2:
@@ -321,7 +317,7 @@ def test_state_dict_round_trip_continues_bit_identically() -> None:
     torch.save(first.state_dict(), buffer)
     buffer.seek(0)
     torch.manual_seed(8)  # other initial weights: everything must come from the checkpoint
-    resumed = DQNLearner(N_IN, N_ACT, settings=settings)
+    resumed = FastLearner(N_IN, N_ACT, settings=settings)
     resumed.load_state_dict(torch.load(buffer, weights_only=True))
     for batch in batches[3:]:
         resumed.update(*batch)
@@ -333,11 +329,11 @@ def test_state_dict_round_trip_continues_bit_identically() -> None:
 
 
 def test_load_state_dict_rejects_other_architecture() -> None:
-    sd = DQNLearner(N_IN, N_ACT).state_dict()
+    sd = FastLearner(N_IN, N_ACT).state_dict()
     with pytest.raises(ValueError, match="arch"):
-        DQNLearner(N_IN, N_ACT, hidden=(32, 32)).load_state_dict(sd)
+        FastLearner(N_IN, N_ACT, hidden=(32, 32)).load_state_dict(sd)
     with pytest.raises(ValueError, match="arch"):
-        DQNLearner(N_IN, N_ACT, dueling=True).load_state_dict(sd)
+        FastLearner(N_IN, N_ACT, dueling=True).load_state_dict(sd)
 
 
 def hand_built(dueling: bool) -> QNetwork:
@@ -365,7 +361,7 @@ def test_action_gap_of_a_hand_built_network(dueling: bool) -> None:
     expected = torch.tensor([1.0, 3.0, 2.5, 0.0, 0.0, 0.0]) + (2.0 - 6.5 / 6 if dueling else 0.0)
     torch.testing.assert_close(q, expected.expand(8, 6))
     torch.testing.assert_close(action_gaps(q), torch.full((8,), 0.5))
-    learner = DQNLearner(N_IN, 6, hidden=(4,), dueling=dueling)
+    learner = FastLearner(N_IN, 6, hidden=(4,), dueling=dueling)
     learner.online.load_state_dict(net.state_dict())
     learner.sync_target()
     actions = torch.zeros(8, dtype=torch.int64)
@@ -396,7 +392,7 @@ def test_advantage_learning_target_by_hand() -> None:
 def test_pop_stats_match_hand_computation() -> None:
     torch.manual_seed(9)
     gamma = 0.9
-    learner = DQNLearner(N_IN, N_ACT, settings=eq4(gamma=gamma))
+    learner = FastLearner(N_IN, N_ACT, settings=eq4(gamma=gamma))
     net = QNetwork(N_IN, N_ACT)
     net.load_state_dict(learner.online.state_dict())
     obs, actions, rewards, next_obs, terminated = make_batch(torch.Generator().manual_seed(10))
@@ -425,7 +421,7 @@ def test_pop_stats_match_hand_computation() -> None:
 def test_pop_stats_average_over_updates() -> None:
     torch.manual_seed(11)
     settings = EQ4
-    learner = DQNLearner(N_IN, N_ACT, settings=settings)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(12)
     per_step = []
@@ -441,9 +437,9 @@ def test_pop_stats_average_over_updates() -> None:
 
 def test_learner_init_and_q_values() -> None:
     torch.manual_seed(13)
-    a = DQNLearner(N_IN, N_ACT)
+    a = FastLearner(N_IN, N_ACT)
     torch.manual_seed(13)
-    b = DQNLearner(N_IN, N_ACT)
+    b = FastLearner(N_IN, N_ACT)
     assert torch.equal(a.state_dict()["online"], b.state_dict()["online"])  # seeded by the caller
     assert_nets_close(a.target, a.online)  # theta^- = theta at the start (Algorithm 1)
     obs = torch.randn(5, N_IN)
@@ -453,7 +449,7 @@ def test_learner_init_and_q_values() -> None:
 
 
 def test_update_rejects_bad_shapes() -> None:
-    learner = DQNLearner(N_IN, N_ACT)
+    learner = FastLearner(N_IN, N_ACT)
     obs, actions, rewards, next_obs, terminated = make_batch(torch.Generator().manual_seed(14))
     with pytest.raises(ValueError, match="obs"):
         learner.update(obs[:, :5], actions, rewards, next_obs, terminated)
@@ -467,7 +463,7 @@ def test_update_rejects_bad_shapes() -> None:
 def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...], dueling: bool) -> None:
     settings = eq4(double_dqn=True)
     torch.manual_seed(15)
-    learner = DQNLearner(N_IN, N_ACT, hidden=hidden, settings=settings, dueling=dueling)
+    learner = FastLearner(N_IN, N_ACT, hidden=hidden, settings=settings, dueling=dueling)
     online = QNetwork(N_IN, N_ACT, hidden, dueling=dueling)
     online.load_state_dict(learner.online.state_dict())
     target = copy.deepcopy(online)
@@ -478,3 +474,17 @@ def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...], dueling: b
         reference_update(online, target, optimizer, batch, settings)
         learner.update(*batch)
     assert_nets_close(learner.online, online)
+
+
+def test_a_learner_refuses_another_kind_of_state_dict() -> None:
+    """Learner.load_state_dict checks the architecture, the entries of the learner's kind and G."""
+    fast, reference = FastLearner(N_IN, N_ACT), ReferenceLearner(N_IN, N_ACT)
+    with pytest.raises(ValueError, match="lacking optimizer"):
+        reference.load_state_dict(fast.state_dict())
+    with pytest.raises(ValueError, match="lacking exp_avg, exp_avg_sq, step"):
+        fast.load_state_dict(reference.state_dict())
+    with_bcq = ReferenceLearner(N_IN, N_ACT, settings=UpdateSettings(bcq_threshold=0.3))
+    with pytest.raises(ValueError, match="behaviour network"):
+        with_bcq.load_state_dict(reference.state_dict())
+    with pytest.raises(ValueError, match="n_actions"):
+        ReferenceLearner(N_IN, 1)

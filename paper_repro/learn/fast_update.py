@@ -1,0 +1,404 @@
+"""The fast DQN update (``update: fast``, the default): :class:`FastLearner`.
+
+The arithmetic of ``learn.reference_update.reference_update`` (eq. 4 and every variant) written out by hand
+(forward and backward without autograd) into buffers allocated once, exploiting that dL/dQ(s, .) is
+nonzero only in the action column; all parameters of a network are views into one flat tensor, so
+gradient clipping is two vector ops and Adam is the single fused kernel of
+``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance).
+
+Speed (CPU, batch 512, 36-64-64-36): about 1.4-1.5x the time of the update's own matrix products
+alone, against about 2.5-3x for the reference; see ``paper_repro.bench.learn``. One torch thread is
+the robust choice on a small machine (two threads are barely faster and collapse when another
+process is busy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from paper_repro.learn.learner import UPDATE_STATS, Learner
+from paper_repro.learn.networks import QNetwork
+
+_ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
+_MEAN = 1  # aten loss reduction code for 'mean'
+
+
+def _round_up(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN
+
+
+def _bind_flat(net: QNetwork, flat: torch.Tensor, offsets: list[tuple[int, int]]) -> None:
+    """Make the parameters of ``net`` views into ``flat`` (after copying their values in)."""
+    for layer, (w_off, b_off) in zip(net.linear_blocks(), offsets, strict=True):
+        for name, off in (("weight", w_off), ("bias", b_off)):
+            p = getattr(layer, name)
+            view = flat[off : off + p.numel()].view_as(p)
+            view.copy_(p.detach())
+            setattr(layer, name, nn.Parameter(view, requires_grad=False))
+
+
+class FastLearner(Learner):
+    """Online + target Q-networks, Adam state and the fast hand-written DQN step of eq. 4.
+
+    The update is the arithmetic of ``reference_update`` without autograd: every intermediate goes
+    to a buffer allocated once per batch size; parameters, gradients and Adam moments are flat tensors
+    (each layer's weight and bias are views into them, also behind ``online`` / ``target``), so clipping
+    and Adam are a few vector ops; the logging statistics accumulate on the device, so :meth:`update`
+    never waits for the device. Works on any torch device (CPU tuned).
+
+    ``IMPLEMENTS``: the settings this update knows. A variant added to ``reference_update`` (and to
+    ``learn.settings``) first is refused here until it is written out too: use ``update: reference``.
+    """
+
+    IMPLEMENTS = frozenset(
+        {
+            "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "conservative_alpha",
+            "advantage_alpha", "n_step", "conservative_data", "demo_margin_weight", "demo_margin",
+            "bcq_threshold", "adam_betas", "adam_eps",
+        }
+    )  # fmt: skip
+    STATE_KEYS = ("online", "target", "exp_avg", "exp_avg_sq", "step", "stat_sum")
+
+    def _build(self) -> None:
+        unknown = [
+            f.name
+            for f in dataclasses.fields(self.settings)
+            if f.name not in self.IMPLEMENTS and getattr(self.settings, f.name) != f.default
+        ]
+        if unknown:
+            raise ValueError(
+                f"the fast update does not implement {', '.join(unknown)}: use update: reference"
+            )
+        self._flat_networks()
+        self._parameter_views()
+        f32 = {"dtype": torch.float32, "device": self.device}
+        self._one = torch.ones((), **f32)  # dL/dL, fed to the loss backward ops
+        # Per-update stats [loss sum, Q(s,a) sum, max Q, grad norm, action gap sum], their running sums.
+        self._stat_step = torch.zeros(len(UPDATE_STATS), **f32)
+        self._stat = list(self._stat_step)  # 0-dim views, written with out=
+        self._stat_sum = torch.zeros(len(UPDATE_STATS), **f32)
+        self._batch_size = -1
+
+    def _flat_networks(self) -> None:
+        """The online and target nets with their parameters in flat buffers (and the gradient's, Adam's),
+        then G: the construction order of the reference learner (the same initial weights)."""
+        f32 = {"dtype": torch.float32, "device": self.device}
+        # Flat layout: [W_0 | b_0 | W_1 | b_1 | ... (| w_V | b_V)], each block 64-byte aligned.
+        online = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling)  # on the CPU: same init
+        self._offsets: list[tuple[int, int]] = []
+        size = 0
+        for layer in online.linear_blocks():
+            w_off = size
+            b_off = w_off + _round_up(layer.weight.numel())
+            size = b_off + _round_up(layer.bias.numel())
+            self._offsets.append((w_off, b_off))
+        self._theta, self._theta_target, self._grad = (torch.zeros(size, **f32) for _ in range(3))
+        self._exp_avg, self._exp_avg_sq = torch.zeros(size, **f32), torch.zeros(size, **f32)
+        self._adam_step = torch.zeros((), **f32)  # Adam step count (a tensor, as torch.optim keeps it)
+        self.online = online.to(self.device)
+        _bind_flat(self.online, self._theta, self._offsets)
+        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        _bind_flat(self.target, self._theta_target, self._offsets)
+        self.sync_target()
+        self.behaviour = self._new_behaviour()
+
+    def _parameter_views(self) -> None:
+        """Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db); the
+        value output's (dueling) split off from the layers'."""
+        self._w, self._w_value = self._split(self._views(self._theta))
+        self._wt = [(w.t(), b) for w, b in self._w]
+        target_w, target_value = self._split(self._views(self._theta_target))
+        self._wt_target = [(w.t(), b) for w, b in target_w]
+        self._wt_value = None if self._w_value is None else (self._w_value[0].t(), self._w_value[1])
+        self._wt_value_target = None if target_value is None else (target_value[0].t(), target_value[1])
+        self._dw, self._dw_value = self._split(self._views(self._grad))
+
+    def _views(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """(weight (out, in), bias (out,)) views of every Linear block in a flat buffer."""
+        out = []
+        for layer, (w_off, b_off) in zip(self.online.linear_blocks(), self._offsets, strict=True):
+            w = flat[w_off : w_off + layer.weight.numel()].view(layer.weight.shape)
+            out.append((w, flat[b_off : b_off + layer.bias.numel()]))
+        return out
+
+    def _split(self, views: list) -> tuple[list, tuple | None]:
+        """The layers' views and the value output's (None without a dueling head)."""
+        return (views[:-1], views[-1]) if self.dueling else (views, None)
+
+    def _alloc(self, b: int) -> None:
+        """Allocate the work buffers for batch size ``b`` and the views the update walks through."""
+        f32 = {"dtype": torch.float32, "device": self.device}
+        s = self.settings
+        rows = 2 * b if s.double_dqn else b  # the online net runs on [s; s'] for double DQN
+        rows_target = 2 * b if s.advantage_alpha > 0.0 else b  # the target net on [s'; s] for AL
+        widths = (*self.hidden, self.n_actions)
+        self._x = torch.empty(rows, self.n_inputs, **f32)
+        self._x_target = torch.empty(rows_target, self.n_inputs, **f32)
+        self._act = [torch.empty(rows, w, **f32) for w in widths]  # online net: post-ReLU, then Q
+        self._act_target = [torch.empty(rows_target, w, **f32) for w in widths]
+        self._v, self._v_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
+        self._a_mean, self._a_mean_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
+        self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa, self._demo = (
+            torch.empty(b, **f32) for _ in range(7)
+        )
+        self._covered = torch.empty(b, 1, **f32)  # CQL(H) weight of each row, alpha / b or 0
+        self._best_margin = torch.empty(b, 1, dtype=torch.int64, device=self.device)
+        # the action gap: best Q(s, .), the best action, Q without it, and its best (the second best)
+        self._q_best, self._q_second = torch.empty(b, 1, **f32), torch.empty(b, 1, **f32)
+        self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
+        self._q_masked = torch.empty(b, self.n_actions, **f32)
+        self._dv = torch.empty(b, 1, **f32)
+        # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
+        loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
+        self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
+        self._q = self._act[-1][:b]
+        self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col, self._demo_col = (
+            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa, self._demo)
+        )
+        # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
+        # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
+        grads = [torch.empty(b, w, **f32) for w in widths]
+        self._backward = []
+        for i in range(len(widths) - 1, -1, -1):
+            h_in, g_in = (self._act[i - 1][:b], grads[i - 1]) if i > 0 else (None, None)
+            self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
+        self._batch_size = b
+
+    @staticmethod
+    def _forward(weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
+        """MLP forward into the activation buffers (ReLU in place; none after the last layer); with a
+        dueling head Q = V + A - mean A in the last buffer (``v``, ``a_mean``: its work buffers)."""
+        h = x
+        for (w_t, b), out in zip(weights, acts, strict=True):
+            torch.addmm(b, h, w_t, out=out)
+            if out is acts[-1]:
+                break
+            out.relu_()
+            h = out
+        if value is not None:
+            torch.addmm(value[1], h, value[0], out=v)
+            torch.mean(acts[-1], dim=1, keepdim=True, out=a_mean)
+            acts[-1].sub_(a_mean).add_(v)
+
+    def update(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        rewards: torch.Tensor,
+        next_obs: torch.Tensor,
+        terminated: torch.Tensor,
+        demonstration: torch.Tensor | None = None,
+    ) -> None:
+        """One gradient step of eq. 4 on a batch of tensors on the learner's device.
+
+        obs, next_obs float32 (B, n_inputs); actions int64 (B,); rewards float32 (B,); terminated bool or
+        float32 (B,) (nonzero: terminal, no bootstrap); demonstration bool or float32 (B,) (nonzero:
+        Q_single chose the action; ``None``: no row). The loss is the batch mean of the squared TD error
+        (or of its Huber loss) plus the terms of the settings; same result as ``reference_update``.
+        """
+        b = self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
+        if b != self._batch_size:
+            self._alloc(b)
+        if demonstration is None:
+            self._demo.zero_()
+        else:
+            self._demo.copy_(demonstration)
+        a = actions.view(b, 1)
+        x = self._forward_pass(obs, next_obs)
+        y = self._td_target(rewards, next_obs, terminated, a)
+        self._loss(y, a)
+        sparse = self._loss_gradient(a)
+        self._backward_pass(x[:b], actions, sparse)
+        self._optimizer_step()
+        if self.behaviour is not None:
+            self.behaviour.update(obs, actions)
+
+    def _check_batch(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, next_obs: torch.Tensor,
+        terminated: torch.Tensor, demonstration: torch.Tensor | None,
+    ) -> int:  # fmt: skip
+        """The batch size, after checking every shape and the actions' dtype."""
+        b = obs.shape[0]
+        if obs.shape != (b, self.n_inputs) or next_obs.shape != obs.shape:
+            raise ValueError(
+                f"obs, next_obs must be ({b}, {self.n_inputs}), got {obs.shape}, {next_obs.shape}"
+            )
+        if actions.shape != (b,) or rewards.shape != (b,) or terminated.shape != (b,):
+            raise ValueError(
+                f"actions, rewards, terminated must be ({b},), got {actions.shape}, {rewards.shape}, "
+                f"{terminated.shape}"
+            )
+        if actions.dtype != torch.int64:
+            raise ValueError(f"actions must be int64, got {actions.dtype}")
+        if demonstration is not None and demonstration.shape != (b,):
+            raise ValueError(f"demonstration must be ({b},), got {demonstration.shape}")
+        return b
+
+    def _forward_pass(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
+        learning on [s'; s]); returns the online net's input."""
+        s = self.settings
+        x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
+        self._forward(self._wt, self._wt_value, x, self._act, self._v, self._a_mean)
+        x_target = torch.cat((next_obs, obs), out=self._x_target) if s.advantage_alpha > 0.0 else next_obs
+        self._forward(
+            self._wt_target, self._wt_value_target, x_target, self._act_target, self._v_target,
+            self._a_mean_target,
+        )  # fmt: skip
+        return x
+
+    def _td_target(
+        self, rewards: torch.Tensor, next_obs: torch.Tensor, terminated: torch.Tensor, a: torch.Tensor
+    ) -> torch.Tensor:
+        """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
+        (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1 is
+        eq. 4; advantage learning subtracts alpha_AL (max_b Q_target(s, b) - Q_target(s, a))."""
+        s, b = self.settings, self._batch_size
+        q_target = self._act_target[-1][:b]
+        q_next_online = self._act[-1][b:] if s.double_dqn else None
+        if self.behaviour is not None:
+            banned = self.behaviour.allowed(next_obs).logical_not_()
+            if s.double_dqn:
+                q_next_online = q_next_online.masked_fill(banned, -math.inf)
+            else:
+                q_target = q_target.masked_fill(banned, -math.inf)
+        if s.double_dqn:
+            torch.argmax(q_next_online, dim=1, keepdim=True, out=self._best)
+            torch.gather(q_target, 1, self._best, out=self._q_next_col)
+        else:
+            torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
+        torch.logical_not(terminated, out=self._not_done)
+        y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
+        if s.advantage_alpha > 0.0:
+            q_target_s = self._act_target[-1][b:]
+            torch.amax(q_target_s, dim=1, keepdim=True, out=self._gap_sa_col)
+            self._gap_sa_col.sub_(q_target_s.gather(1, a))
+            y.sub_(self._gap_sa, alpha=s.advantage_alpha)
+        return y
+
+    def _loss(self, y: torch.Tensor, a: torch.Tensor) -> None:
+        """dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), the loss itself, and the
+        statistics of the step (the action gap: the max of Q with the best action's column, the first
+        among ties, set to -inf; twice as fast as topk at 36 actions)."""
+        s, q, stat = self.settings, self._q, self._stat
+        torch.gather(q, 1, a, out=self._q_sa_col)
+        q_sa, dq_sa = self._q_sa, self._dq_sa
+        if s.loss == "mse":
+            torch.ops.aten.mse_loss_backward.grad_input(self._one, q_sa, y, _MEAN, grad_input=dq_sa)
+            torch.dot(dq_sa, dq_sa, out=stat[0])  # dq_sa = 2 td / b
+        else:
+            torch.ops.aten.huber_loss_backward.out(self._one, q_sa, y, _MEAN, s.huber_delta, grad_input=dq_sa)
+            stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
+        torch.sum(q_sa, dim=0, out=stat[1])
+        torch.amax(q, out=stat[2])
+        torch.amax(q, dim=1, keepdim=True, out=self._q_best)
+        torch.argmax(q, dim=1, keepdim=True, out=self._best_s)
+        self._q_masked.copy_(q).scatter_(1, self._best_s, -math.inf)
+        torch.amax(self._q_masked, dim=1, keepdim=True, out=self._q_second)
+        torch.sum(self._q_best.sub_(self._q_second), dim=(0, 1), out=stat[4])
+
+    def _loss_gradient(self, a: torch.Tensor) -> bool:
+        """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; the CQL(H) term adds alpha / b
+        times softmax(Q(s, .)) - onehot(a) to every row it covers; the large-margin loss lambda / b
+        (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)]; a
+        dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). Returns
+        whether it is nonzero only in column a (the sparse backward)."""
+        s, q, b = self.settings, self._q, self._batch_size
+        conservative, margin = s.conservative_alpha > 0.0, s.demo_margin_weight > 0.0
+        g_q = self._backward[0][0]
+        if conservative:
+            covered = self._covered
+            if s.conservative_data == "demonstrations":
+                torch.mul(self._demo_col, s.conservative_alpha / b, out=covered)
+            else:
+                covered.fill_(s.conservative_alpha / b)
+            torch.softmax(q, dim=1, out=g_q).mul_(covered)
+            g_q.scatter_add_(1, a, self._dq_sa_col - covered)
+        else:
+            g_q.zero_().scatter_(1, a, self._dq_sa_col)
+        if margin:
+            q_margin = self._q_masked  # free again after the action gap
+            q_margin.copy_(q).add_(s.demo_margin).scatter_(1, a, self._q_sa_col)
+            torch.argmax(q_margin, dim=1, keepdim=True, out=self._best_margin)
+            weight = self._demo_col * (s.demo_margin_weight / b)
+            g_q.scatter_add_(1, self._best_margin, weight).scatter_add_(1, a, weight.neg_())
+        if self.dueling:
+            torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
+            g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
+        return not (conservative or margin or self.dueling)
+
+    def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
+        """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.
+        With a sparse dL/dQ the last layer's input gradient dL/dQ @ W is the row W[a] times dq_sa
+        (exactly); a dueling head's input gradient gains dL/dV w_V."""
+        for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
+            h = obs if h_in is None else h_in
+            torch.mm(g_t, h, out=dw)
+            torch.sum(g, dim=0, out=db)
+            if i == 0 and self.dueling:
+                (dw_v, db_v), w_v = self._dw_value, self._w_value[0]
+                torch.mm(self._dv.t(), h, out=dw_v)
+                torch.sum(self._dv, dim=0, out=db_v)
+            if g_in is None:
+                break
+            if i == 0 and sparse:
+                torch.index_select(w, 0, actions, out=g_in).mul_(self._dq_sa_col)
+            else:
+                torch.mm(g, w, out=g_in)
+            if i == 0 and self.dueling:
+                g_in.addmm_(self._dv, w_v)
+            torch.ops.aten.threshold_backward.grad_input(g_in, h_in, 0.0, grad_input=g_in)
+
+    def _optimizer_step(self) -> None:
+        """The global gradient norm (pre-clip, logged) and clip_grad_norm_'s scaling, the statistics into
+        their running sums, and Adam on the flat buffers: the one fused kernel of
+        ``torch.optim.Adam(fused=True)``."""
+        s, grad = self.settings, self._grad
+        norm = torch.linalg.vector_norm(grad, out=self._stat[3])
+        if s.grad_clip is not None:
+            grad.mul_(torch.clamp(s.grad_clip / (norm + 1e-6), max=1.0))
+        self._stat_sum.addcmul_(self._stat_step, self._stat_scale)
+        self._n_updates += 1
+        self._adam_step.add_(1)
+        torch._fused_adam_(
+            [self._theta], [grad], [self._exp_avg], [self._exp_avg_sq], [], [self._adam_step],
+            lr=s.lr, beta1=s.adam_betas[0], beta2=s.adam_betas[1], weight_decay=0.0, eps=s.adam_eps,
+            amsgrad=False, maximize=False,
+        )  # fmt: skip
+
+    def sync_target(self) -> None:
+        """Copy the online weights into the target net (theta^- <- theta)."""
+        self._theta_target.copy_(self._theta)
+
+    def _pop_stat_sums(self) -> list[float]:
+        sums = self._stat_sum.tolist()
+        self._stat_sum.zero_()
+        return sums
+
+    def _own_state(self) -> dict:
+        """Both nets, Adam moments and step count, and the statistics' sums, as CPU tensors."""
+        return {
+            "online": self._theta.cpu().clone(),
+            "target": self._theta_target.cpu().clone(),
+            "exp_avg": self._exp_avg.cpu().clone(),
+            "exp_avg_sq": self._exp_avg_sq.cpu().clone(),
+            "step": int(self._adam_step.item()),
+            "stat_sum": self._stat_sum.cpu().clone(),
+        }
+
+    def _load_own(self, sd: dict) -> None:
+        for key, buf in (
+            ("online", self._theta),
+            ("target", self._theta_target),
+            ("exp_avg", self._exp_avg),
+            ("exp_avg_sq", self._exp_avg_sq),
+        ):
+            buf.copy_(sd[key])
+        self._adam_step.fill_(int(sd["step"]))
+        self._stat_sum.copy_(sd["stat_sum"])

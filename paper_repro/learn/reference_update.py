@@ -1,0 +1,157 @@
+"""The DQN update of eq. 4 (hyper-parameters of Table 2), written the obvious way: the specification.
+
+eq. 4:  L(theta) = [ r + gamma * max_a' Q(s', a'; theta^-) - Q(s, a; theta) ]^2
+
+averaged over a minibatch (plain mean of the squared TD error, no 0.5 factor). Optionally (beyond the
+paper) the conservative term of CQL(H) (Kumar et al. 2020) is added:
+alpha * mean_batch[ logsumexp_a Q(s, a; theta) - Q(s, a_data; theta) ], which keeps the actions the
+data never took from drifting above the ones it did. Also beyond the paper, against the vanishing action
+gap (``docs``: the collapse of the single-robot runs):
+
+* the advantage-learning operator (Bellemare et al. 2016): the target loses
+  alpha_AL * [ max_b Q(s, b; theta^-) - Q(s, a; theta^-) ], which widens the gap between the best
+  action and the others by a factor of about 1 / (1 - alpha_AL);
+* a dueling head (``learn.networks.QNetwork``, Wang et al. 2016).
+
+And against the extrapolation error of policy reuse (Algorithm 2), where the memory holds Q_single's
+joint action for most states and eq. 4's max runs over 35 joint actions it has never seen
+(``docs/findings.md``), on the transitions flagged as demonstrations (Q_single chose the action):
+
+* the CQL(H) term restricted to them (``conservative_data="demonstrations"``);
+* DQfD's large-margin loss (Hester et al. 2018):
+  lambda * mean_batch[ d * ( max_a [Q(s, a) + l (a != a_E)] - Q(s, a_E) ) ], d = 1 on a demonstration;
+* discrete BCQ (Fujimoto et al. 2019): the behaviour-cloning network G(a | s) of the memory's actions
+  (``learn.networks.BehaviourCloning``) restricts the target's max (the double-DQN argmax) to the actions
+  a' with G(a' | s') / max_b G(b | s') > tau.
+
+:func:`reference_update` is the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
+``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``): every variant lands here first.
+:class:`ReferenceLearner` trains with it (``update: reference``); ``learn.fast_update.FastLearner`` is
+the same arithmetic written out by hand (``update: fast``, tested equal).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from paper_repro.learn.learner import UPDATE_STATS, Learner
+from paper_repro.learn.networks import BehaviourCloning, QNetwork, action_gaps, reference_optimizer
+from paper_repro.learn.settings import UpdateSettings
+
+# (obs, actions, rewards, next_obs, terminated[, demonstration]): ReplayMemory.sample's tensors
+Batch = tuple[torch.Tensor, ...]
+
+
+def reference_update(
+    online: nn.Module,
+    target: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    batch: Batch,
+    settings: UpdateSettings,
+    behaviour: BehaviourCloning | None = None,
+) -> dict[str, float]:
+    """One plain DQN step of eq. 4 (CleanRL style); returns the same statistics as ``pop_stats``.
+
+    ``batch`` is ``(obs, actions, rewards, next_obs, terminated[, demonstration])``; terminal rows do not
+    bootstrap. ``behaviour``: discrete BCQ's G (``settings.bcq_threshold > 0``), stepped after Q.
+    """
+    if (behaviour is not None) != (settings.bcq_threshold > 0.0):
+        raise ValueError("reference_update needs a BehaviourCloning exactly when bcq_threshold > 0")
+    obs, actions, rewards, next_obs, terminated, *rest = batch
+    demonstration = (rest[0] if rest else torch.zeros_like(terminated)).float()
+    with torch.no_grad():
+        q_next_target = target(next_obs)
+        allowed = None if behaviour is None else behaviour.allowed(next_obs)
+        if settings.double_dqn:
+            q_next_online = online(next_obs)
+            if allowed is not None:
+                q_next_online = q_next_online.masked_fill(~allowed, -math.inf)
+            best = q_next_online.argmax(dim=1, keepdim=True)
+            q_next = q_next_target.gather(1, best).squeeze(1)
+        else:
+            if allowed is not None:
+                q_next_target = q_next_target.masked_fill(~allowed, -math.inf)
+            q_next = q_next_target.max(dim=1).values
+        td_target = rewards + settings.gamma**settings.n_step * (1.0 - terminated.float()) * q_next
+        if settings.advantage_alpha > 0.0:
+            q_target = target(obs)
+            gap_sa = q_target.max(dim=1).values - q_target.gather(1, actions.unsqueeze(1)).squeeze(1)
+            td_target = td_target - settings.advantage_alpha * gap_sa
+    q = online(obs)
+    q_sa = q.gather(1, actions.unsqueeze(1)).squeeze(1)
+    if settings.loss == "mse":
+        loss = F.mse_loss(q_sa, td_target)
+    else:
+        loss = F.huber_loss(q_sa, td_target, delta=settings.huber_delta)
+    covered = demonstration if settings.conservative_data == "demonstrations" else torch.ones_like(q_sa)
+    conservative = settings.conservative_alpha * (covered * (torch.logsumexp(q, dim=1) - q_sa)).mean()
+    margins = settings.demo_margin * (1.0 - F.one_hot(actions, q.shape[1]).float())
+    above_demonstration = (q + margins).max(dim=1).values - q_sa
+    margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
+    optimizer.zero_grad()
+    (loss + conservative + margin_loss).backward()
+    max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
+    grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
+    optimizer.step()
+    if behaviour is not None:
+        behaviour.update(obs, actions)
+    return {
+        "td_loss": loss.item(),
+        "q_mean": q_sa.mean().item(),
+        "q_max": q.max().item(),
+        "grad_norm": grad_norm.item(),
+        "action_gap": action_gaps(q.detach()).mean().item(),
+    }
+
+
+class ReferenceLearner(Learner):
+    """The learner of ``update: reference``: online and target :class:`QNetwork`, ``torch.optim.Adam``
+    and one :func:`reference_update` (autograd) per step: the specification, for every variant first.
+    Same interface, same initial weights for a given torch seed and, to float32 round-off, the same
+    results as ``FastLearner`` (tested); 2.5-3x slower (``bench learn``)."""
+
+    STATE_KEYS = ("online", "target", "optimizer", "stat_sum")
+
+    def _build(self) -> None:
+        # the construction order of FastLearner (online, target, behaviour): the same initial weights
+        self.online = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        self.sync_target()
+        self.behaviour = self._new_behaviour()
+        self.optimizer = reference_optimizer(self.online, self.settings)
+        self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
+
+    def update(self, *batch: torch.Tensor) -> None:
+        """One :func:`reference_update` on (obs, actions, rewards, next_obs, terminated[, demonstration])."""
+        stats = reference_update(
+            self.online, self.target, self.optimizer, batch, self.settings, self.behaviour
+        )
+        for key in UPDATE_STATS:
+            self._stat_sum[key] += stats[key]
+        self._n_updates += 1
+
+    def sync_target(self) -> None:
+        self.target.load_state_dict(self.online.state_dict())
+
+    def _pop_stat_sums(self) -> list[float]:
+        sums = [self._stat_sum[key] for key in UPDATE_STATS]
+        self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
+        return sums
+
+    def _own_state(self) -> dict:
+        return {
+            "online": self.online.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "stat_sum": dict(self._stat_sum),
+        }
+
+    def _load_own(self, sd: dict) -> None:
+        self.online.load_state_dict(sd["online"])
+        self.target.load_state_dict(sd["target"])
+        self.optimizer.load_state_dict(sd["optimizer"])
+        self._stat_sum = dict(sd["stat_sum"])
