@@ -12,6 +12,7 @@ Snakefile needs (seeds, evaluation sizes); ``base`` names a file to start from.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -150,9 +151,10 @@ class Experiment(LearnerSettings):
         return Experiment.from_dict(values)
 
 
+@functools.cache
 def _schema() -> dict:
     """config/schema.yaml, with every field of :class:`Experiment` that has no default (every key but the
-    learner keys) required of a resolved experiment."""
+    learner keys) required of a resolved experiment; read once (callers do not change it)."""
     with SCHEMA_PATH.open() as f:
         schema = yaml.safe_load(f)
     schema["$defs"]["experiment"]["required"] = [
