@@ -1,6 +1,6 @@
 # The reproduction workflow: every training run, evaluation and sweep into Tables 3-5, Figures 5-7,
 # rerun recordings and figures/REPORT.md. The rules live in workflow/rules/, their helpers in
-# workflow/common.smk, the settings in config/ (config/README.md).
+# workflow/rules/common.smk, the settings in config/ (config/README.md).
 #   snakemake --cores 2                                   paper scale (config/extensions.yaml), from scratch
 #   snakemake --cores 2 --configfile config/smoke.yaml    the reduced smoke configuration (CI)
 #   snakemake --cores 2 --config source=reference         rebuild from the committed data/reference runs
@@ -13,7 +13,7 @@ min_version("9.0")
 configfile: "config/extensions.yaml"
 
 
-include: "workflow/common.smk"
+include: "workflow/rules/common.smk"
 
 
 rule all:
