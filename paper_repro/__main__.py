@@ -2,6 +2,9 @@
 
 python -m paper_repro train --config config/paper.yaml --experiment single_region --seed 0 --out DIR
 python -m paper_repro evaluate --run DIR --episodes 200 --noise SIGMA --out FILE.json
+python -m paper_repro evaluate --run DIR --condition 0 A.json --condition 1 B.json --condition 0:0.05 C.json
+python -m paper_repro record --run DIR --episodes 0 1 --out-dir DIR
+python -m paper_repro report table3|...|fig7|markdown INPUTS --out STEM
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
@@ -12,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import yaml
@@ -52,14 +56,53 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(args: argparse.Namespace) -> int:
-    from paper_repro.run.evaluate import evaluate_run
+def _condition(text: str) -> tuple[float, float | None]:
+    """``SIGMA`` or ``SIGMA:EPSILON`` of ``evaluate --condition`` (no epsilon: the experiment's)."""
+    noise, sep, epsilon = text.partition(":")
+    values = []
+    for what, value in (("noise sigma", noise), ("epsilon", epsilon))[: 2 if sep else 1]:
+        try:
+            number = float(value)
+        except ValueError:
+            raise ValueError(
+                f"--condition {text!r}: the {what} {value!r} is not a number (SIGMA or SIGMA:EPSILON)"
+            ) from None
+        if not math.isfinite(number) or number < 0:
+            raise ValueError(f"--condition {text!r}: the {what} must be a finite number >= 0, got {value}")
+        values.append(number)
+    return values[0], values[1] if sep else None
 
-    summary = evaluate_run(
-        args.run, episodes=args.episodes, noise=args.noise, out=args.out, epsilon=args.epsilon,
-        pallet_mass=args.pallet_mass, num_robots=args.robots, name=args.name,
+
+def _conditions(args: argparse.Namespace) -> tuple[list[tuple[float, float | None]], list[str | None]]:
+    """The (noise, epsilon) conditions of ``evaluate`` and their output files: each ``--condition``, or
+    the one of ``--noise``, ``--epsilon`` and ``--out``."""
+    if not args.condition:
+        return [(0.0 if args.noise is None else args.noise, args.epsilon)], [args.out]
+    single = [
+        flag
+        for flag, value in (("--noise", args.noise), ("--epsilon", args.epsilon), ("--out", args.out))
+        if value is not None
+    ]
+    if single:
+        raise ValueError(
+            f"--condition gives each evaluation's noise, epsilon and output: drop {', '.join(single)}"
+        )
+    outs = [out for _, out in args.condition]
+    twice = sorted({out for out in outs if outs.count(out) > 1})
+    if twice:
+        raise ValueError(f"--condition: each OUT.json once, got {', '.join(twice)} more than once")
+    return [_condition(text) for text, _ in args.condition], outs
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from paper_repro.run.evaluate import evaluate_conditions
+
+    conditions, outs = _conditions(args)
+    summaries = evaluate_conditions(
+        args.run, conditions, episodes=args.episodes, outs=outs, pallet_mass=args.pallet_mass,
+        num_robots=args.robots, name=args.name,
     )  # fmt: skip
-    print(json.dumps(summary, indent=2))
+    print(json.dumps(summaries if args.condition else summaries[0], indent=2))
     return 0
 
 
@@ -141,11 +184,7 @@ def _probe_pallet(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m paper_repro", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    commands = parser.add_subparsers(dest="command", required=True)
-
+def _add_train(commands: argparse._SubParsersAction) -> None:
     train = commands.add_parser(
         "train", help="train one experiment with one seed (resumes from its checkpoint)"
     )
@@ -172,10 +211,14 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     train.set_defaults(handler=_train)
 
-    evaluate = commands.add_parser("evaluate", help="greedy evaluation on the fixed test starts")
+
+def _add_evaluate(commands: argparse._SubParsersAction) -> None:
+    evaluate = commands.add_parser(
+        "evaluate", help="greedy evaluation on the fixed test starts (several conditions: one simulator)"
+    )
     evaluate.add_argument("--run", required=True, help="run directory (or its model.pt)")
     evaluate.add_argument("--episodes", type=int, default=200)
-    evaluate.add_argument("--noise", type=float, default=0.0, help="eq. 8 sigma on v and w")
+    evaluate.add_argument("--noise", type=float, default=None, help="eq. 8 sigma on v and w (default: 0)")
     evaluate.add_argument(
         "--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon"
     )
@@ -187,12 +230,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     evaluate.add_argument("--name", help="the evaluation's name in the tables (default: the experiment)")
     evaluate.add_argument("--out", help="summary JSON (a per-episode CSV is written beside it)")
+    evaluate.add_argument(
+        "--condition", nargs=2, action="append", metavar=("SIGMA[:EPSILON]", "OUT.json"),
+        help="instead of --noise, --epsilon and --out, repeatable: one evaluation with eq. 8 sigma SIGMA "
+        "(and EPSILON, default: the experiment's eval_epsilon) into OUT.json; all of them are played on one "
+        "simulator, each file as the one-condition evaluation writes it",
+    )  # fmt: skip
     evaluate.set_defaults(handler=_evaluate)
 
+
+def _add_plot_run(commands: argparse._SubParsersAction) -> None:
     plot = commands.add_parser("plot-run", help="learning curves of a run into DIR/curves.png")
     plot.add_argument("run", help="run directory")
     plot.set_defaults(handler=_plot_run)
 
+
+def _add_record(commands: argparse._SubParsersAction) -> None:
     record = commands.add_parser("record", help="rerun recordings (.rrd) of evaluation episodes")
     record.add_argument("--run", required=True, help="run directory (or its model.pt)")
     record.add_argument(
@@ -207,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     record.add_argument("--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon")
     record.set_defaults(handler=_record)
 
+
+def _add_report(commands: argparse._SubParsersAction) -> None:
     report = commands.add_parser("report", help="tables, figures and REPORT.md from runs and evaluations")
     reports = ["table3", "table4", "table5", "fig5", "fig6", "fig-success", "fig-noise", "fig7", "markdown"]
     report.add_argument("what", choices=reports)
@@ -224,6 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     report.set_defaults(handler=_report)
 
+
+def _add_crosscheck(commands: argparse._SubParsersAction) -> None:
     check = commands.add_parser(
         "crosscheck", help="Stable-Baselines3's DQN with an experiment's settings, on the test starts"
     )
@@ -237,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("--eval-episodes", type=int, default=200, help="test starts to evaluate on")
     check.set_defaults(handler=_crosscheck)
 
+
+def _add_bench(commands: argparse._SubParsersAction) -> None:
     bench = commands.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
     bench.add_argument("what", choices=["sim", "learn", "all"])
     bench.add_argument("--json", action="store_true", help="print one JSON object")
@@ -246,6 +305,8 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--torch-threads", type=int, default=1, help="learn: torch threads (training uses 1)")
     bench.set_defaults(handler=_bench)
 
+
+def _add_probe_pallet(commands: argparse._SubParsersAction) -> None:
     probe = commands.add_parser(
         "probe-pallet", help="how far one robot moves a pallet: pushes, pivots, rams, walls, random search"
     )
@@ -260,7 +321,31 @@ def main(argv: list[str] | None = None) -> int:
     probe.add_argument("--json", action="store_true", help="print the rows as JSON")
     probe.set_defaults(handler=_probe_pallet)
 
-    args = parser.parse_args(argv)
+
+SUBCOMMANDS = (
+    _add_train,
+    _add_evaluate,
+    _add_plot_run,
+    _add_record,
+    _add_report,
+    _add_crosscheck,
+    _add_bench,
+    _add_probe_pallet,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: one subcommand per entry of :data:`SUBCOMMANDS`."""
+    parser = argparse.ArgumentParser(prog="python -m paper_repro", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    commands = parser.add_subparsers(dest="command", required=True)
+    for add in SUBCOMMANDS:
+        add(commands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
     except (ValueError, FileNotFoundError) as exc:  # bad input: one clear line, no traceback

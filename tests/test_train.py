@@ -13,9 +13,10 @@ import pytest
 import torch
 
 import paper_repro
+from paper_repro.__main__ import main
 from paper_repro.config import ConfigError, load_experiment
 from paper_repro.learn.policy import load_model
-from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_run, q_statistics
+from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_conditions, evaluate_run, q_statistics
 from paper_repro.run.train import (
     CHECKPOINT_FORMAT,
     EPISODE_COLUMNS,
@@ -207,6 +208,49 @@ def test_evaluate_writes_table3_rows_and_is_reproducible(run_dir, tmp_path):
     assert noisy["mean_robot_distance"] != first["mean_robot_distance"]
     with pytest.raises(ValueError, match="noise must be"):
         evaluate_run(run_dir, episodes=6, noise=-1.0)
+
+
+@pytest.mark.parametrize("robots", [None, 2])  # the run's own, and its Q_single on each of two robots
+def test_conditions_on_one_simulator_write_the_one_condition_files(run_dir, tmp_path, robots):
+    """The workflow's one evaluation job per network: each (noise, epsilon) condition played on the one
+    simulator writes, byte for byte, what evaluate_run of that condition alone writes (a noisy and an
+    epsilon-greedy condition before a greedy one: the streams are re-seeded, the noise reset)."""
+    conditions = [(1.5, None), (0.0, 0.3), (0.0, None), (0.5, 0.2)]
+    pallet = None if robots is None else 0.3
+    outs = [tmp_path / "together" / f"c{i}.json" for i in range(len(conditions))]
+    together = evaluate_conditions(
+        run_dir, conditions, episodes=6, outs=outs, pallet_mass=pallet, num_robots=robots, name="x"
+    )
+    assert together[0] != together[2] != together[1]  # the conditions differ
+    for (noise, epsilon), out, summary in zip(conditions, outs, together, strict=True):
+        alone = tmp_path / "alone" / out.name
+        assert summary == evaluate_run(
+            run_dir, 6, noise, alone, epsilon, pallet_mass=pallet, num_robots=robots, name="x"
+        )
+        for suffix in (".json", ".csv"):
+            assert out.with_suffix(suffix).read_bytes() == alone.with_suffix(suffix).read_bytes()
+
+
+def test_evaluate_cli_takes_several_conditions_and_names_a_bad_one(run_dir, tmp_path, capsys):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    run = ["evaluate", "--run", str(run_dir), "--episodes", "4"]
+    assert main([*run, "--condition", "0", str(a), "--condition", "0.5:0.1", str(b)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert [(s["noise"], s["epsilon"]) for s in printed] == [(0.0, 0.0), (0.5, 0.1)]
+    assert printed == [json.loads(a.read_text()), json.loads(b.read_text())]
+    assert b.with_suffix(".csv").read_text().startswith("episode,")
+    for args, message in (
+        (["--condition", "x", str(a)], "--condition 'x': the noise sigma 'x' is not a number"),
+        (["--condition", "0:-1", str(a)], "--condition '0:-1': the epsilon must be a finite number >= 0"),
+        (["--condition", "nan", str(a)], "--condition 'nan': the noise sigma must be a finite number"),
+        (["--condition", "0", str(a), "--noise", "1"], "drop --noise"),
+        (["--condition", "0", str(a), "--condition", "1", str(a)], f"{a} more than once"),
+    ):
+        assert main([*run, *args]) == 2
+        assert message in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse: a condition without its output file
+        main([*run, "--condition", "0"])
+    assert "expected 2 arguments" in capsys.readouterr().err
 
 
 def test_q_statistics_by_hand():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +40,44 @@ def fixed_starts(
     return rules.sample_spawn(np.random.default_rng(seed), episodes, num_robots, stage, num_stages)
 
 
+def evaluation_sim(
+    experiment: Experiment,
+    num_envs: int,
+    noise: float = 0.0,
+    seed: int = TEST_SEED,
+    nthread: int | None = None,
+) -> BatchedTransport:
+    """The simulator of an evaluation: ``num_envs`` envs with the experiment's pallet, drive and episode
+    length, eq. 8 noise ``noise`` and the random streams of ``seed``."""
+    e = experiment
+    return BatchedTransport(
+        num_envs, num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
+        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period, wall_penalty=e.wall_penalty,
+    )  # fmt: skip
+
+
+def set_action_noise(sim: BatchedTransport, noise: float) -> None:
+    """Eq. 8 sigma of the steps ``sim`` takes from now on (``BatchedTransport.controls`` reads
+    ``action_noise``), as if it had been built with ``action_noise=noise``."""
+    sim.action_noise = noise
+
+
+def play_episodes(
+    policy: QPolicy,
+    sim: BatchedTransport,
+    starts: tuple[np.ndarray, np.ndarray],
+    noise: float = 0.0,
+    seed: int = TEST_SEED,
+    on_step: Callable[[np.ndarray, dict, np.ndarray], None] | None = None,
+) -> list[dict]:
+    """One episode from each start on an open evaluation simulator, exactly as on a fresh one built with
+    ``noise`` and ``seed``: its random streams are re-seeded, its noise set, and the starts replace every
+    env's state (``on_step``: see ``run_episodes``). ``policy`` must be fresh too (its own stream)."""
+    sim.reseed(seed)
+    set_action_noise(sim, noise)
+    return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
+
+
 def evaluate_policy(
     policy: QPolicy,
     experiment: Experiment,
@@ -51,13 +89,8 @@ def evaluate_policy(
 ) -> list[dict]:
     """One episode from each start with the experiment's pallet, drive and episode length
     (``on_step``: see ``run_episodes``)."""
-    e = experiment
-    sim = BatchedTransport(
-        len(starts[1]), num_robots=e.num_robots, pallet_mass=e.pallet_mass, action_noise=noise, seed=seed,
-        nthread=nthread, max_steps=e.max_steps, control_period=e.control_period, wall_penalty=e.wall_penalty,
-    )  # fmt: skip
-    with sim:
-        return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
+    with evaluation_sim(experiment, len(starts[1]), noise, seed, nthread) as sim:
+        return play_episodes(policy, sim, starts, noise, seed, on_step)
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -144,18 +177,55 @@ def evaluate_run(
     """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
     writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass`` and ``num_robots``: see
     :func:`evaluation_setup`; ``name``: what the tables call this evaluation (default: the experiment)."""
-    rules.check_non_negative("noise", noise)
-    experiment, stored, policy, starts = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
-    eps = policy.epsilon
+    return evaluate_conditions(
+        run, [(noise, epsilon)], episodes, [out], nthread=nthread, pallet_mass=pallet_mass,
+        num_robots=num_robots, name=name,
+    )[0]  # fmt: skip
+
+
+def evaluate_conditions(
+    run: str | Path, conditions: Sequence[tuple[float, float | None]], episodes: int = 200,
+    outs: Sequence[str | Path | None] | None = None, nthread: int | None = None,
+    pallet_mass: float | None = None, num_robots: int | None = None, name: str | None = None,
+) -> list[dict]:  # fmt: skip
+    """:func:`evaluate_run` of one run under several ``(noise, epsilon)`` conditions (``epsilon`` None:
+    the experiment's eval_epsilon) from one simulator build; returns the summaries in order and writes
+    each to its entry of ``outs`` (with the per-episode CSV beside it; None: not written). Each condition
+    is played as if alone: the simulator re-seeded with the test seed and set to its noise, a fresh policy
+    with its epsilon and the test seed, the same fixed starts, so every file equals what ``evaluate_run``
+    with that noise and epsilon writes. Every condition is checked before the first episode."""
+    conditions = [(noise, epsilon) for noise, epsilon in conditions]
+    outs = [None] * len(conditions) if outs is None else list(outs)
+    if not conditions:
+        raise ValueError("conditions: give at least one (noise, epsilon)")
+    if len(outs) != len(conditions):
+        raise ValueError(f"outs: {len(outs)} paths for {len(conditions)} conditions (one each, or None)")
+    written = [Path(out).resolve() for out in outs if out is not None]
+    if len(set(written)) != len(written):
+        raise ValueError(f"outs: a path is given twice: {[str(out) for out in outs]}")
+    for noise, _ in conditions:
+        rules.check_non_negative("noise", noise)
+    setups = [evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots) for _, epsilon in conditions]
+    experiment, _, _, starts = setups[0]
+    summaries = []
+    with evaluation_sim(experiment, len(starts[1]), conditions[0][0], TEST_SEED, nthread) as sim:
+        for (noise, _), setup, out in zip(conditions, setups, outs, strict=True):
+            summaries.append(_evaluate_condition(sim, noise, *setup, out, name))
+    return summaries
+
+
+def _evaluate_condition(
+    sim: BatchedTransport, noise: float, experiment: Experiment, stored: dict, policy: QPolicy,
+    starts: tuple[np.ndarray, np.ndarray], out: str | Path | None, name: str | None,
+) -> dict:  # fmt: skip
+    """One condition of :func:`evaluate_conditions`: its episodes, summary and files."""
     visited: list[np.ndarray] = []  # Q(s, .) of every state an action was taken in
 
     def keep_q(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
         q = policy.q_values()
         visited.append(q[running].reshape(-1, q.shape[-1]))
 
-    rows = evaluate_policy(
-        policy, experiment, starts, noise=noise, seed=TEST_SEED, nthread=nthread, on_step=keep_q
-    )
+    rows = play_episodes(policy, sim, starts, noise=noise, seed=TEST_SEED, on_step=keep_q)
     summary = {
         **summarize(rows),
         "q_statistics": q_statistics(np.concatenate(visited)),
@@ -163,7 +233,7 @@ def evaluate_run(
         "experiment": experiment.name,
         "seed": stored["seed"],
         "noise": noise,
-        "epsilon": eps,
+        "epsilon": policy.epsilon,
         "pallet_mass": experiment.pallet_mass,
         "num_robots": experiment.num_robots,
         "test_seed": TEST_SEED,
