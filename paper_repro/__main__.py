@@ -129,7 +129,8 @@ def _report(args: argparse.Namespace) -> int:
 
     paths = report.build(
         args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
-        config=args.config, benchmarks=args.benchmarks, source=args.source,
+        config=args.config, benchmarks=args.benchmarks, source=args.source, record_dir=args.record_dir,
+        record_episodes=args.record,
     )  # fmt: skip
     for path in paths:
         print(path)
@@ -272,6 +273,10 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
     report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")
     report.add_argument("--total", type=int, default=200, help="fig7: episodes of the evaluation")
+    report.add_argument("--record-dir", help="fig7: also rerun recordings (.rrd) here, same simulation")
+    report.add_argument(
+        "--record", type=int, nargs="+", metavar="K", help="fig7: episodes recorded (default: drawn)"
+    )
     report.add_argument("--config", help="markdown: the config file of the workflow")
     report.add_argument("--benchmarks", default="benchmarks", help="markdown: Snakemake benchmark folder")
     report.add_argument(

@@ -9,6 +9,7 @@ import pytest
 
 from paper_repro import rules
 from paper_repro.config import load_experiment
+from paper_repro.report import report
 from paper_repro.run.evaluate import TEST_SEED, evaluate_run, fixed_starts
 from paper_repro.run.record import Trajectory, record, record_run, trace_episodes
 from paper_repro.run.train import train
@@ -110,6 +111,38 @@ def test_record_run_writes_valid_recordings(request, tmp_path, which):
     for path in paths:
         assert path.is_file() and path.stat().st_size > 0
         _verify(path)
+
+
+def _same_recording(a, b, tmp_path) -> bool:
+    """The same data in two .rrd files: compacted first (how rows are split into chunks depends on timing),
+    then compared in any order (rerun ignores log_time)."""
+    rerun = shutil.which("rerun")
+    if rerun is None:
+        pytest.skip("the rerun CLI is not on PATH")
+    compacted = [tmp_path / f"compacted_{i}.rrd" for i in range(2)]
+    for path, out in zip((a, b), compacted, strict=True):
+        optimize = [rerun, "rrd", "optimize", "--max-rows", "1000000", "--max-size", "1GiB", str(path)]
+        subprocess.run([*optimize, "-o", str(out)], capture_output=True, check=True, timeout=60)
+    compare = [rerun, "rrd", "compare", "--unordered", *map(str, compacted)]
+    return subprocess.run(compare, capture_output=True, timeout=60).returncode == 0
+
+
+def test_fig7_records_its_episodes_as_record_run_does(multi_run, tmp_path):
+    """The workflow's Figure 7 job also writes the recordings of its run, from the same trace."""
+    out_dir = tmp_path / "with_fig7"
+    paths = report.build(
+        "fig7", [], tmp_path / "fig7", run=str(multi_run), episodes=[2, 0], total=20, record_dir=out_dir,
+        record_episodes=[0, 1],
+    )  # fmt: skip
+    assert paths == [tmp_path / "fig7.png", tmp_path / "fig7.pdf"] + [
+        out_dir / f"multi_dqn_seed0_ep{k}.rrd" for k in (0, 1)
+    ]
+    alone = record_run(multi_run, [1, 0], tmp_path / "alone", total=20)
+    for path in paths[2:]:
+        assert _same_recording(path, tmp_path / "alone" / path.name, tmp_path)
+    assert not _same_recording(*alone, tmp_path)  # two episodes differ
+    with pytest.raises(ValueError, match="--record needs --record-dir"):
+        report.build("fig7", [], tmp_path / "x", run=str(multi_run), total=20, record_episodes=[0])
 
 
 def test_record_writes_any_trajectory(tmp_path):

@@ -211,6 +211,26 @@ def blueprint():  # -> rrb.Blueprint
     )
 
 
+def _log_static(rec) -> None:  # rec: rr.RecordingStream
+    """The static scene (walls, goal) and the plot styles of a recording."""
+    import rerun as rr
+
+    rec.log("world/walls", rr.LineStrips2D(_walls(), radii=0.04, colors=WALL_COLOR), static=True)
+    rec.log(
+        "world/goal",
+        rr.LineStrips2D([_goal_circle()], radii=0.015, colors=GOAL_COLOR, labels="goal"),
+        static=True,
+    )
+    rec.log("world/goal_centre", rr.Points2D([rules.GOAL], radii=0.03, colors=GOAL_COLOR), static=True)
+    rec.log("plots/reward", rr.SeriesLines(names="reward", colors=REWARD_COLOR, widths=1.5), static=True)
+    rec.log(
+        "plots/pallet_goal_distance",
+        rr.SeriesLines(names="d(o, g)", colors=DISTANCE_COLOR, widths=1.5),
+        static=True,
+    )
+    rec.log("plots/pallet_goal_distance/d_success", rr.SeriesLines(names="d_success"), static=True)
+
+
 def record(trajectory: Trajectory, path: str | Path) -> Path:
     """Write ``trajectory`` as one rerun recording at ``path`` (``.rrd``) and return the path.
 
@@ -235,22 +255,7 @@ def record(trajectory: Trajectory, path: str | Path) -> Path:
         ),
     )  # fmt: skip
 
-    # Static scene and plot styles.
-    rec.log("world/walls", rr.LineStrips2D(_walls(), radii=0.04, colors=WALL_COLOR), static=True)
-    rec.log(
-        "world/goal",
-        rr.LineStrips2D([_goal_circle()], radii=0.015, colors=GOAL_COLOR, labels="goal"),
-        static=True,
-    )
-    rec.log("world/goal_centre", rr.Points2D([rules.GOAL], radii=0.03, colors=GOAL_COLOR), static=True)
-    rec.log("plots/reward", rr.SeriesLines(names="reward", colors=REWARD_COLOR, widths=1.5), static=True)
-    rec.log(
-        "plots/pallet_goal_distance",
-        rr.SeriesLines(names="d(o, g)", colors=DISTANCE_COLOR, widths=1.5),
-        static=True,
-    )
-    rec.log("plots/pallet_goal_distance/d_success", rr.SeriesLines(names="d_success"), static=True)
-
+    _log_static(rec)
     pallet_corners = rules.pallet_corners(t.pallet_pose)  # (T + 1, 4, 2)
     robot_corners = rules.robot_corners(t.robot_poses)  # (T + 1, R, 4, 2)
     distance = rules.pallet_goal_distance(t.pallet_pose)  # (T + 1,)
