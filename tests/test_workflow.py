@@ -13,16 +13,23 @@ from paper_repro.report import paper_values as pv
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table 4 with 1 remedy) and the 5
-    "train": 35,  # two-robot as-written ones x seed 0; evaluations: 35 greedy, 35 at epsilon 0.05 (Tables 3
-    "evaluate": 106,  # and 4), Table 5's 6 noisy levels x 3 seeds x 2 (the paper's row, the remedy)
+    "train": 35,  # two-robot as-written ones x seed 0; one evaluation job per network: greedy and at
+    "evaluate": 29,  # epsilon 0.05 (Tables 3 and 4), and for Table 5's 2 x 3 networks also the 6 noisy
+    "evaluate_noise_sweep": 6,  # levels
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
-    "evaluate_q_single_each": 24,  # Q_single on each robot: 3 seeds x (Table 5's 7 noise levels + epsilon)
-    "record": 18,  # 2 episodes of each of 8 methods + 2 more Figure 7 episodes of region + reuse
+    "evaluate_q_single_each": 3,  # Q_single on each robot, per seed: Table 5's 7 noise levels + epsilon
+    "record": 7,  # one job per method (its 2 episodes) but region + reuse, whose Figure 7 job records its 4
     "table": 3,  # Tables 3, 4, 5
     "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
     "fig7_sample_paths": 1,
     "report": 1,
     "all": 1,
+}
+CONDITIONS = {
+    "evaluate": 2,
+    "evaluate_noise_sweep": 8,
+    "evaluate_q_single_each": 8,
+    "evaluate_single_on_heavy": 1,
 }
 
 
@@ -44,10 +51,54 @@ def _planned(output: str) -> dict[str, int]:
     }
 
 
-def test_paper_config_plans_every_job(tmp_path):
-    result = _snakemake(_workdir(tmp_path), "-n", "--cores", "2")
+def _jobs(output: str) -> list[dict]:
+    """Every job of a dry run: its rule, inputs, outputs and priority (0 where none is printed)."""
+    jobs = []
+    for match in re.finditer(r"^rule (\w+):\n((?:    .*\n)*)", output, re.MULTILINE):
+        fields = dict(re.findall(r"^    (\w+): (.*)$", match.group(2), re.MULTILINE))
+        files = {key: fields[key].split(", ") if key in fields else [] for key in ("input", "output")}
+        jobs.append({"rule": match.group(1), **files, "priority": int(fields.get("priority", 0))})
+    return jobs
+
+
+def _evaluations(jobs: list[dict]) -> dict[tuple[str, str], dict]:
+    """The evaluation jobs by what they evaluate, (evaluation, seed): exactly one job for each."""
+    evaluations = [job for job in jobs if job["rule"].startswith("evaluate")]
+    by_network = {
+        re.match(r"data/eval/(\w+)/seed(\d+)_", job["output"][0]).groups(): job for job in evaluations
+    }
+    assert len(by_network) == len(evaluations)
+    return by_network
+
+
+def _committed(path: str) -> Path:
+    """Where data/reference holds an evaluation the workflow writes to data/eval/: a run's in its run
+    directory, the Q_single baselines' in data/reference/{evaluation}/ under the same name."""
+    evaluation, seed, policy = re.match(r"data/eval/(\w+)/seed(\d+)_(\S+)\.json$", path).groups()
+    if evaluation in (pv.Q_SINGLE_EACH, pv.SINGLE_ON_HEAVY):
+        return Path(f"data/reference/{evaluation}/seed{seed}_{policy}.json")
+    return Path(f"data/reference/{evaluation}/seed{seed}/eval_{policy}.json")
+
+
+@pytest.fixture(scope="module")
+def paper_plan(tmp_path_factory):
+    result = _snakemake(_workdir(tmp_path_factory.mktemp("paper")), "-n", "--cores", "2")
     assert result.returncode == 0, result.stdout + result.stderr
-    assert _planned(result.stdout) == PAPER_JOBS
+    return result.stdout
+
+
+def test_paper_config_plans_every_job(paper_plan):
+    assert _planned(paper_plan) == PAPER_JOBS
+    # One evaluation job per network (and per baseline and seed) writes all of its conditions' files.
+    for job in _evaluations(_jobs(paper_plan)).values():
+        assert len(job["output"]) == 2 * CONDITIONS[job["rule"]]  # a JSON and a CSV each
+
+
+def test_trainings_run_before_evaluations_and_recordings(paper_plan):
+    jobs = _jobs(paper_plan)
+    train = {job["priority"] for job in jobs if job["rule"] == "train"}
+    others = {job["priority"] for job in jobs if job["rule"] != "train"}
+    assert len(train) == 1 and min(train) > max(others)
 
 
 def test_slurm_profile_plans_the_same_jobs(tmp_path):
@@ -64,25 +115,37 @@ def test_a_bad_config_value_fails_before_any_job_naming_the_key(tmp_path):
     assert not (work / "data").exists()
 
 
-def test_reference_source_plans_no_training_and_uses_the_committed_seeds(tmp_path):
+def test_reference_source_reads_the_committed_evaluations_and_evaluates_only_what_they_lack(tmp_path):
     work = _workdir(tmp_path)
-    shutil.copytree(ROOT / "data" / "reference", work / "data" / "reference")
+    reference = work / "data" / "reference"
+    shutil.copytree(ROOT / "data" / "reference", reference)
     result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "data/runs/" not in result.stdout
-    # Evaluated only where a committed run lacks an evaluation the config asks for, from its model.pt.
-    evaluated = re.findall(r"output: data/eval/(\w+)/seed(\d+)_(\S+)\.json", result.stdout)
-    runs = [(e, s, policy) for e, s, policy in evaluated if e not in (pv.Q_SINGLE_EACH, pv.SINGLE_ON_HEAVY)]
-    assert len(runs) == planned.get("evaluate", 0)
-    committed = [ROOT / f"data/reference/{e}/seed{s}/eval_{policy}.json" for e, s, policy in runs]
-    assert not any(path.exists() for path in committed)
+    # Every evaluation the tables and REPORT.md read is committed: none is made again.
+    assert not any(rule.startswith("evaluate") for rule in planned) and "data/eval/" not in result.stdout
     # A remedy without a committed run yet is left out (the paper's experiments must all be there).
     remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / "data/reference" / e / "seed0").exists()]
-    assert planned["record"] == PAPER_JOBS["record"] - 2 + 2 * len(remedies) and planned["report"] == 1
-    # The Q_single evaluations beyond its experiment are made from the committed networks, on this scene.
-    assert planned["evaluate_single_on_heavy"] == 3 and planned["evaluate_q_single_each"] == 24
-    assert "data/reference/single_region/seed2/model.pt" in result.stdout
+    assert planned["record"] == PAPER_JOBS["record"] - 1 + len(remedies) and planned["report"] == 1
+    # Without some committed evaluations: one job per network that lacks any, from its committed model.pt.
+    (reference / pv.Q_SINGLE_EACH / "seed1_noise2.json").unlink()
+    shutil.rmtree(reference / pv.SINGLE_ON_HEAVY)
+    (reference / "multi_dqn" / "seed2" / "eval_noise0_eps0.05.json").unlink()
+    result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
+    assert result.returncode == 0, result.stdout + result.stderr
+    evaluations = _evaluations(_jobs(result.stdout))
+    assert sorted(evaluations) == [
+        ("multi_dqn", "2"), (pv.Q_SINGLE_EACH, "1"), *((pv.SINGLE_ON_HEAVY, s) for s in "012"),
+    ]  # fmt: skip
+    assert evaluations["multi_dqn", "2"]["input"] == ["data/reference/multi_dqn/seed2/model.pt"]
+    assert evaluations[pv.Q_SINGLE_EACH, "1"]["input"] == ["data/reference/single_region/seed1/model.pt"]
+    for job in evaluations.values():  # each makes a file that data/reference lacks
+        outputs = [path for path in job["output"] if path.endswith(".json")]
+        assert not all((work / _committed(path)).exists() for path in outputs)
+    table4 = next(job for job in _jobs(result.stdout) if job["output"][0] == "figures/table4.csv")
+    assert "data/eval/multi_dqn/seed2_noise0_eps0.05.json" in table4["input"]
+    assert "data/reference/multi_dqn/seed2/eval_noise0.json" in table4["input"]
 
 
 def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path):

@@ -21,6 +21,7 @@ FIG7_EPISODES = config["workflow"]["fig7_episodes"]
 THREADS = config["workflow"]["threads_per_run"]
 SOURCE = config.get("source", "train")
 REFERENCE = SOURCE == "reference"
+TRAIN_PRIORITY = 10  # above every other rule's (0): a ready training never waits behind evaluations
 
 FIG5 = ["single_none", "single_region"]
 TABLE3 = [*FIG5, "single_none_paper_as_written", "single_region_paper_as_written"]
@@ -34,10 +35,8 @@ NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
 TABLE5 = [NOISE_EXPERIMENT, *REMEDIES]
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
-EXPERIMENT_PATTERN = "|".join(map(re.escape, EXPERIMENTS))  # the evaluate rule's trained experiments
-POLICY_PATTERN = r"noise[0-9.]+(_eps[0-9.]+)?"  # the forms of policy_label
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
-# Evaluations of the Q_single runs beyond their own experiment (computed from model.pt in both modes):
+# Evaluations of the Q_single runs beyond their own experiment:
 SINGLE_ON_HEAVY = pv.SINGLE_ON_HEAVY  # one robot alone on the heavy pallet: must fail (Sec. 7.3)
 Q_SINGLE_EACH = pv.Q_SINGLE_EACH  # Q_single on each of two robots: Table 4's zero-shot baseline
 
@@ -55,7 +54,7 @@ def run_dir(experiment, seed) -> str:
 
 def policy_label(sigma, epsilon=None) -> str:
     """File-name form of an evaluation: noise{sigma}, then _eps{epsilon} unless greedy by the experiment's
-    own evaluation epsilon (the form evaluate_arguments reads back)."""
+    own evaluation epsilon."""
     return f"noise{sigma_label(sigma)}" + ("" if epsilon is None else f"_eps{float(epsilon):g}")
 
 
@@ -69,10 +68,50 @@ def eval_json(experiment, seed, sigma, epsilon=None) -> str:
     return f"data/eval/{experiment}/seed{seed}_{policy}.json"
 
 
-def evaluate_arguments(wildcards) -> str:
-    """The evaluate rule's noise and epsilon, from its {policy} wildcard (policy_label)."""
-    noise, _, epsilon = wildcards.policy.removeprefix("noise").partition("_eps")
-    return f"--noise {noise}" + (f" --epsilon {epsilon}" if epsilon else "")
+def unique_conditions(*groups) -> list:
+    """(sigma, epsilon) conditions in order, each once (by its file name, policy_label)."""
+    return list({policy_label(*c): c for group in groups for c in group}.values())
+
+
+# The conditions each network is evaluated under (one evaluate job plays all of a network's): greedy and
+# with each epsilon of eval_epsilons (Tables 3 and 4), and for Table 5's networks and Q_single on each
+# robot also greedy at each noise sigma.
+GREEDY_AND_EPSILONS = [(0, None), *((0, eps) for eps in EVAL_EPSILONS)]
+NOISE_SWEEP = unique_conditions([(sigma, None) for sigma in SIGMAS], GREEDY_AND_EPSILONS)
+
+
+def policies(conditions) -> list:
+    return [policy_label(*c) for c in conditions]
+
+
+def experiment_pattern(experiments) -> str:
+    """A wildcard constraint that matches exactly these experiment names."""
+    return "|".join(map(re.escape, experiments)) or "(?!)"
+
+
+def condition_arguments(conditions):
+    """The evaluate command's `--condition SIGMA[:EPSILON] OUT.json` for each condition, with the rule's
+    `summaries` outputs (in the order of `conditions`)."""
+
+    def arguments(wildcards, output) -> str:
+        return " ".join(
+            f"--condition {sigma_label(sigma)}{'' if eps is None else f':{float(eps):g}'} {summary}"
+            for (sigma, eps), summary in zip(conditions, output.summaries, strict=True)
+        )
+
+    return arguments
+
+
+def evaluate_runtime(conditions) -> int:
+    """Minutes: an evaluation of 200 starts took under 2 min in the workflow run (two robots, two jobs on
+    2 cores), so about 3x that per condition."""
+    return 10 + 5 * len(conditions)
+
+
+def condition_outputs(stem, conditions, suffix) -> list:
+    """The output files of an evaluate job: `{stem}_{policy}{suffix}` for each condition (wildcards of
+    `stem` kept)."""
+    return [f"{stem}_{policy}{suffix}" for policy in policies(conditions)]
 
 
 def model_of(wildcards) -> str:
@@ -85,9 +124,14 @@ def q_single_model(wildcards) -> str:
 
 
 def q_single_eval_json(name, seed, sigma, epsilon=None) -> str:
-    """An evaluation of a seed's Q_single beyond its own experiment: always evaluated here, also in
-    reference mode (from the committed model.pt), so it is never older than the scene."""
-    return f"data/eval/{name}/seed{seed}_{policy_label(sigma, epsilon)}.json"
+    """An evaluation of a seed's Q_single beyond its own experiment (name: SINGLE_ON_HEAVY or
+    Q_SINGLE_EACH); in reference mode the committed one (data/reference/{name}/, named as in data/eval),
+    or one made from the committed model.pt where data/reference has none."""
+    policy = policy_label(sigma, epsilon)
+    committed = f"data/reference/{name}/seed{seed}_{policy}.json"
+    if REFERENCE and Path(committed).exists():
+        return committed
+    return f"data/eval/{name}/seed{seed}_{policy}.json"
 
 
 def out_dir_of(wildcards) -> str:
@@ -184,14 +228,20 @@ def recorded_episodes(experiment) -> list:
     return sorted(episodes)
 
 
+RECORDED = FIG5 + TABLE4_PAPER + REMEDIES  # the methods recorded (their seed SEEDS[0])
+
+
+def recording(experiment, seed, k) -> str:
+    return f"data/recordings/{experiment}_seed{seed}_ep{k}.rrd"
+
+
 def recordings() -> list:
     seed = SEEDS[0]
-    return [
-        f"data/recordings/{e}_seed{seed}_ep{k}.rrd"
-        for e in FIG5 + TABLE4_PAPER + REMEDIES
-        if seed in seeds_of(e)
-        for k in recorded_episodes(e)
-    ]
+    return [recording(e, seed, k) for e in RECORDED if seed in seeds_of(e) for k in recorded_episodes(e)]
+
+
+def episode_list(episodes) -> str:
+    return " ".join(str(k) for k in episodes)
 
 
 # The report rules: each table's evaluations; each figure's report command and what it is drawn from

@@ -1,31 +1,49 @@
 # Evaluations on the fixed test starts (Tables 3-5): the trained runs, and the Q_single of each seed
-# beyond its own experiment.
+# beyond its own experiment. One job per network plays all of its conditions on one simulator
+# (`evaluate --condition SIGMA[:EPSILON] OUT.json ...`), each file as a one-condition evaluation writes it.
 
 
 rule evaluate:
-    """The greedy (or epsilon-greedy) policy on the fixed test starts, with eq. 8 noise sigma (Tables 3-5):
-    {policy} is noise{sigma} or noise{sigma}_eps{epsilon} (common.smk: policy_label)."""
+    """A trained network of Tables 3 and 4 on the fixed test starts, greedy and with each epsilon of
+    eval_epsilons: data/eval/{experiment}/seed{seed}_{policy}.json and .csv, {policy} noise0 or
+    noise0_eps{epsilon} (common.smk: GREEDY_AND_EPSILONS, policy_label)."""
     wildcard_constraints:
-        experiment=EXPERIMENT_PATTERN,
-        policy=POLICY_PATTERN,
+        experiment=experiment_pattern([e for e in EXPERIMENTS if e not in TABLE5]),
+        seed=r"\d+",
     input:
         model=model_of,
     output:
-        summary="data/eval/{experiment}/seed{seed}_{policy}.json",
-        episodes="data/eval/{experiment}/seed{seed}_{policy}.csv",
+        summaries=condition_outputs("data/eval/{experiment}/seed{seed}", GREEDY_AND_EPSILONS, ".json"),
+        episodes=condition_outputs("data/eval/{experiment}/seed{seed}", GREEDY_AND_EPSILONS, ".csv"),
     params:
-        policy=evaluate_arguments,
+        conditions=condition_arguments(GREEDY_AND_EPSILONS),
     log:
-        "logs/evaluate/{experiment}_seed{seed}_{policy}.log",
+        "logs/evaluate/{experiment}_seed{seed}.log",
     benchmark:
-        "benchmarks/evaluate/{experiment}_seed{seed}_{policy}.tsv"
+        "benchmarks/evaluate/{experiment}_seed{seed}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=30,
+        runtime=evaluate_runtime(GREEDY_AND_EPSILONS),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
-        "{params.policy} --out {output.summary} > {log} 2>&1"
+        "{params.conditions} > {log} 2>&1"
+
+
+use rule evaluate as evaluate_noise_sweep with:
+    # A network of Table 5 (region growing + reuse and its remedies): as rule evaluate, and also greedy
+    # under eq. 8 noise with each sigma of noise_sigmas (common.smk: NOISE_SWEEP).
+    wildcard_constraints:
+        experiment=experiment_pattern(TABLE5),
+        seed=r"\d+",
+    output:
+        summaries=condition_outputs("data/eval/{experiment}/seed{seed}", NOISE_SWEEP, ".json"),
+        episodes=condition_outputs("data/eval/{experiment}/seed{seed}", NOISE_SWEEP, ".csv"),
+    params:
+        conditions=condition_arguments(NOISE_SWEEP),
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime(NOISE_SWEEP),
 
 
 rule evaluate_single_on_heavy:
@@ -43,7 +61,7 @@ rule evaluate_single_on_heavy:
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=30,
+        runtime=evaluate_runtime([(0, None)]),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
         "--pallet-mass {HEAVY_PALLET} --name {SINGLE_ON_HEAVY} --out {output.summary} > {log} 2>&1"
@@ -51,26 +69,24 @@ rule evaluate_single_on_heavy:
 
 rule evaluate_q_single_each:
     """Table 4's zero-shot baseline: the seed's Q_single on each of two robots, each acting on its own
-    eq. 5 frames, no Q_multi, no training; {policy} as in rule evaluate (eq. 8 noise for Table 5, epsilon
-    for Table 4)."""
+    eq. 5 frames, no Q_multi, no training; the conditions of Tables 4 and 5 (common.smk: NOISE_SWEEP)."""
     wildcard_constraints:
-        policy=POLICY_PATTERN,
+        seed=r"\d+",
     input:
         model=q_single_model,
     output:
-        summary=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_{{policy}}.json",
-        episodes=f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_{{policy}}.csv",
+        summaries=condition_outputs(f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}", NOISE_SWEEP, ".json"),
+        episodes=condition_outputs(f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}", NOISE_SWEEP, ".csv"),
     params:
-        policy=evaluate_arguments,
+        conditions=condition_arguments(NOISE_SWEEP),
     log:
-        f"logs/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_{{policy}}.log",
+        f"logs/evaluate/{Q_SINGLE_EACH}_seed{{seed}}.log",
     benchmark:
-        f"benchmarks/evaluate/{Q_SINGLE_EACH}_seed{{seed}}_{{policy}}.tsv"
+        f"benchmarks/evaluate/{Q_SINGLE_EACH}_seed{{seed}}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=30,
+        runtime=evaluate_runtime(NOISE_SWEEP),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --robots 2 "
-        "--pallet-mass {HEAVY_PALLET} {params.policy} --name {Q_SINGLE_EACH} "
-        "--out {output.summary} > {log} 2>&1"
+        "--pallet-mass {HEAVY_PALLET} --name {Q_SINGLE_EACH} {params.conditions} > {log} 2>&1"

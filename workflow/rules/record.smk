@@ -1,19 +1,26 @@
-# Rerun recordings of evaluation episodes (re-simulated from model.pt).
+# Rerun recordings of evaluation episodes (re-simulated from model.pt); region + reuse's are made with
+# Figure 7 (report.smk: fig7_sample_paths), from the same simulation.
 
 
 rule record:
-    """A rerun recording of one evaluation episode (re-simulated from model.pt)."""
+    """Rerun recordings of a network's evaluation episodes (record_episodes), all from one re-simulation
+    of its evaluation."""
+    wildcard_constraints:
+        experiment=experiment_pattern([e for e in RECORDED if e != NOISE_EXPERIMENT]),
+        seed=r"\d+",
     input:
         model=model_of,
     output:
-        "data/recordings/{experiment}_seed{seed}_ep{k}.rrd",
+        [recording("{experiment}", "{seed}", k) for k in RECORD_EPISODES],
+    params:
+        episodes=episode_list(RECORD_EPISODES),
     log:
-        "logs/record/{experiment}_seed{seed}_ep{k}.log",
+        "logs/record/{experiment}_seed{seed}.log",
     benchmark:
-        "benchmarks/record/{experiment}_seed{seed}_ep{k}.tsv"
+        "benchmarks/record/{experiment}_seed{seed}.tsv"
     resources:
         mem_mb=1000,
         runtime=15,
     shell:
-        "python -m paper_repro record --run {input.model} --episodes {wildcards.k} --total {EVAL_EPISODES} "
-        "--out-dir data/recordings > {log} 2>&1"
+        "python -m paper_repro record --run {input.model} --episodes {params.episodes} "
+        "--total {EVAL_EPISODES} --out-dir data/recordings > {log} 2>&1"

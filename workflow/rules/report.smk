@@ -45,14 +45,17 @@ rule figure:
 
 
 rule fig7_sample_paths:
-    """Evaluation episodes of region growing + reuse drawn as Figure 7 (re-simulated from model.pt)."""
+    """Evaluation episodes of region growing + reuse drawn as Figure 7, and the rerun recordings of its
+    recorded episodes (common.smk: recorded_episodes), from one re-simulation of its evaluation."""
     input:
         model=f"{run_dir(NOISE_EXPERIMENT, SEEDS[0])}/model.pt",
     output:
         "figures/fig7_sample_paths.png",
         "figures/fig7_sample_paths.pdf",
+        recordings=[recording(NOISE_EXPERIMENT, SEEDS[0], k) for k in recorded_episodes(NOISE_EXPERIMENT)],
     params:
-        episodes=" ".join(str(k) for k in FIG7_EPISODES),
+        episodes=episode_list(FIG7_EPISODES),
+        recorded=episode_list(recorded_episodes(NOISE_EXPERIMENT)),
     log:
         "logs/report/fig7.log",
     benchmark:
@@ -62,7 +65,8 @@ rule fig7_sample_paths:
         runtime=15,
     shell:
         "python -m paper_repro report fig7 --run {input.model} --episodes {params.episodes} "
-        "--total {EVAL_EPISODES} --out figures/fig7_sample_paths > {log} 2>&1"
+        "--total {EVAL_EPISODES} --out figures/fig7_sample_paths --record-dir data/recordings "
+        "--record {params.recorded} > {log} 2>&1"
 
 
 rule report:

@@ -4,7 +4,8 @@
 rule train:
     """One experiment, one seed (Algorithms 1 and 2, IQL); resumes from its checkpoint when rerun.
     model.pt is its only declared output: Snakemake deletes a job's outputs before it runs it again, and
-    the episodes.csv / evals.csv written so far must stay for the resume."""
+    the episodes.csv / evals.csv written so far must stay for the resume. A training that is ready runs
+    before every ready evaluation or recording (TRAIN_PRIORITY): the longest chain is trainings."""
     input:
         unpack(train_inputs),
     output:
@@ -17,6 +18,7 @@ rule train:
     benchmark:
         "benchmarks/train/{experiment}_seed{seed}.tsv"
     threads: THREADS
+    priority: TRAIN_PRIORITY
     resources:
         mem_mb=train_mem_mb,
         runtime=train_runtime,
