@@ -4,6 +4,7 @@
 #   snakemake --cores 2                                   paper scale (config/extensions.yaml), from scratch
 #   snakemake --cores 2 --configfile config/smoke.yaml    the reduced smoke configuration (CI)
 #   snakemake --cores 2 --config source=reference         rebuild from the committed data/reference runs
+#   snakemake --report report.html                        after a run: Snakemake's browsable report of it
 
 from snakemake.utils import min_version
 
@@ -11,6 +12,9 @@ min_version("9.0")
 
 
 configfile: "config/extensions.yaml"
+
+
+report: "workflow/report/workflow.rst"  # snakemake --report report.html: tables, figures, REPORT.md
 
 
 include: "workflow/rules/common.smk"

@@ -4,6 +4,7 @@ import json
 import re
 import shutil
 import subprocess
+import zipfile
 from pathlib import Path
 
 import pandas as pd
@@ -231,3 +232,23 @@ def test_smoke_recordings_verify(smoke):
     for path in recordings:
         result = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
+
+
+def test_snakemakes_report_of_the_smoke_run(smoke, tmp_path):
+    """`snakemake --report`: the outputs marked report() (tables, figures, REPORT.md) with their captions."""
+    report = tmp_path / "report.zip"
+    result = _snakemake(smoke, "--configfile", str(smoke / "config" / "smoke.yaml"), "--report", str(report))
+    assert result.returncode == 0, result.stdout + result.stderr
+    with zipfile.ZipFile(report) as archive:
+        names = {Path(name).name for name in archive.namelist()}
+        html = archive.read("report/report.html").decode()
+    figures = [
+        "fig5_single_reward",
+        "fig6_multi_reward",
+        "fig7_sample_paths",
+        "fig_success_rates",
+        "fig_noise",
+    ]
+    tables = [f"table{n}.csv" for n in (3, 4, 5)]
+    assert names == {"report.html", "REPORT.md", *tables, *(f"{figure}.png" for figure in figures)}
+    assert "Figure 7: sample paths of region growing + policy reuse, test episodes 0 1" in html

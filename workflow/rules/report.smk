@@ -1,4 +1,5 @@
-# Tables 3-5, the figures and figures/REPORT.md from the evaluations and runs.
+# Tables 3-5, the figures and figures/REPORT.md from the evaluations and runs; `snakemake --report` shows
+# the outputs marked report() with the captions of workflow/report/.
 
 
 rule table:
@@ -8,7 +9,9 @@ rule table:
     input:
         table_inputs,
     output:
-        "figures/table{n}.csv",
+        report(
+            "figures/table{n}.csv", caption="../report/table.rst", category="Tables", labels={"table": "{n}"}
+        ),
         "figures/table{n}.md",
     log:
         "logs/report/table{n}.log",
@@ -29,7 +32,12 @@ rule figure:
     input:
         figure_inputs,
     output:
-        "figures/{figure}.png",
+        report(
+            "figures/{figure}.png",
+            caption="../report/figure.rst",
+            category="Figures",
+            labels={"figure": "{figure}"},
+        ),
         "figures/{figure}.pdf",
     params:
         command=figure_command,
@@ -50,7 +58,12 @@ rule fig7_sample_paths:
     input:
         model=f"{run_dir(NOISE_EXPERIMENT, SEEDS[0])}/model.pt",
     output:
-        "figures/fig7_sample_paths.png",
+        report(
+            "figures/fig7_sample_paths.png",
+            caption="../report/fig7.rst",
+            category="Figures",
+            labels={"figure": "fig7_sample_paths"},
+        ),
         "figures/fig7_sample_paths.pdf",
         recordings=[recording(NOISE_EXPERIMENT, SEEDS[0], k) for k in recorded_episodes(NOISE_EXPERIMENT)],
     params:
@@ -78,7 +91,7 @@ rule report:
         runs=run_models(TABLE3 + TABLE4),
         single_on_heavy=q_single_evals(SINGLE_ON_HEAVY),
     output:
-        "figures/REPORT.md",
+        report("figures/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
         config=CONFIG_FILE,
         source=SOURCE,
