@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +40,22 @@ def fixed_starts(
     return rules.sample_spawn(np.random.default_rng(seed), episodes, num_robots, stage, num_stages)
 
 
+def play_episodes(
+    policy: QPolicy,
+    sim: BatchedTransport,
+    starts: tuple[np.ndarray, np.ndarray],
+    noise: float = 0.0,
+    seed: int = TEST_SEED,
+    on_step: Callable[[np.ndarray, dict, np.ndarray], None] | None = None,
+) -> list[dict]:
+    """One episode from each start on an open simulator, exactly as on a fresh one of eq. 8 noise
+    ``noise`` and random streams ``seed``: its streams are re-seeded, its noise set, and the starts replace
+    every env's state (``on_step``: see ``run_episodes``). ``policy`` must be fresh too (its own stream)."""
+    sim.reseed(seed)
+    sim.set_action_noise(noise)
+    return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
+
+
 def evaluate_policy(
     policy: QPolicy,
     settings: SceneSettings,
@@ -51,7 +67,7 @@ def evaluate_policy(
     """One episode from each start in the scene of ``settings`` (pallet, drive, noise, episode length;
     ``on_step``: see ``run_episodes``)."""
     with BatchedTransport(len(starts[1]), settings, seed=seed, nthread=nthread) as sim:
-        return run_episodes(policy, sim, *starts, reset_policy=policy.reset, on_step=on_step)
+        return play_episodes(policy, sim, starts, settings.action_noise, seed, on_step)
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -149,16 +165,54 @@ def evaluate_run(
     """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
     writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass`` and ``num_robots``: see
     :func:`evaluation_setup`; ``name``: what the tables call this evaluation (default: the experiment)."""
-    rules.check_non_negative("noise", noise)
-    setup = evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots)
-    policy, scene = setup.policy, setup.scene.replace(action_noise=noise)
+    return evaluate_conditions(
+        run, [(noise, epsilon)], episodes, [out], nthread=nthread, pallet_mass=pallet_mass,
+        num_robots=num_robots, name=name,
+    )[0]  # fmt: skip
+
+
+def evaluate_conditions(
+    run: str | Path, conditions: Sequence[tuple[float, float | None]], episodes: int = 200,
+    outs: Sequence[str | Path | None] | None = None, nthread: int | None = None,
+    pallet_mass: float | None = None, num_robots: int | None = None, name: str | None = None,
+) -> list[dict]:  # fmt: skip
+    """:func:`evaluate_run` of one run under several ``(noise, epsilon)`` conditions (``epsilon`` None:
+    the experiment's eval_epsilon) from one simulator build; returns the summaries in order and writes
+    each to its entry of ``outs`` (with the per-episode CSV beside it; None: not written). Each condition
+    is played as if alone: the simulator re-seeded with the test seed and set to its noise, a fresh policy
+    with its epsilon and the test seed, the same fixed starts, so every file equals what ``evaluate_run``
+    with that noise and epsilon writes. Every condition is checked before the first episode."""
+    conditions = [(noise, epsilon) for noise, epsilon in conditions]
+    outs = [None] * len(conditions) if outs is None else list(outs)
+    if not conditions:
+        raise ValueError("conditions: give at least one (noise, epsilon)")
+    if len(outs) != len(conditions):
+        raise ValueError(f"outs: {len(outs)} paths for {len(conditions)} conditions (one each, or None)")
+    written = [Path(out).resolve() for out in outs if out is not None]
+    if len(set(written)) != len(written):
+        raise ValueError(f"outs: a path is given twice: {[str(out) for out in outs]}")
+    for noise, _ in conditions:
+        rules.check_non_negative("noise", noise)
+    setups = [evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots) for _, epsilon in conditions]
+    summaries = []
+    with BatchedTransport(len(setups[0].starts[1]), setups[0].scene, seed=TEST_SEED, nthread=nthread) as sim:
+        for (noise, _), setup, out in zip(conditions, setups, outs, strict=True):
+            summaries.append(_evaluate_condition(sim, noise, setup, out, name))
+    return summaries
+
+
+def _evaluate_condition(
+    sim: BatchedTransport, noise: float, setup: EvaluationSetup, out: str | Path | None, name: str | None
+) -> dict:
+    """One condition of :func:`evaluate_conditions`: its episodes, summary and files."""
+    policy = setup.policy
     visited: list[np.ndarray] = []  # Q(s, .) of every state an action was taken in
 
     def keep_q(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
         q = policy.q_values()
         visited.append(q[running].reshape(-1, q.shape[-1]))
 
-    rows = evaluate_policy(policy, scene, setup.starts, seed=TEST_SEED, nthread=nthread, on_step=keep_q)
+    rows = play_episodes(policy, sim, setup.starts, noise=noise, seed=TEST_SEED, on_step=keep_q)
     summary = {
         **summarize(rows),
         "q_statistics": q_statistics(np.concatenate(visited)),
@@ -167,8 +221,8 @@ def evaluate_run(
         "seed": setup.seed,
         "noise": noise,
         "epsilon": policy.epsilon,
-        "pallet_mass": scene.pallet_mass,
-        "num_robots": scene.num_robots,
+        "pallet_mass": setup.scene.pallet_mass,
+        "num_robots": setup.scene.num_robots,
         "test_seed": TEST_SEED,
     }
     if out is not None:
