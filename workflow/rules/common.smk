@@ -46,10 +46,14 @@ def sigma_label(sigma) -> str:
     return f"{float(sigma):g}"
 
 
+def trained_run_dir(experiment, seed) -> str:
+    """Where the train rule writes a run (also with wildcards: trained_run_dir("{experiment}", "{seed}"))."""
+    return f"data/runs/{experiment}/seed{seed}"
+
+
 def run_dir(experiment, seed) -> str:
-    """A training run's directory: trained here, or the committed reference copy."""
-    root = "data/reference" if REFERENCE else "data/runs"
-    return f"{root}/{experiment}/seed{seed}"
+    """A run's directory: trained here, or the committed reference copy."""
+    return f"data/reference/{experiment}/seed{seed}" if REFERENCE else trained_run_dir(experiment, seed)
 
 
 def policy_label(sigma, epsilon=None) -> str:
@@ -135,21 +139,21 @@ def q_single_eval_json(name, seed, sigma, epsilon=None) -> str:
 
 
 def out_dir_of(wildcards) -> str:
-    return run_dir(wildcards.experiment, wildcards.seed)
+    return trained_run_dir(wildcards.experiment, wildcards.seed)
 
 
 def train_inputs(wildcards) -> dict:
     """Policy reuse (Algorithm 2) starts from the same seed's run of the experiment's q_single_source."""
     e = EXPERIMENTS[wildcards.experiment]
     if e.policy_reuse:
-        return {"q_single": f"data/runs/{e.q_single_source}/seed{wildcards.seed}/model.pt"}
+        return {"q_single": f"{trained_run_dir(e.q_single_source, wildcards.seed)}/model.pt"}
     return {}
 
 
 def reuse_argument(wildcards) -> str:
     e = EXPERIMENTS[wildcards.experiment]
     if e.policy_reuse:
-        return f"--reuse-from data/runs/{e.q_single_source}/seed{wildcards.seed}"
+        return f"--reuse-from {trained_run_dir(e.q_single_source, wildcards.seed)}"
     return ""
 
 

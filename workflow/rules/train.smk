@@ -9,7 +9,7 @@ rule train:
     input:
         unpack(train_inputs),
     output:
-        model="data/runs/{experiment}/seed{seed}/model.pt",
+        model=f"{trained_run_dir('{experiment}', '{seed}')}/model.pt",
     params:
         out=out_dir_of,
         reuse=reuse_argument,
