@@ -31,6 +31,8 @@ defaults:
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
   wall_penalty: replace
+  state: paper               # eq. 5 (last_action, walls, last_action_walls: beyond the paper)
+  start_frames: repeat       # a new episode's frame stack repeats its first frame
   num_envs: 16
   # instrumentation
   eval_every: 200            # 10 validation points over M; with eval_max_steps, under 5% of a run

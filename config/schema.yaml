@@ -82,6 +82,8 @@ $defs:
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
       action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
+      state: {enum: [paper, last_action, walls, last_action_walls], description: "each robot's frame: eq. 5 (paper), and its previous action one-hot and/or its distances to the four walls (beyond the paper)"}
+      start_frames: {enum: [repeat, zeros], description: "a new episode's older frames: its first frame repeated, or zeros"}
       eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}
       eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
       eval_max_steps: {type: [integer, "null"], minimum: 1, description: "control steps of a validation episode during training (null: T)"}

@@ -102,6 +102,14 @@ class Experiment(LearnerSettings):
     """Eq. 8 sigma on v and w during training (0 in the paper)."""
     wall_penalty: str
     """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
+    state: str
+    """What each robot's frame holds (``rules.frame``): ``paper``, eq. 5's 6 numbers; beyond the paper,
+    ``last_action``: and the robot's previous action one-hot (6; zeros in an episode's first frame, as R2D2
+    feeds it), ``walls``: and its distances to the four walls ahead, left, behind and right along its own
+    axes (4, clipped at 3.5 m, the LDS range), ``last_action_walls``: both."""
+    start_frames: str
+    """The older frames of a new episode's frame stack: ``repeat`` its first frame, or ``zeros`` (beyond the
+    paper: "just started" then differs from "stuck")."""
     eval_every: int
     """Finished episodes between greedy evaluations logged to ``evals.csv``."""
     eval_episodes: int
