@@ -56,6 +56,21 @@ SPAWN_MAX_TRIES = 10_000
 
 NUM_ROBOTS_ALLOWED = (1, 2)
 
+# --- What a robot's frame holds (the state of the Q-network input; eq. 5 and beyond) -------------------
+# "paper": eq. 5 as printed. Beyond the paper: "last_action" appends the robot's previous action as a
+# one-hot (R2D2, Kapturowski et al. 2019; zeros in an episode's first frame), "walls" the robot's
+# distances to the four walls along its own axes (``wall_distances``), "last_action_walls" both, in that
+# order: [eq. 5 (6), previous action (6), walls (4)].
+STATES = ("paper", "last_action", "walls", "last_action_walls")
+DEFAULT_STATE = "paper"
+EQ5_SIZE = 6
+NO_ACTION = -1  # the previous action of a robot in its episode's first frame
+WALL_RANGE = 3.5  # m: wall distances are clipped here, the range of the Waffle's LDS-01 (360-degree LiDAR)
+# The older frames of a new episode's frame stack (Fig. 3): "repeat" its first frame (as the paper's
+# code base does), or "zeros", so that "just started" differs from "stuck in place".
+START_FRAMES = ("repeat", "zeros")
+DEFAULT_START_FRAMES = "repeat"
+
 
 class NormalSampler(Protocol):
     """Anything with numpy's ``normal(loc, scale, size)``: ``np.random.Generator`` or ``RandomState``."""
@@ -78,6 +93,18 @@ def check_wall_penalty(wall_penalty: str) -> str:
     if wall_penalty not in WALL_PENALTY_MODES:
         raise ValueError(f"wall_penalty must be one of {WALL_PENALTY_MODES}, got {wall_penalty!r}")
     return wall_penalty
+
+
+def check_state(state: str) -> str:
+    if state not in STATES:
+        raise ValueError(f"state must be one of {STATES}, got {state!r}")
+    return state
+
+
+def check_start_frames(start_frames: str) -> str:
+    if start_frames not in START_FRAMES:
+        raise ValueError(f"start_frames must be one of {START_FRAMES}, got {start_frames!r}")
+    return start_frames
 
 
 def check_non_negative(name: str, value: float) -> float:
@@ -177,6 +204,76 @@ def observation(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
     pallet_xy = np.asarray(pallet_pose, dtype=float)[..., :2]
     goal_xy = np.broadcast_to(GOAL, pallet_xy.shape)
     return np.concatenate([_relative(robot_poses, pallet_xy), _relative(robot_poses, goal_xy)], axis=-1)
+
+
+def has_last_action(state: str) -> bool:
+    return check_state(state) in ("last_action", "last_action_walls")
+
+
+def has_walls(state: str) -> bool:
+    return check_state(state) in ("walls", "last_action_walls")
+
+
+def frame_size(state: str = DEFAULT_STATE) -> int:
+    """Numbers in one robot's frame of ``state``: 6 (eq. 5), + 6 (previous action), + 4 (walls)."""
+    return EQ5_SIZE + NUM_ACTIONS * has_last_action(state) + 4 * has_walls(state)
+
+
+def frame_bounds(state: str = DEFAULT_STATE) -> tuple[np.ndarray, np.ndarray]:
+    """The range ``(low, high)`` of one frame of ``state``: eq. 5's distances up to the arena's diagonal
+    (and 10 cm of contact give), cosines and sines in [-1, 1], the one-hot in [0, 1], walls in
+    [0, WALL_RANGE]."""
+    diagonal = np.hypot(np.ptp(ARENA_X), np.ptp(ARENA_Y)) + 0.1
+    low = [0.0, -1.0, -1.0, 0.0, -1.0, -1.0]
+    high = [diagonal, 1.0, 1.0, diagonal, 1.0, 1.0]
+    if has_last_action(state):
+        low, high = low + [0.0] * NUM_ACTIONS, high + [1.0] * NUM_ACTIONS
+    if has_walls(state):
+        low, high = low + [0.0] * 4, high + [WALL_RANGE] * 4
+    return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
+
+
+def wall_distances(robot_poses: np.ndarray) -> np.ndarray:
+    """Each robot's distances ``(..., R, 4)`` to the walls [ahead, left, behind, right]: from its pose (the
+    wheel-axle centre, base_footprint) along the rays at 0, +90, 180 and -90 degrees from its heading to
+    the first inner wall face they meet, like four beams of a 360-degree LiDAR that sees only the walls
+    (not the pallet, not the other robot); clipped to [0, WALL_RANGE]. The collision box reaches 0.069 m
+    ahead of the pose, 0.197 m behind and 0.133 m to each side, so a robot square against a wall reads
+    about those values."""
+    robot_poses = np.asarray(robot_poses, dtype=float)
+    x, y = robot_poses[..., 0, None], robot_poses[..., 1, None]
+    angle = robot_poses[..., 2, None] + np.array([0.0, 0.5, 1.0, 1.5]) * np.pi  # (..., R, 4)
+    c, s = np.cos(angle), np.sin(angle)
+    tiny = 1e-12  # a ray along a wall never meets it
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(c > tiny, (ARENA_X[1] - x) / c, np.where(c < -tiny, (ARENA_X[0] - x) / c, np.inf))
+        ty = np.where(s > tiny, (ARENA_Y[1] - y) / s, np.where(s < -tiny, (ARENA_Y[0] - y) / s, np.inf))
+    return np.clip(np.minimum(tx, ty), 0.0, WALL_RANGE)
+
+
+def last_action_one_hot(last_actions: np.ndarray) -> np.ndarray:
+    """The previous actions ``(..., R)`` (``NO_ACTION``: none yet) as one-hots ``(..., R, 6)``."""
+    last_actions = np.asarray(last_actions)
+    return (last_actions[..., None] == np.arange(NUM_ACTIONS)).astype(float)
+
+
+def frame(
+    robot_poses: np.ndarray,
+    pallet_pose: np.ndarray,
+    last_actions: np.ndarray | None = None,
+    state: str = DEFAULT_STATE,
+) -> np.ndarray:
+    """Every robot's frame of ``state`` ``(..., R, frame_size(state))``: eq. 5 (``observation``), then the
+    previous action one-hot (``last_actions (..., R)``, ``NO_ACTION`` in an episode's first frame) and the
+    wall distances (``wall_distances``) where ``state`` has them. ``state="paper"`` is eq. 5 itself."""
+    parts = [observation(robot_poses, pallet_pose)]
+    if has_last_action(state):
+        if last_actions is None:
+            raise ValueError(f"state {state!r} needs the robots' previous actions")
+        parts.append(last_action_one_hot(np.broadcast_to(last_actions, parts[0].shape[:-1])))
+    if has_walls(state):
+        parts.append(wall_distances(robot_poses))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 
 def robot_pallet_distance(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:

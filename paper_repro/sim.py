@@ -26,12 +26,14 @@ STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 class BatchedTransport:
     """``num_envs`` independent transport episodes stepped together.
 
-    ``step(actions)`` returns ``obs (E, R, 6), reward (E,), terminated (E,), truncated (E,), info``.
+    ``step(actions)`` returns ``obs (E, R, F), reward (E,), terminated (E,), truncated (E,), info``.
     An env that finished (success or ``max_steps``) keeps its final observation in ``obs`` (and in
     ``info["final_observation"]``) until it is reset: either explicitly with ``reset(mask=...)``, or by
     itself at the next ``step``, which then ignores that env's action, spawns it with the stage from
     ``set_stage`` and reports ``info["reset"]`` with reward 0 (gymnasium's next-step autoreset).
     ``settings``: the scene (:class:`~paper_repro.scene.settings.SceneSettings`) compiled once for all envs.
+    ``obs`` holds each robot's frame of ``settings.state`` (``rules.frame``; F = ``rules.frame_size``, 6 for
+    eq. 5), from the poses and each robot's action of the env's last step (none after a spawn).
     """
 
     def __init__(
@@ -78,6 +80,7 @@ class BatchedTransport:
         self._stage = np.full(self.num_envs, rules.check_stage(stage), dtype=np.int64)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
+        self._last_actions = np.full((self.num_envs, self.num_robots), rules.NO_ACTION, dtype=np.int64)
 
     def reseed(self, seed: int | Sequence[int]) -> None:
         """The random streams of the spawns and the action noise: one for the whole batch (an int), or one
@@ -126,6 +129,7 @@ class BatchedTransport:
         self._state[idx] = state
         self._steps[idx] = 0
         self._needs_reset[idx] = False
+        self._last_actions[idx] = rules.NO_ACTION
 
     # --- episodes ----------------------------------------------------------------------------------
     def set_stage(self, stage: int | np.ndarray) -> None:
@@ -133,7 +137,7 @@ class BatchedTransport:
         self._stage[:] = np.broadcast_to(rules.check_stage(stage), (self.num_envs,))
 
     def reset(self, stage: int | np.ndarray | None = None, mask: np.ndarray | None = None) -> np.ndarray:
-        """Spawn new episodes in every env (or those in ``mask``) and return ``obs (E, R, 6)``."""
+        """Spawn new episodes in every env (or those in ``mask``) and return ``obs (E, R, F)``."""
         if stage is not None:
             self.set_stage(stage)
         mask = np.ones(self.num_envs, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
@@ -177,9 +181,14 @@ class BatchedTransport:
         ctrl[:, self._turn] = w
         return ctrl
 
+    @property
+    def last_actions(self) -> np.ndarray:
+        """Each robot's action of its env's last step ``(E, R)`` (``rules.NO_ACTION`` after a spawn)."""
+        return self._last_actions.copy()
+
     def observe(self) -> np.ndarray:
-        """Eq. 5 of every env at the current poses, ``(E, R, 6)``."""
-        return rules.observation(*self.poses())
+        """Every robot's frame (``rules.frame`` of ``settings.state``) at the current poses, ``(E, R, F)``."""
+        return rules.frame(*self.poses(), self._last_actions, self.settings.state)
 
     def step(
         self, actions: np.ndarray, active: np.ndarray | None = None
@@ -225,10 +234,11 @@ class BatchedTransport:
         reward = np.where(moving, reward, 0.0)
         terminated &= moving
         self._steps[idx] += 1
+        self._last_actions[idx] = actions[idx]
         truncated = moving & (self._steps >= self.max_steps) & ~terminated
         done = terminated | truncated
         self._needs_reset[moving] = done[moving]
-        obs = rules.observation(robots, pallet)
+        obs = rules.frame(robots, pallet, self._last_actions, self.settings.state)
         info = {
             "robot_poses": robots,
             "pallet_pose": pallet,
@@ -246,6 +256,7 @@ class BatchedTransport:
             "state": self._state.copy(),
             "steps": self._steps.copy(),
             "needs_reset": self._needs_reset.copy(),
+            "last_actions": self._last_actions.copy(),
             "stage": self._stage.copy(),
             "per_env_streams": self._per_env,
             "spawn_rngs": [rng.bit_generator.state for rng in self._spawn_rngs],
@@ -260,6 +271,10 @@ class BatchedTransport:
         self._state[...] = state["state"]
         self._steps[...] = state["steps"]
         self._needs_reset[...] = state["needs_reset"]
+        if "last_actions" in state:
+            self._last_actions[...] = state["last_actions"]
+        elif rules.has_last_action(self.settings.state):  # a checkpoint from before the key
+            raise ValueError("simulator state lacks the robots' previous actions (last_actions)")
         self._stage[...] = state["stage"]
         if state["per_env_streams"] != self._per_env or len(state["spawn_rngs"]) != len(self._spawn_rngs):
             raise ValueError("simulator state has another number of random streams (seed: int or per env)")

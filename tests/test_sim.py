@@ -14,23 +14,31 @@ PUSH_INTO_WALL = {
 }
 
 
-@pytest.mark.parametrize("wall_penalty", rules.WALL_PENALTY_MODES)
+# (wall_penalty, state): every wall penalty with eq. 5, every state with the printed penalty
+SCENE_VARIANTS = [(w, "paper") for w in rules.WALL_PENALTY_MODES] + [
+    ("replace", s) for s in rules.STATES if s != "paper"
+]
+
+
+@pytest.mark.parametrize(("wall_penalty", "state"), SCENE_VARIANTS)
 @pytest.mark.parametrize("case", PUSH_INTO_WALL)
-def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty):
+def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty, state):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
-    env = scene.load(
-        SceneSettings(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty)
+    settings = SceneSettings(
+        num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty, state=state
     )
+    env = scene.load(settings)
     env.reset()
     env.task.set_poses(env.physics, robots, pallet)
-    sim = BatchedTransport(
-        1,
-        SceneSettings(num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty),
-        nthread=1,
-    )
+    sim = BatchedTransport(1, settings, nthread=1)
     sim.set_poses(np.array([robots]), np.array([pallet]))
+    first = sim.observe()[0]
+    np.testing.assert_allclose(first, env.task.observation(env.physics), atol=1e-6, rtol=0)
+    assert first.shape == (num_robots, rules.frame_size(state))
+    if rules.has_last_action(state):  # no previous action yet
+        assert not first[:, 6:12].any()
     pallet_walls = robot_walls = 0
     for a in actions:
         ts = env.step(a)
@@ -39,6 +47,10 @@ def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty
         np.testing.assert_allclose(info["robot_poses"][0], robot_pose, atol=1e-6, rtol=0)
         np.testing.assert_allclose(info["pallet_pose"][0], pallet_pose, atol=1e-6, rtol=0)
         np.testing.assert_allclose(obs[0], ts.observation["state"], atol=1e-6, rtol=0)
+        if state == "paper":
+            np.testing.assert_array_equal(obs[0], rules.observation(*sim.poses())[0])
+        if rules.has_last_action(state):
+            np.testing.assert_array_equal(obs[0][:, 6:12], np.eye(6)[a])
         assert reward[0] == pytest.approx(ts.reward, abs=1e-9)
         assert not terminated[0] and not truncated[0] and not ts.last()
         pallet_walls += info["pallet_wall"][0]

@@ -17,7 +17,8 @@ from paper_repro.scene.warehouse import PHYSICS_TIMESTEP, Warehouse
 class TransportTask(composer.Task):
     """The paper's MDP as a composer task.
 
-    Action: one integer 0..5 per robot (Table 1). Observation ``state``: eq. 5 per robot, ``(R, 6)``.
+    Action: one integer 0..5 per robot (Table 1). Observation ``state``: each robot's frame of
+    ``settings.state`` (``rules.frame``; ``paper``: eq. 5), ``(R, frame_size)``.
     Reward: eq. 7, with wall contacts collected over every physics substep of the control step. The
     episode ends on success (discount 0) or after ``max_steps`` control steps (truncation, discount 1).
     ``settings``: the robots, pallet, noise, control period, T and wall penalty (:class:`SceneSettings`).
@@ -42,6 +43,7 @@ class TransportTask(composer.Task):
         self.set_timesteps(control_timestep=settings.control_period, physics_timestep=PHYSICS_TIMESTEP)
 
         self._index_cache = None
+        self._last_actions = np.full(self.num_robots, rules.NO_ACTION, dtype=np.int64)
         self._task_observables = {"state": observable.Generic(self.observation)}
         self._task_observables["state"].enabled = True
         self._reset_episode_counters()
@@ -113,10 +115,16 @@ class TransportTask(composer.Task):
         physics.data.qvel[:] = 0.0
         physics.forward()
         self._prev_poses = (robots, pallet)
+        self._last_actions = np.full(self.num_robots, rules.NO_ACTION, dtype=np.int64)
+
+    @property
+    def last_actions(self) -> np.ndarray:
+        """Each robot's action of the last control step, ``(R,)`` (``rules.NO_ACTION`` before the first)."""
+        return self._last_actions.copy()
 
     def observation(self, physics: mjcf.Physics) -> np.ndarray:
-        """Eq. 5 for every robot, ``(R, 6)``."""
-        return rules.observation(*self.poses(physics))
+        """Every robot's frame (``rules.frame`` of ``settings.state``), ``(R, frame_size)``."""
+        return rules.frame(*self.poses(physics), self._last_actions, self.settings.state)
 
     # --- episode -----------------------------------------------------------------------------------
     def _reset_episode_counters(self) -> None:
@@ -145,7 +153,9 @@ class TransportTask(composer.Task):
     def before_step(
         self, physics: mjcf.Physics, action: np.ndarray, random_state: np.random.RandomState
     ) -> None:
-        v, w = rules.action_velocities(rules.check_actions(action, (self.num_robots,)))
+        action = rules.check_actions(action, (self.num_robots,))
+        self._last_actions = action.copy()
+        v, w = rules.action_velocities(action)
         v, w = rules.add_action_noise(v, w, self.settings.action_noise, random_state)  # eq. 8
         drive, turn = self.actuator_indices(physics)
         physics.data.ctrl[drive] = v
