@@ -65,6 +65,20 @@ experiments:
   multi_iql_paper_as_written:
     inherit: multi_dqn_paper_as_written
     learner: iql
+  # Beyond the paper, screened for issue 25 (not in the workflow's tables): what each robot's frame holds
+  # (docs/findings.md, "The state").
+  single_region_last_action:
+    inherit: single_region
+    state: last_action       # eq. 5 and the robot's previous action one-hot (R2D2)
+  single_region_last_action_zeros:
+    inherit: single_region_last_action
+    start_frames: zeros      # a new episode's older frames are zeros: "just started" is not "stuck"
+  single_region_walls:
+    inherit: single_region
+    state: walls             # eq. 5 and the distances to the four walls along the robot's axes
+  single_region_last_action_walls:
+    inherit: single_region
+    state: last_action_walls
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

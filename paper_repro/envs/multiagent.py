@@ -1,5 +1,6 @@
 """The two-robot task as a PettingZoo ``ParallelEnv``: one agent per robot, each observing its own last
-``frames`` eq. 5 vectors and choosing one of Table 1's actions; both receive the team reward of eq. 7."""
+``frames`` frames (eq. 5, or ``settings.state``'s) and choosing one of Table 1's actions; both receive
+the team reward of eq. 7."""
 
 from __future__ import annotations
 
@@ -10,8 +11,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from paper_repro import rules
-from paper_repro.envs.transport import RENDER_MODES, TransportCore, check_render_mode, eq5_bounds
-from paper_repro.learn.policy import OBS_DIM
+from paper_repro.envs.transport import RENDER_MODES, TransportCore, check_render_mode, frame_space
 from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 
 AGENTS = ("robot_0", "robot_1")
@@ -24,21 +24,21 @@ class TransportParallelEnv(ParallelEnv):
     metadata = {"name": "paper_repro_transport_v0", "render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
-        self, settings: SceneSettings = TWO_ROBOTS, frames: int = 3, render_mode: str | None = None
-    ) -> None:
+        self, settings: SceneSettings = TWO_ROBOTS, frames: int = 3, render_mode: str | None = None,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
+    ) -> None:  # fmt: skip
         check_render_mode(render_mode)
         if settings.num_robots != len(AGENTS):
             raise ValueError(
                 f"settings.num_robots must be {len(AGENTS)} (one agent per robot), got {settings.num_robots}"
             )
-        self._core = TransportCore(1, settings, frames, "multi_discrete", nthread=1)
+        self._core = TransportCore(
+            1, settings, frames, "multi_discrete", nthread=1, start_frames=start_frames
+        )
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.render_mode = render_mode
-        low, high = eq5_bounds()
-        self._observation_space = spaces.Box(
-            np.tile(low, frames), np.tile(high, frames), (frames * OBS_DIM,), dtype=np.float32
-        )
+        self._observation_space = frame_space(settings, frames)
         self._action_space = spaces.Discrete(rules.NUM_ACTIONS)
         self.state_space = self._core.single_observation_space
 

@@ -1,12 +1,13 @@
 """The paper's task as a Gymnasium env and vector env, over the batched simulator of the scene.
 
-Observation: each robot's last ``frames`` eq. 5 vectors, oldest first (Fig. 3; a new episode repeats its
-first frame), robot 1's before robot 2's, flattened: ``Box((R * frames * 6,))``. Action: Table 1's six for
-one robot (``Discrete(6)``); for two, the joint action ``a1 * 6 + a2`` of Q_multi (``Discrete(36)``, Fig. 3)
-or one action per robot (``MultiDiscrete([6, 6])``). Reward: eq. 7 (the team's, for two robots);
-``terminated`` on success, ``truncated`` at T; ``info`` holds the poses and the wall contacts. The
-region-growing stage: ``reset(options={"stage": j})`` sets it for this episode and the ones after (also
-those an autoreset starts) until it is set again; H, the whole arena, to begin with.
+Observation: each robot's last ``frames`` frames, oldest first (Fig. 3; a new episode repeats its first
+frame, or with ``start_frames="zeros"`` starts from zeros), robot 1's before robot 2's, flattened:
+``Box((R * frames * F,))``; a frame is eq. 5 (F = 6) or what ``settings.state`` adds (``rules.frame``).
+Action: Table 1's six for one robot (``Discrete(6)``); for two, the joint action ``a1 * 6 + a2`` of
+Q_multi (``Discrete(36)``, Fig. 3) or one action per robot (``MultiDiscrete([6, 6])``). Reward: eq. 7
+(the team's, for two robots); ``terminated`` on success, ``truncated`` at T; ``info`` holds the poses and
+the wall contacts. The region-growing stage: ``reset(options={"stage": j})`` sets it for this episode and
+the ones after (also those an autoreset starts) until it is set again; H, the whole arena, to begin with.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from gymnasium.vector.utils import batch_space
 
 from paper_repro import rules
 from paper_repro.envs.render import top_down
-from paper_repro.learn.policy import OBS_DIM, FrameStack, decode_joint_actions
+from paper_repro.learn.policy import FrameStack, decode_joint_actions
 from paper_repro.scene.settings import ONE_ROBOT, SceneSettings
 from paper_repro.sim import BatchedTransport
 
@@ -30,11 +31,14 @@ RENDER_MODES = ("rgb_array",)
 
 
 def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
-    """The range of one eq. 5 vector [d(r,o), cos, sin, d(r,g), cos, sin]: distances up to the arena's
-    diagonal (and 10 cm of contact give), cosines and sines in [-1, 1]."""
-    diagonal = np.hypot(np.ptp(rules.ARENA_X), np.ptp(rules.ARENA_Y)) + 0.1
-    high = np.array([diagonal, 1.0, 1.0, diagonal, 1.0, 1.0], dtype=np.float32)
-    return np.array([0.0, -1.0, -1.0, 0.0, -1.0, -1.0], dtype=np.float32), high
+    """The range of one eq. 5 vector [d(r,o), cos, sin, d(r,g), cos, sin] (``rules.frame_bounds``)."""
+    return rules.frame_bounds("paper")
+
+
+def frame_space(settings: SceneSettings, frames: int) -> spaces.Box:
+    """One robot's ``frames`` stacked frames of ``settings.state``, flattened (``rules.frame_bounds``)."""
+    low, high = rules.frame_bounds(settings.state)
+    return spaces.Box(np.tile(low, frames), np.tile(high, frames), (frames * low.size,), dtype=np.float32)
 
 
 def check_render_mode(render_mode: str | None) -> None:
@@ -47,8 +51,9 @@ class TransportCore:
     spaces, the pictures."""
 
     def __init__(
-        self, num_envs: int, settings: SceneSettings, frames: int, joint_action: str, nthread: int | None
-    ) -> None:
+        self, num_envs: int, settings: SceneSettings, frames: int, joint_action: str, nthread: int | None,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
+    ) -> None:  # fmt: skip
         if joint_action not in JOINT_ACTIONS:
             raise ValueError(f"joint_action must be one of {JOINT_ACTIONS}, got {joint_action!r}")
         if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
@@ -56,12 +61,8 @@ class TransportCore:
         self.sim = BatchedTransport(num_envs, settings, seed=list(range(num_envs)), nthread=nthread)
         num_robots = self.num_robots = settings.num_robots
         self.joint_action = joint_action
-        self.frames = FrameStack(num_envs, num_robots, frames)
-        low, high = eq5_bounds()
-        repeat = num_robots * frames
-        self.single_observation_space = spaces.Box(
-            np.tile(low, repeat), np.tile(high, repeat), (repeat * OBS_DIM,), dtype=np.float32
-        )
+        self.frames = FrameStack(num_envs, num_robots, frames, settings.state, start_frames)
+        self.single_observation_space = frame_space(settings, num_robots * frames)
         self.single_action_space: spaces.Space = (
             spaces.MultiDiscrete([rules.NUM_ACTIONS] * num_robots)
             if joint_action == "multi_discrete" and num_robots > 1
@@ -118,19 +119,21 @@ class TransportCore:
 
 class TransportEnv(gymnasium.Env):
     """One episode of the paper's task (module docstring): ``settings`` the scene (:class:`SceneSettings`:
-    robots, pallet, noise, control period, T, wall penalty; default one robot and the light pallet),
-    ``frames`` eq. 5 vectors per robot (Fig. 3: 3), ``joint_action`` ``discrete`` (36 joint actions) or
-    ``multi_discrete`` (two robots). The numbers are those of ``BatchedTransport`` with one env;
-    ``reset(seed=s)`` gives the same episode for the same s."""
+    robots, pallet, noise, control period, T, wall penalty, state; default one robot and the light pallet),
+    ``frames`` frames per robot (Fig. 3: 3), ``joint_action`` ``discrete`` (36 joint actions) or
+    ``multi_discrete`` (two robots), ``start_frames`` ``repeat`` or ``zeros`` (a new episode's older
+    frames). The numbers are those of ``BatchedTransport`` with one env; ``reset(seed=s)`` gives the same
+    episode for the same s."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
         self, settings: SceneSettings = ONE_ROBOT, frames: int = 3,
         joint_action: str = "discrete", render_mode: str | None = None,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
     ) -> None:  # fmt: skip
         check_render_mode(render_mode)
-        self._core = TransportCore(1, settings, frames, joint_action, nthread=1)
+        self._core = TransportCore(1, settings, frames, joint_action, nthread=1, start_frames=start_frames)
         self.observation_space = self._core.single_observation_space
         self.action_space = self._core.single_action_space
         self.render_mode = render_mode
@@ -163,9 +166,10 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
     def __init__(
         self, num_envs: int, settings: SceneSettings = ONE_ROBOT, frames: int = 3,
         joint_action: str = "discrete", nthread: int | None = None, render_mode: str | None = None,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
     ) -> None:  # fmt: skip
         check_render_mode(render_mode)
-        self._core = TransportCore(num_envs, settings, frames, joint_action, nthread)
+        self._core = TransportCore(num_envs, settings, frames, joint_action, nthread, start_frames)
         self.num_envs = num_envs
         self.single_observation_space = self._core.single_observation_space
         self.single_action_space = self._core.single_action_space

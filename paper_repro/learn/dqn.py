@@ -27,7 +27,6 @@ from paper_repro.learn.learner import UPDATE_STATS
 from paper_repro.learn.networks import QFunction
 from paper_repro.learn.nstep import NStepReturns
 from paper_repro.learn.policy import (
-    OBS_DIM,
     FrameStack,
     encode_joint_actions,
     epsilon_greedy,
@@ -118,7 +117,7 @@ class DQNTraining:
         # one of each over the joint action, or one per robot over its own (IQL).
         self.independent = e.learner == "iql"
         per_learner = 1 if self.independent else e.num_robots
-        n_inputs = per_learner * e.frames * OBS_DIM
+        n_inputs = per_learner * e.frames * rules.frame_size(e.state)
         n_actions = joint_action_count(per_learner)
         settings = UpdateSettings.from_experiment(e)
         n_learners = e.num_robots if self.independent else 1
@@ -149,7 +148,7 @@ class DQNTraining:
             raise ValueError(
                 f"Q_single reads {self.q_single_frames} frames, more than the run keeps ({e.frames})"
             )
-        self.frames = FrameStack(e.num_envs, e.num_robots, e.frames)
+        self.frames = FrameStack(e.num_envs, e.num_robots, e.frames, e.state, e.start_frames)
         self.stats = EpisodeStats(e.num_envs, e.num_robots)
         self.act_rng = np.random.default_rng(act_seed)
         self.replay_rng = np.random.default_rng(replay_seed)
@@ -322,7 +321,9 @@ class DQNTraining:
         e = self.experiment
         (learner,), (replay,) = self.learners, self.replays
         obs = torch.from_numpy(replay.contents()[0]).to(self.device)
-        own = obs.view(len(obs), e.num_robots, e.frames, OBS_DIM)[:, :, -self.q_single_frames :]
+        own = obs.view(len(obs), e.num_robots, e.frames, self.frames.frame_size)[
+            :, :, -self.q_single_frames :
+        ]
         with torch.no_grad():
             q1, q2 = self.q_single(own[:, 0].flatten(1)), self.q_single(own[:, 1].flatten(1))
         q_targets = (q1[:, :, None] + q2[:, None, :]).flatten(1)  # column a1 * 6 + a2 (encode_joint_actions)

@@ -1,7 +1,8 @@
 """Acting with Q-networks: frame stacks (Fig. 3), joint actions, greedy policies, ``model.pt``.
 
 ``load_policy(path)`` is the documented entry point: it returns a :class:`QPolicy` whose
-``policy(obs)`` maps eq. 5 observations ``(E, R, 6)`` to actions ``(E, R)``.
+``policy(obs)`` maps the robots' frames ``(E, R, F)`` (eq. 5, F = 6, or the run's ``state``:
+``rules.frame``) to actions ``(E, R)``.
 """
 
 from __future__ import annotations
@@ -16,32 +17,47 @@ from paper_repro import rules
 from paper_repro.learn.networks import QFunction, QNetwork, SupportedQNetwork
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
-OBS_DIM = 6  # eq. 5
 
 
 class FrameStack:
-    """For each env, each robot's ``frames`` most recent eq. 5 frames, oldest first (Fig. 3:
-    s_{t-2}, s_{t-1}, s_t); a new episode is padded by repeating its first frame."""
+    """For each env, each robot's ``frames`` most recent frames of ``state`` (``rules.frame``; ``paper``:
+    eq. 5), oldest first (Fig. 3: s_{t-2}, s_{t-1}, s_t). A new episode's older frames are its first frame
+    repeated (``start_frames="repeat"``) or zeros (``"zeros"``)."""
 
-    def __init__(self, num_envs: int, num_robots: int, frames: int) -> None:
-        self.history = np.zeros((num_envs, num_robots, frames, OBS_DIM), dtype=np.float32)
+    def __init__(
+        self,
+        num_envs: int,
+        num_robots: int,
+        frames: int,
+        state: str = rules.DEFAULT_STATE,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
+    ) -> None:
+        self.frame_size = rules.frame_size(state)
+        self.start_frames = rules.check_start_frames(start_frames)
+        self.history = np.zeros((num_envs, num_robots, frames, self.frame_size), dtype=np.float32)
 
     def reset(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
-        """Start new episodes from ``obs (E, R, 6)`` in the envs of ``mask`` (all when ``None``)."""
+        """Start new episodes from ``obs (E, R, F)`` in the envs of ``mask`` (all when ``None``)."""
         mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
-        self.history[mask] = np.asarray(obs, dtype=np.float32)[mask][:, :, None, :]
+        first = np.asarray(obs, dtype=np.float32)[mask][:, :, None, :]
+        if self.start_frames == "repeat":
+            self.history[mask] = first
+        else:
+            stacks = np.zeros_like(self.history[mask])
+            stacks[:, :, -1:] = first
+            self.history[mask] = stacks
 
     def push(self, obs: np.ndarray) -> None:
-        """Append the next frame ``(E, R, 6)`` of every env."""
+        """Append the next frame ``(E, R, F)`` of every env."""
         self.history[:, :, :-1] = self.history[:, :, 1:]
         self.history[:, :, -1] = obs
 
     def joint(self) -> np.ndarray:
-        """Q_multi / Q_single input ``(E, R * frames * 6)``: the robots' stacks concatenated."""
+        """Q_multi / Q_single input ``(E, R * frames * F)``: the robots' stacks concatenated."""
         return self.history.reshape(len(self.history), -1).copy()
 
     def per_robot(self) -> np.ndarray:
-        """Each robot's own stack ``(E, R, frames * 6)`` (IQL)."""
+        """Each robot's own stack ``(E, R, frames * F)`` (IQL)."""
         return self.history.reshape(*self.history.shape[:2], -1).copy()
 
     def state_dict(self) -> dict:
@@ -106,9 +122,10 @@ def epsilon_greedy(
 class QPolicy:
     """Greedy (or epsilon-greedy) policy of a trained run, keeping each env's frame history itself.
 
-    ``policy(obs (E, R, 6)) -> actions (E, R)``; ``policy.reset(mask)`` marks the envs that start a new
+    ``policy(obs (E, R, F)) -> actions (E, R)``; ``policy.reset(mask)`` marks the envs that start a new
     episode, whose history is refilled from their next observation. ``nets``: one joint Q-network, or
-    one per robot (IQL).
+    one per robot (IQL); ``state`` and ``start_frames``: the frames the networks were trained on
+    (:class:`FrameStack`).
     """
 
     def __init__(
@@ -119,10 +136,15 @@ class QPolicy:
         epsilon: float = 0.0,
         seed: int = 0,
         device: torch.device | str = "cpu",
+        state: str = rules.DEFAULT_STATE,
+        start_frames: str = rules.DEFAULT_START_FRAMES,
     ) -> None:
         self.nets = [net.to(device).eval() for net in nets]
         self.num_robots = num_robots
         self.frames = frames
+        self.state = rules.check_state(state)
+        self.start_frames = rules.check_start_frames(start_frames)
+        self.frame_size = rules.frame_size(state)
         self.epsilon = epsilon
         self.device = device
         self._rng = np.random.default_rng(seed)
@@ -137,7 +159,7 @@ class QPolicy:
             self._fresh |= np.asarray(mask, dtype=bool)
 
     def joint_frames(self) -> np.ndarray:
-        """The joint frame stacks ``(E, R * frames * 6)`` of the states the last call acted on: what a
+        """The joint frame stacks ``(E, R * frames * F)`` of the states the last call acted on: what a
         Q_multi of the same frame count reads (Fig. 3)."""
         if self._stack is None:
             raise ValueError("joint_frames: the policy has not acted yet")
@@ -156,10 +178,13 @@ class QPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
-        if obs.ndim != 3 or obs.shape[1:] != (self.num_robots, OBS_DIM):
-            raise ValueError(f"obs must have shape (E, {self.num_robots}, {OBS_DIM}), got {obs.shape}")
+        if obs.ndim != 3 or obs.shape[1:] != (self.num_robots, self.frame_size):
+            raise ValueError(
+                f"obs must have shape (E, {self.num_robots}, {self.frame_size}) (state {self.state!r}), "
+                f"got {obs.shape}"
+            )
         if self._stack is None or len(self._stack.history) != len(obs):
-            self._stack = FrameStack(len(obs), self.num_robots, self.frames)
+            self._stack = FrameStack(len(obs), self.num_robots, self.frames, self.state, self.start_frames)
             self._fresh = np.ones(len(obs), dtype=bool)
         self._stack.push(obs)
         self._stack.reset(obs, self._fresh)
@@ -215,9 +240,11 @@ def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
 
 
 def load_policy(path: str | Path, epsilon: float = 0.0, seed: int = 0, device: str = "cpu") -> QPolicy:
-    """The greedy policy of a trained run (``path``: its ``model.pt`` or the run directory)."""
+    """The greedy policy of a trained run (``path``: its ``model.pt`` or the run directory), on the frames
+    its experiment's ``state`` and ``start_frames`` say."""
     nets, stored = load_model(path)
     experiment = stored["experiment"]
     return QPolicy(
-        nets, experiment["num_robots"], experiment["frames"], epsilon=epsilon, seed=seed, device=device
-    )
+        nets, experiment["num_robots"], experiment["frames"], epsilon=epsilon, seed=seed, device=device,
+        state=experiment["state"], start_frames=experiment["start_frames"],
+    )  # fmt: skip

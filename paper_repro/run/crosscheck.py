@@ -56,7 +56,9 @@ class StagedVecEnv(VecEnv):
         e = self.experiment = experiment
         if e.num_robots != 1:
             raise ValueError(f"crosscheck: one robot only, experiment {e.name} has {e.num_robots}")
-        self.core = TransportCore(e.num_envs, SceneSettings.of(e), e.frames, "discrete", nthread=1)
+        self.core = TransportCore(
+            e.num_envs, SceneSettings.of(e), e.frames, "discrete", nthread=1, start_frames=e.start_frames
+        )
         self.core.sim.reseed([seed * 1000 + k for k in range(e.num_envs)])
         self.render_mode = None
         super().__init__(e.num_envs, self.core.single_observation_space, self.core.single_action_space)

@@ -116,7 +116,8 @@ def evaluation_setup(
 
     ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?).
     ``num_robots=2`` for a one-robot run puts its Q_single on each of two robots, each acting on its own
-    eq. 5 frames (the zero-shot reuse a trained Q_multi has to beat); a two-robot run needs its own 2."""
+    frames (eq. 5, or the run's ``state``: its own previous action, its own walls; the zero-shot reuse a
+    trained Q_multi has to beat); a two-robot run needs its own 2."""
     if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     nets, stored = load_model(run)
@@ -134,7 +135,10 @@ def evaluation_setup(
                 "run's Q_single can drive each of several robots"
             )
         nets = nets * num_robots  # one network per robot, each on its own frames (as IQL acts)
-    policy = QPolicy(nets, scene.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED)
+    policy = QPolicy(
+        nets, scene.num_robots, experiment.frames, epsilon=eps, seed=TEST_SEED,
+        state=experiment.state, start_frames=experiment.start_frames,
+    )  # fmt: skip
     starts = fixed_starts(
         scene.num_robots, int(episodes), experiment.num_stages, experiment.num_stages, TEST_SEED
     )

@@ -163,8 +163,9 @@ class _Evaluator:
     def __call__(self, training: DQNTraining) -> dict:
         e = self.experiment
         policy = QPolicy(
-            training.acting_networks, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED, training.device
-        )
+            training.acting_networks, e.num_robots, e.frames, e.eval_epsilon, VALIDATION_SEED,
+            training.device, state=e.state, start_frames=e.start_frames,
+        )  # fmt: skip
         stage = training.current_stage
 
         def success_and_steps(region: int) -> dict:
@@ -202,6 +203,12 @@ def load_q_single(run: str | Path, experiment: Experiment) -> tuple[QFunction, i
             f"--reuse-from {run}: Q_single was trained at control_period {single['control_period']} s, "
             f"this experiment steps at {experiment.control_period} s"
         )
+    for key in ("state", "start_frames"):  # Q_single reads each robot's own frames of Q_multi's stack
+        if single[key] != getattr(experiment, key):
+            raise ValueError(
+                f"--reuse-from {run}: Q_single was trained with {key} {single[key]!r}, this experiment "
+                f"{experiment.name} has {key} {getattr(experiment, key)!r}"
+            )
     return nets[0], single["frames"]
 
 
