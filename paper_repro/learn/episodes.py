@@ -79,9 +79,9 @@ def run_episodes(
 ) -> list[dict]:
     """One episode per env of ``sim`` from the given starts; returns their rows in env order.
 
-    ``policy(obs (E, R, 6)) -> actions (E, R)``; ``reset_policy(None)`` is called before the first step;
-    ``on_step(reward, info, running)`` after every step (``running``: the envs that took it), e.g. to
-    keep the trajectories.
+    ``policy(obs (E, R, F)) -> actions (E, R)`` (F: ``rules.frame_size``); ``reset_policy(None)`` is
+    called before the first step; ``on_step(reward, info, running)`` after every step (``running``: the
+    envs that took it), e.g. to keep the trajectories.
     """
     sim.set_poses(robot_poses, pallet_pose)
     robots, pallet = sim.poses()
