@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 from paper_repro.config import resolve, validate_config, with_base
+from paper_repro.rules import frame_size
 from paper_repro.report import paper_values as pv
 
 _resolved = with_base(config, "config")  # extensions.yaml (or smoke.yaml) on top of the files they name
@@ -112,7 +113,7 @@ def reuse_argument(wildcards) -> str:
 def train_mem_mb(wildcards) -> int:
     """Replay memory grows with what is stored: M x T transitions of (2 x inputs + 3) floats at most."""
     e = EXPERIMENTS[wildcards.experiment]
-    inputs = e.num_robots * e.frames * 6  # IQL keeps each robot's half in its own memory: the same total
+    inputs = e.num_robots * e.frames * frame_size(e.state)  # IQL keeps each robot's half in its own memory: the same total
     rows = min(e.replay_capacity, e.episodes * e.max_steps)
     return 1500 + rows * (2 * inputs + 3) * 4 * 2 // 2**20  # x2: a checkpoint copy while it is written
 

@@ -28,7 +28,8 @@ def load(
     stage: int = rules.NUM_STAGES,
     seed: int | None = None,
 ) -> composer.Environment:
-    """The transport task of ``settings`` as a ``composer.Environment`` (observation ``state``: eq. 5,
-    ``(R, 6)``), spawning in region-growing ``stage``."""
+    """The transport task of ``settings`` as a ``composer.Environment`` (observation ``state``: each robot's
+    frame of ``settings.state``, ``(R, rules.frame_size(settings.state))``; eq. 5 by default), spawning in
+    region-growing ``stage``."""
     task = TransportTask(settings, stage=stage)
     return composer.Environment(task, random_state=seed, strip_singleton_obs_buffer_dim=True)
