@@ -9,7 +9,8 @@ import paper_repro
 from paper_repro import rules
 from paper_repro.config import load_experiment
 from paper_repro.envs import TransportEnv, TransportParallelEnv, TransportVectorEnv
-from paper_repro.learn.policy import FrameStack, QPolicy, load_model
+from paper_repro.learn.dqn import DQNTraining
+from paper_repro.learn.policy import FrameStack, QPolicy, greedy, load_model
 from paper_repro.run.evaluate import evaluate_run, evaluation_setup
 from paper_repro.run.train import load_q_single, train
 from paper_repro.scene.settings import SceneSettings
@@ -219,3 +220,24 @@ def test_a_stored_eq5_run_reproduces_its_committed_test_episodes():
         assert (int(row["steps"]), int(row["success"])) == (int(stored["steps"]), int(stored["success"]))
         for key in ("reward", "pallet_distance", "robot_distance"):
             assert float(row[key]) == float(stored[key]), key
+
+
+def test_q_multi_iql_and_policy_reuse_read_the_bigger_frames(last_action_run, tmp_path):
+    multi = load_experiment("config/extensions.yaml", "multi_dqn", TINY | {"state": "walls"})
+    assert DQNTraining(multi, 0, nthread=1).learners[0].online.n_inputs == 2 * 3 * 10
+    iql = DQNTraining(multi.replace(learner="iql"), 0, nthread=1)
+    assert [learner.online.n_inputs for learner in iql.learners] == [3 * 10, 3 * 10]
+    reuse = load_experiment(
+        "config/extensions.yaml", "multi_reuse", TINY | {"state": "last_action", "start_frames": "zeros"}
+    )
+    q_single = load_q_single(last_action_run, reuse)
+    training = DQNTraining(reuse, 0, nthread=1, q_single=q_single)
+    training.start_episodes()
+    assert training.frames.history.shape == (2, 2, 3, 12) and not training.frames.history[:, :, :2].any()
+    actions, _ = training.act(np.zeros(2), np.ones(2))  # psi 1: Q_single on each robot's own frames
+    own = training.frames.history.reshape(4, -1)
+    np.testing.assert_array_equal(actions.reshape(-1), greedy(q_single[0], own, "cpu"))
+    obs, *_ = training.sim.step(actions)
+    np.testing.assert_array_equal(obs[..., 6:12], np.eye(6)[actions])
+    run = train(reuse, 0, tmp_path / "reuse", device="cpu", quiet=True, nthread=1, reuse_from=last_action_run)
+    assert load_model(run)[1]["n_inputs"] == 2 * 3 * 12
