@@ -14,5 +14,6 @@ def test_no_function_is_longer_than_80_lines() -> None:
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = node.end_lineno - node.lineno + 1
                 if lines > MAX_LINES:
-                    long.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno} {node.name} ({lines} lines)")
+                    where = f"{path.relative_to(PACKAGE.parent)}:{node.lineno}"
+                    long.append(f"{where} {node.name} ({lines} lines)")
     assert not long, "functions over 80 lines: " + "; ".join(long)
