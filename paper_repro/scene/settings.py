@@ -69,11 +69,6 @@ class SceneSettings:
         rules.check_wall_penalty(self.wall_penalty)
         rules.check_state(self.state)
 
-    @property
-    def frame_size(self) -> int:
-        """Numbers in one robot's frame (``rules.frame_size``)."""
-        return rules.frame_size(self.state)
-
     @classmethod
     def of(cls, experiment: Any) -> SceneSettings:
         """The scene of an experiment (``config.Experiment``, or anything with these fields): the one place
@@ -83,10 +78,6 @@ class SceneSettings:
     def replace(self, **changes: Any) -> SceneSettings:
         """A copy with ``changes`` (checked like the original)."""
         return dataclasses.replace(self, **changes)
-
-    @property
-    def physics_steps_per_control_step(self) -> int:
-        return check_control_period(self.control_period)
 
 
 ONE_ROBOT = SceneSettings()  # Sec. 7.2: one robot and the light pallet
