@@ -79,6 +79,21 @@ experiments:
   single_region_last_action_walls:
     inherit: single_region
     state: last_action_walls
+  # Beyond the paper: eq. 7's wall penalty added to the distance terms instead of replacing them, which
+  # removes the reward loop of eq. 7 as printed (retreat along a wall for -0.005 a step, approach in free
+  # space for +0.1 a metre) that makes walls good places to be (docs/findings.md, "The state").
+  single_region_add:
+    inherit: single_region
+    wall_penalty: add
+  single_region_last_action_add:
+    inherit: single_region_last_action
+    wall_penalty: add
+  # Beyond Table 2: training ends each stage at epsilon 0.01 (Dopamine's Rainbow) instead of 0.1, so that
+  # the greedy policy's own loops (a robot pushing into a wall) reach the replay memory: at 0.1 a random
+  # action breaks them within a few steps, and the greedy test never meets what training corrected.
+  single_region_last_action_add_low_epsilon:
+    inherit: single_region_last_action_add
+    epsilon_final: 0.01
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

@@ -83,6 +83,26 @@ def test_reward_eq7_wall_penalty_replaces_or_adds_to_the_distance_terms():
         _reward(prev_robot, prev_pallet, robot, pallet, wall_penalty="sum")
 
 
+def test_reward_eq7_as_printed_pays_a_loop_along_a_wall_and_add_does_not():
+    # A robot retreats from the pallet sliding along the south wall (4 steps of 0.5 m), then returns
+    # through free space: back where it started, eq. 7 as printed has paid only 0.005 a step for the way
+    # out and earned the distance term of the way back; with "add" the distance terms telescope to 0.
+    pallet = [4.0, -2.0, 0.0]
+    out = [[[2.0 - 0.5 * k, -2.866, np.pi]] for k in range(5)]
+    back = out[::-1]
+    gain = 0.1 * (np.hypot(4.0, 0.866) - np.hypot(2.0, 0.866))  # d(r, o) at the far end minus at the start
+    for mode, expected in (("replace", gain - 4 * 0.005), ("add", -4 * 0.005)):
+        total = sum(
+            _reward(a, pallet, b, pallet, robot_wall=[True], wall_penalty=mode)[0]
+            for a, b in zip(out, out[1:], strict=False)
+        )
+        total += sum(
+            _reward(a, pallet, b, pallet, wall_penalty=mode)[0] for a, b in zip(back, back[1:], strict=False)
+        )
+        assert total == pytest.approx(expected)
+    assert gain - 4 * 0.005 > 0.1  # as printed, every such loop is worth more than 0.1
+
+
 def test_wall_contacts_use_the_footprints():
     east = rules.ARENA_X[1]
     touching = np.array([east - 0.6, 0.0, 0.0])  # long side along x: its east face on the wall
