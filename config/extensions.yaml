@@ -66,7 +66,7 @@ experiments:
     inherit: multi_dqn_paper_as_written
     learner: iql
   # Beyond the paper, screened for issue 25 (not in the workflow's tables): what each robot's frame holds
-  # (docs/findings.md, "The state").
+  # (docs/findings.md, "The state, eq. 7's wall penalty, exploration and the network").
   single_region_last_action:
     inherit: single_region
     state: last_action       # eq. 5 and the robot's previous action one-hot (R2D2)
@@ -81,7 +81,7 @@ experiments:
     state: last_action_walls
   # Beyond the paper: eq. 7's wall penalty added to the distance terms instead of replacing them, which
   # removes the reward loop of eq. 7 as printed (retreat along a wall for -0.005 a step, approach in free
-  # space for +0.1 a metre) that makes walls good places to be (docs/findings.md, "The state").
+  # space for +0.1 a metre) that makes walls good places to be.
   single_region_add:
     inherit: single_region
     wall_penalty: add
@@ -94,6 +94,13 @@ experiments:
   single_region_last_action_add_low_epsilon:
     inherit: single_region_last_action_add
     epsilon_final: 0.01
+  # Beyond the paper: the network, on the previous action with eq. 7's penalty added.
+  single_region_last_action_add_dueling:
+    inherit: single_region_last_action_add
+    dueling: true            # a value and an advantage output (Wang et al. 2016)
+  single_region_last_action_add_wide:
+    inherit: single_region_last_action_add
+    hidden: [256, 256]
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

@@ -1,64 +1,99 @@
 """Failures' anatomy of a run's final network, greedy, on the 200 test starts (issue 25's screening).
 
-    PYTHONPATH=. python data/reference/screening_state/anatomy.py RUN [OUT.json]
+    PYTHONPATH=. python data/reference/screening_state/anatomy.py RUN [OUT.json]         # one robot
+    PYTHONPATH=. python data/reference/screening_state/anatomy.py --pair RUN [OUT.json]  # Q_single on each
+                                                                                         # of two robots
 
-Each failed test episode of ``RUN/eval_noise0.csv`` is replayed with ``paper_repro.run.record.trace_episodes``
-(exactly the evaluation), then:
+The 200 test starts are played again exactly as ``evaluate`` plays them (the pair: as ``evaluate --robots 2
+--pallet-mass 0.3``, the run's Q_single on each of two robots and the heavy pallet; the failures are those of
+``eval_noise0.csv`` / ``q_single_each_noise0.csv``). Then, for each failed episode and each robot:
 
 - ``still_last_100``: over its last 100 control steps the robot stays within 1 cm of its final position and
   0.01 rad of its final yaw;
 - ``robot_wall_end`` / ``pallet_wall_end``: a footprint corner within 1 mm of a wall face at the last pose
   (``rules.wall_contacts``, eq. 7's test, here on the control-step poses only);
 - ``robot_wall_steps``: control steps whose end pose has the robot touching a wall;
-- ``robot_travel``: the robot's path length, m.
+- ``robot_travel``: the robot's path length, m; ``pallet_moved``: the pallet centre's net displacement, m.
 """
 
-import csv
 import json
 import sys
 
 import numpy as np
 
 from paper_repro import rules
-from paper_repro.run.record import trace_episodes
+from paper_repro.run.evaluate import TEST_SEED, evaluate_policy, evaluation_setup
+
+EPISODES = 200
 
 
-def anatomy(run: str) -> dict:
-    with open(f"{run}/eval_noise0.csv") as f:
-        failed = [int(r["episode"]) for r in csv.DictReader(f) if not int(r["success"])]
-    rows = []
-    for t in trace_episodes(run, failed, total=200, nthread=1):
-        robot = t.robot_poses[:, 0]
+def _failed_traces(run: str, pair: bool) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """(episode, robot poses (T + 1, R, 3), pallet poses (T + 1, 3)) of the failed test episodes, played
+    exactly as ``evaluate`` plays them (the pair: ``evaluate --robots 2 --pallet-mass 0.3``)."""
+    setup = evaluation_setup(run, EPISODES, pallet_mass=0.3 if pair else None, num_robots=2 if pair else None)
+    robots = [[r.copy()] for r in setup.starts[0]]
+    pallet = [[p.copy()] for p in setup.starts[1]]
+
+    def on_step(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
+        for k in np.flatnonzero(running):
+            robots[k].append(info["robot_poses"][k].copy())
+            pallet[k].append(info["pallet_pose"][k].copy())
+
+    rows = evaluate_policy(
+        setup.policy, setup.scene, setup.starts, seed=TEST_SEED, nthread=1, on_step=on_step
+    )
+    return [(k, np.stack(robots[k]), np.stack(pallet[k])) for k, row in enumerate(rows) if not row["success"]]
+
+
+def _episode_row(episode: int, robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dict:
+    pallet_wall, robot_wall = rules.wall_contacts(robot_poses, pallet_pose)
+    row = {"episode": episode, "pallet_wall_end": bool(pallet_wall[-1])}
+    row["pallet_moved"] = float(np.linalg.norm(pallet_pose[-1, :2] - pallet_pose[0, :2]))
+    row["robots"] = []
+    for i in range(robot_poses.shape[1]):
+        robot = robot_poses[:, i]
         last = robot[-101:]
         moved = np.linalg.norm(last[:, :2] - last[-1, :2], axis=1).max()
         turned = np.abs(np.angle(np.exp(1j * (last[:, 2] - last[-1, 2])))).max()
-        pallet_wall, robot_wall = rules.wall_contacts(t.robot_poses, t.pallet_pose)
-        rows.append(
+        row["robots"].append(
             {
-                "episode": t.episode,
                 "still_last_100": bool(moved < 0.01 and turned < 0.01),
-                "robot_wall_end": bool(robot_wall[-1, 0]),
-                "pallet_wall_end": bool(pallet_wall[-1]),
-                "robot_wall_steps": int(robot_wall[1:, 0].sum()),
-                "pallet_wall_steps": int(pallet_wall[1:].sum()),
+                "robot_wall_end": bool(robot_wall[-1, i]),
+                "robot_wall_steps": int(robot_wall[1:, i].sum()),
                 "robot_travel": float(np.linalg.norm(np.diff(robot[:, :2], axis=0), axis=1).sum()),
             }
         )
-    count = {k: sum(r[k] for r in rows) for k in ("still_last_100", "robot_wall_end", "pallet_wall_end")}
+    return row
+
+
+def anatomy(run: str, pair: bool = False) -> dict:
+    rows = [_episode_row(*t) for t in _failed_traces(run, pair)]
+    robots = [r for row in rows for r in row["robots"]]
     summary = {
         "failed": len(rows),
-        **count,
-        "still_and_robot_wall_end": sum(r["still_last_100"] and r["robot_wall_end"] for r in rows),
-        "median_robot_wall_steps": float(np.median([r["robot_wall_steps"] for r in rows])) if rows else None,
-        "median_robot_travel": float(np.median([r["robot_travel"] for r in rows])) if rows else None,
+        "still_last_100": sum(r["still_last_100"] for r in robots),
+        "robot_wall_end": sum(r["robot_wall_end"] for r in robots),
+        "pallet_wall_end": sum(row["pallet_wall_end"] for row in rows),
+        "still_and_robot_wall_end": sum(r["still_last_100"] and r["robot_wall_end"] for r in robots),
+        "median_robot_wall_steps": float(np.median([r["robot_wall_steps"] for r in robots]))
+        if rows
+        else None,
+        "median_robot_travel": float(np.median([r["robot_travel"] for r in robots])) if rows else None,
+        "median_pallet_moved": float(np.median([row["pallet_moved"] for row in rows])) if rows else None,
     }
+    if pair:
+        summary["both_still"] = sum(all(r["still_last_100"] for r in row["robots"]) for row in rows)
+        summary["any_still"] = sum(any(r["still_last_100"] for r in row["robots"]) for row in rows)
     return {"summary": summary, "episodes": rows}
 
 
 if __name__ == "__main__":
-    run = sys.argv[1]
-    result = anatomy(run)
-    out = sys.argv[2] if len(sys.argv) > 2 else f"{run}/anatomy_noise0.json"
+    args = sys.argv[1:]
+    pair = args[:1] == ["--pair"]
+    run = args[1] if pair else args[0]
+    result = anatomy(run, pair)
+    default = f"{run}/anatomy_q_single_each_noise0.json" if pair else f"{run}/anatomy_noise0.json"
+    out = args[2 if pair else 1] if len(args) > (2 if pair else 1) else default
     with open(out, "w") as f:
         json.dump(result, f, indent=2)
         f.write("\n")
