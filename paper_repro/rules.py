@@ -63,7 +63,6 @@ NUM_ROBOTS_ALLOWED = (1, 2)
 # order: [eq. 5 (6), previous action (6), walls (4)].
 STATES = ("paper", "last_action", "walls", "last_action_walls")
 DEFAULT_STATE = "paper"
-EQ5_SIZE = 6
 NO_ACTION = -1  # the previous action of a robot in its episode's first frame
 WALL_RANGE = 3.5  # m: wall distances are clipped here, the range of the Waffle's LDS-01 (360-degree LiDAR)
 # The older frames of a new episode's frame stack (Fig. 3): "repeat" its first frame (as the paper's
@@ -215,8 +214,9 @@ def has_walls(state: str) -> bool:
 
 
 def frame_size(state: str = DEFAULT_STATE) -> int:
-    """Numbers in one robot's frame of ``state``: 6 (eq. 5), + 6 (previous action), + 4 (walls)."""
-    return EQ5_SIZE + NUM_ACTIONS * has_last_action(state) + 4 * has_walls(state)
+    """Numbers in one robot's frame of ``state``: 6 (eq. 5), + 6 (previous action), + 4 (walls); the
+    layout is ``frame_bounds``'."""
+    return frame_bounds(state)[0].size
 
 
 def frame_bounds(state: str = DEFAULT_STATE) -> tuple[np.ndarray, np.ndarray]:

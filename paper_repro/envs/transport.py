@@ -30,11 +30,6 @@ JOINT_ACTIONS = ("discrete", "multi_discrete")
 RENDER_MODES = ("rgb_array",)
 
 
-def eq5_bounds() -> tuple[np.ndarray, np.ndarray]:
-    """The range of one eq. 5 vector [d(r,o), cos, sin, d(r,g), cos, sin] (``rules.frame_bounds``)."""
-    return rules.frame_bounds("paper")
-
-
 def frame_space(settings: SceneSettings, frames: int) -> spaces.Box:
     """One robot's ``frames`` stacked frames of ``settings.state``, flattened (``rules.frame_bounds``)."""
     low, high = rules.frame_bounds(settings.state)
