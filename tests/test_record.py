@@ -83,6 +83,19 @@ def test_a_trace_is_the_evaluations_episode(request, tmp_path, which, total, noi
         assert t.sim_time[-1] == pytest.approx(t.steps * t.control_period)
 
 
+def test_a_trace_of_q_single_on_each_robot_is_that_evaluations_episode(single_run, tmp_path):
+    out = tmp_path / "pair.json"
+    evaluate_run(single_run, episodes=20, out=out, nthread=1, pallet_mass=0.3, num_robots=2)
+    rows = pd.read_csv(out.with_suffix(".csv")).set_index("episode")
+    traces = trace_episodes(single_run, [19, 4], total=20, nthread=1, pallet_mass=0.3, num_robots=2)
+    for t in traces:
+        assert t.robot_poses.shape == (t.steps + 1, 2, 3) and t.steps == rows.loc[t.episode, "steps"]
+        assert t.total_reward == pytest.approx(rows.loc[t.episode, "reward"], abs=1e-9)
+        assert _path_length(t.pallet_pose[:, :2]) == pytest.approx(
+            rows.loc[t.episode, "pallet_distance"], abs=1e-9
+        )
+
+
 def test_traces_are_deterministic_and_read_only(single_run):
     a, b = trace_episodes(single_run, [5], total=10, nthread=1), trace_episodes(single_run, [5], total=10)
     np.testing.assert_array_equal(a[0].robot_poses, b[0].robot_poses)

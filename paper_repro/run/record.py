@@ -115,16 +115,19 @@ def trace_episodes(
     epsilon: float | None = None,
     total: int = 200,
     nthread: int | None = None,
+    pallet_mass: float | None = None,
+    num_robots: int | None = None,
 ) -> list[Trajectory]:
     """Episodes ``k`` (in the given order) of ``evaluate_run(run, episodes=total, noise=noise,
-    epsilon=epsilon)``: the whole batch of ``total`` fixed test starts is simulated, as the evaluation
-    does, and the requested envs' poses are kept after every step."""
+    epsilon=epsilon, pallet_mass=pallet_mass, num_robots=num_robots)``: the whole batch of ``total`` fixed
+    test starts is simulated, as the evaluation does, and the requested envs' poses are kept after every
+    step."""
     rules.check_non_negative("noise", noise)
     total = _check_total(total)
     episodes = _check_episodes(episodes, total)
     # Exactly evaluate_run: all `total` starts are drawn at once (the first k starts of a smaller set
     # differ), and the noise and exploration streams are drawn for the whole batch.
-    setup = evaluation_setup(run, total, epsilon)
+    setup = evaluation_setup(run, total, epsilon, pallet_mass, num_robots)
     policy, starts = setup.policy, setup.starts
     wanted = sorted(set(episodes))
     robots = {k: [starts[0][k].copy()] for k in wanted}

@@ -22,7 +22,7 @@ import sys
 import numpy as np
 
 from paper_repro import rules
-from paper_repro.run.evaluate import TEST_SEED, evaluate_policy, evaluation_setup
+from paper_repro.run.record import trace_episodes
 
 EPISODES = 200
 
@@ -30,19 +30,11 @@ EPISODES = 200
 def _failed_traces(run: str, pair: bool) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """(episode, robot poses (T + 1, R, 3), pallet poses (T + 1, 3)) of the failed test episodes, played
     exactly as ``evaluate`` plays them (the pair: ``evaluate --robots 2 --pallet-mass 0.3``)."""
-    setup = evaluation_setup(run, EPISODES, pallet_mass=0.3 if pair else None, num_robots=2 if pair else None)
-    robots = [[r.copy()] for r in setup.starts[0]]
-    pallet = [[p.copy()] for p in setup.starts[1]]
-
-    def on_step(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
-        for k in np.flatnonzero(running):
-            robots[k].append(info["robot_poses"][k].copy())
-            pallet[k].append(info["pallet_pose"][k].copy())
-
-    rows = evaluate_policy(
-        setup.policy, setup.scene, setup.starts, seed=TEST_SEED, nthread=1, on_step=on_step
-    )
-    return [(k, np.stack(robots[k]), np.stack(pallet[k])) for k, row in enumerate(rows) if not row["success"]]
+    traces = trace_episodes(
+        run, list(range(EPISODES)), total=EPISODES, nthread=1,
+        pallet_mass=0.3 if pair else None, num_robots=2 if pair else None,
+    )  # fmt: skip
+    return [(t.episode, t.robot_poses, t.pallet_pose) for t in traces if not t.success]
 
 
 def _episode_row(episode: int, robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dict:
