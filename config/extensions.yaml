@@ -101,6 +101,23 @@ experiments:
   single_region_last_action_add_wide:
     inherit: single_region_last_action_add
     hidden: [256, 256]
+  single_region_last_action_add_deep:
+    inherit: single_region_last_action_add_wide
+    hidden: [256, 256, 256]
+  # Beyond the paper: 10-step returns instead of 5, so that a pinned robot's escape (Table 1's 3.3 m turning
+  # radius asks for several steps backwards before it can turn) reaches the value of the state it starts in.
+  single_region_last_action_add_wide_n10:
+    inherit: single_region_last_action_add_wide
+    n_step: 10
+  # Beyond the stored runs: Coulomb's isotropic floor friction for the pallet instead of MuJoCo's friction on
+  # each planar joint, which is a square and holds the heavy pallet against two robots pushing along a world
+  # diagonal (docs/findings.md, "The floor's friction is a square").
+  single_region_isotropic:
+    inherit: single_region
+    floor_friction: isotropic
+  single_region_last_action_add_wide_isotropic:
+    inherit: single_region_last_action_add_wide
+    floor_friction: isotropic
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

@@ -33,6 +33,7 @@ defaults:
   wall_penalty: replace
   state: paper               # eq. 5 (last_action, walls, last_action_walls: beyond the paper)
   start_frames: repeat       # a new episode's frame stack repeats its first frame
+  floor_friction: axes       # per-joint friction on the pallet's world-axis slides (isotropic: Coulomb's)
   num_envs: 16
   # instrumentation
   eval_every: 200            # 10 validation points over M; with eval_max_steps, under 5% of a run

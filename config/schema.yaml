@@ -84,6 +84,7 @@ $defs:
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       state: {enum: [paper, last_action, walls, last_action_walls], description: "each robot's frame: eq. 5 (paper), and its previous action one-hot and/or its distances to the four walls (beyond the paper)"}
       start_frames: {enum: [repeat, zeros], description: "a new episode's older frames: its first frame repeated, or zeros"}
+      floor_friction: {enum: [axes, isotropic], description: "how the floor holds the pallet: friction on each planar joint (a square) or Coulomb's through a floor contact (a circle)"}
       eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}
       eval_episodes: {type: integer, minimum: 1, description: starts per evaluation set during training}
       eval_max_steps: {type: [integer, "null"], minimum: 1, description: "control steps of a validation episode during training (null: T)"}

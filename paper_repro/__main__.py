@@ -100,7 +100,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     conditions, outs = _conditions(args)
     summaries = evaluate_conditions(
         args.run, conditions, episodes=args.episodes, outs=outs, pallet_mass=args.pallet_mass,
-        num_robots=args.robots, name=args.name,
+        num_robots=args.robots, name=args.name, floor_friction=args.floor_friction,
     )  # fmt: skip
     print(json.dumps(summaries if args.condition else summaries[0], indent=2))
     return 0
@@ -173,12 +173,17 @@ def _probe_pallet(args: argparse.Namespace) -> int:
     from paper_repro.probes import probe_report
 
     experiment = load_experiment(args.config, args.experiment)
-    rows = probe_report(experiment.control_period, experiment.pallet_mass)
+    rows = probe_report(
+        experiment.control_period, experiment.pallet_mass, floor_friction=experiment.floor_friction
+    )
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
     e = experiment
-    print(f"one robot, pallet {e.pallet_mass} (paper kg), control period {e.control_period} s:")
+    print(
+        f"one robot, pallet {e.pallet_mass} (paper kg), control period {e.control_period} s, "
+        f"floor friction {e.floor_friction}:"
+    )
     print(f"{'probe':<80} {'max m':>7} {'net m':>7}")
     for row in rows:
         print(f"{row['probe']:<80} {row['max_m']:7.3f} {row['net_m']:7.3f}")
@@ -225,6 +230,9 @@ def _add_evaluate(commands: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument(
         "--pallet-mass", type=float, help="the pallet (paper kg, 0.1 or 0.3) instead of the run's"
+    )
+    evaluate.add_argument(
+        "--floor-friction", help="the pallet's floor friction (axes or isotropic) instead of the run's"
     )
     evaluate.add_argument(
         "--robots", type=int, help="2 for a one-robot run: its Q_single on each robot, on its own frames"

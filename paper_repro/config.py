@@ -110,6 +110,10 @@ class Experiment(LearnerSettings):
     start_frames: str
     """The older frames of a new episode's frame stack: ``repeat`` its first frame, or ``zeros`` (beyond the
     paper: "just started" then differs from "stuck")."""
+    floor_friction: str
+    """How the floor holds the pallet (``scene/pallet.py``): ``axes``, MuJoCo's friction on each planar
+    joint (every stored run; a square, not a circle: two robots cannot push the heavy pallet along a world
+    diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
     eval_every: int
     """Finished episodes between greedy evaluations logged to ``evals.csv``."""
     eval_episodes: int

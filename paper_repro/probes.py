@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from paper_repro import rules
+from paper_repro.scene.pallet import DEFAULT_FLOOR_FRICTION
 from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
 
@@ -135,16 +136,23 @@ def search_probes(sequences: int = SEARCH_SEQUENCES, steps: int = SEARCH_STEPS, 
 
 
 def pallet_displacements(
-    probes: list[Probe], control_period: float, pallet_mass: float = 0.3, nthread: int = 1
+    probes: list[Probe],
+    control_period: float,
+    pallet_mass: float = 0.3,
+    nthread: int = 1,
+    floor_friction: str = DEFAULT_FLOOR_FRICTION,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run every probe (one robot each, all of the same length) and return the pallet centre's largest
-    and final distance from its start, ``(max (P,), net (P,))`` in m."""
+    and final distance from its start, ``(max (P,), net (P,))`` in m; ``floor_friction``: the scene's."""
     steps = {len(p.actions) for p in probes}
     if len(steps) != 1:
         raise ValueError(f"probes must all have the same number of actions, got lengths {sorted(steps)}")
     actions = np.stack([p.actions for p in probes])
     settings = SceneSettings(
-        pallet_mass=pallet_mass, control_period=control_period, max_steps=actions.shape[1] + 1
+        pallet_mass=pallet_mass,
+        control_period=control_period,
+        max_steps=actions.shape[1] + 1,
+        floor_friction=floor_friction,
     )
     with BatchedTransport(len(probes), settings, nthread=nthread) as sim:
         sim.set_poses(np.stack([p.robot for p in probes])[:, None], np.stack([p.pallet for p in probes]))
@@ -157,17 +165,22 @@ def pallet_displacements(
     return largest, distance
 
 
-def probe_report(control_period: float, pallet_mass: float = 0.3, nthread: int = 1) -> list[dict]:
+def probe_report(
+    control_period: float,
+    pallet_mass: float = 0.3,
+    nthread: int = 1,
+    floor_friction: str = DEFAULT_FLOOR_FRICTION,
+) -> list[dict]:
     """Every named probe and the worst of the search, as rows ``{probe, max_m, net_m}``."""
     rows = []
     named = named_probes(control_period)
-    largest, net = pallet_displacements(named, control_period, pallet_mass, nthread)
+    largest, net = pallet_displacements(named, control_period, pallet_mass, nthread, floor_friction)
     rows += [
         {"probe": p.name, "max_m": float(m), "net_m": float(n)}
         for p, m, n in zip(named, largest, net, strict=True)
     ]
     search = search_probes()
-    largest, net = pallet_displacements(search, control_period, pallet_mass, nthread)
+    largest, net = pallet_displacements(search, control_period, pallet_mass, nthread, floor_friction)
     rows.append({
         "probe": f"worst of {len(search)} random sequences of {SEARCH_STEPS} steps "
         f"({search[int(np.argmax(largest))].name})",

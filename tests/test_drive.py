@@ -3,7 +3,10 @@
 The heavy pallet against one robot (Sec. 7.1, 7.3: "a single robot ... cannot push a heavyweight pallet")
 is checked over 60 s at the configured control period against every probe of ``paper_repro.probes``:
 steady pushes, pivots, ramming, walls, corners and a random search. Net and largest displacement of the
-pallet's centre stay under 0.10 m for each (measured worst: 0.067 m, ramming back 1 / forward 2).
+pallet's centre stay under 0.10 m for each (measured worst: 0.067 m, ramming back 1 / forward 2); on the
+isotropic floor friction under 0.25 m (measured worst: 0.110 m named, 0.206 m random rams): Coulomb's
+friction ties sliding and turning in one cone, so a push or a ram at one end turns the pallet a little and
+it creeps, as a real one does, where the per-joint friction holds the two apart.
 """
 
 from pathlib import Path
@@ -14,7 +17,7 @@ from dm_control import mjcf
 
 from paper_repro import probes, rules
 from paper_repro.config import load_experiment
-from paper_repro.scene import turtlebot
+from paper_repro.scene import pallet, turtlebot
 from paper_repro.scene.settings import SceneSettings
 from paper_repro.scene.task import TransportTask
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP
@@ -24,8 +27,10 @@ FREE_ROBOT = [[1.0, 0.0, 0.0]]  # 2.5 m of free floor in every direction
 FAR_PALLET = [4.5, -2.2, 0.0]
 
 
-def _world(num_robots: int, pallet_mass: float):
-    task = TransportTask(SceneSettings(num_robots=num_robots, pallet_mass=pallet_mass))
+def _world(num_robots: int, pallet_mass: float, floor_friction: str = "axes"):
+    task = TransportTask(
+        SceneSettings(num_robots=num_robots, pallet_mass=pallet_mass, floor_friction=floor_friction)
+    )
     return task, mjcf.Physics.from_mjcf_model(task.root_entity.mjcf_model)
 
 
@@ -74,35 +79,68 @@ def test_robot_does_not_slide_sideways_below_the_tyre_friction_limit():
         assert (moved > 0.05) == slides, (force, moved)
 
 
-def _push(num_robots: int, pallet_mass: float, seconds: float = 5.0) -> float:
-    """Robots side by side behind the pallet's 0.8 m face, 1 cm from it, driving forward for ``seconds``."""
-    task, physics = _world(num_robots, pallet_mass)
-    pallet_x = -0.4
-    robot_x = pallet_x - rules.PALLET_HALF[0] - (rules.ROBOT_HALF[0] + rules.ROBOT_BOX_OFFSET) - 0.01
-    ys = [0.0] if num_robots == 1 else [-0.2, 0.2]
-    task.set_poses(physics, [[robot_x, y, 0.0] for y in ys], [pallet_x, 0.0, 0.0])
+def _push(
+    num_robots: int,
+    pallet_mass: float,
+    floor_friction: str = "axes",
+    heading: float = 0.0,
+    seconds: float = 5.0,
+) -> np.ndarray:
+    """Robots side by side behind the pallet's 0.8 m face, 1 cm from it, driving forward for ``seconds``,
+    the group turned by ``heading`` (rad) in the world: the pallet centre's displacement (x, y), m."""
+    task, physics = _world(num_robots, pallet_mass, floor_friction)
+    pallet = np.array([-0.4, 0.0])
+    back = rules.PALLET_HALF[0] + (rules.ROBOT_HALF[0] + rules.ROBOT_BOX_OFFSET) + 0.01
+    c, s = np.cos(heading), np.sin(heading)
+    behind = [
+        pallet + [c * -back - s * y, s * -back + c * y] for y in ([0.0] if num_robots == 1 else [-0.2, 0.2])
+    ]
+    task.set_poses(physics, [[*xy, heading] for xy in behind], [*pallet, heading])
     _run(task, physics, 1.0, 0.0, seconds)
-    return task.poses(physics)[1][0] - pallet_x
+    return task.poses(physics)[1][:2] - pallet
 
 
-def test_one_robot_pushes_the_light_pallet_at_0_6_mps_or_more():
-    assert _push(1, 0.1) / 5.0 >= 0.6
+@pytest.mark.parametrize("floor_friction", ["axes", "isotropic"])
+def test_one_robot_pushes_the_light_pallet_at_0_6_mps_or_more(floor_friction):
+    assert _push(1, 0.1, floor_friction)[0] / 5.0 >= 0.6
 
 
-def test_two_robots_push_the_heavy_pallet_a_metre_in_5_s():
-    assert _push(2, 0.3) >= 1.0
+@pytest.mark.parametrize("floor_friction", ["axes", "isotropic"])
+def test_two_robots_push_the_heavy_pallet_a_metre_in_5_s(floor_friction):
+    assert _push(2, 0.3, floor_friction)[0] >= 1.0
+
+
+@pytest.mark.parametrize("degrees", [20, 30, 45])
+def test_isotropic_friction_lets_two_robots_push_the_heavy_pallet_in_any_direction(degrees):
+    """Coulomb's friction is a circle: the turned pair pushes the pallet as far, and where it heads."""
+    heading = np.radians(degrees)
+    moved = _push(2, 0.3, "isotropic", heading)
+    assert np.linalg.norm(moved) >= 1.5
+    assert np.degrees(np.arctan2(moved[1], moved[0])) == pytest.approx(degrees, abs=1.0)
+
+
+def test_axes_friction_holds_the_heavy_pallet_against_two_robots_off_the_world_axes():
+    """Per-joint friction is a square (every stored run): the pallet only slides along a world axis, and a
+    push along the diagonal, which needs 1.41 times the friction, does not move it (docs/findings.md)."""
+    turned = {degrees: _push(2, 0.3, "axes", np.radians(degrees)) for degrees in (0, 20, 30, 45)}
+    assert turned[0][0] >= 1.5
+    assert abs(turned[20][1]) < 0.05 < turned[20][0] < 0.8  # along x, not where the robots head
+    assert np.linalg.norm(turned[30]) < 0.1 and np.linalg.norm(turned[45]) < 0.02
 
 
 # --- one robot and the heavy pallet, 60 s at the configured control period ------------------------------
 HEAVY = load_experiment(Path(__file__).parents[1] / "config" / "paper.yaml", "multi_region_reuse")
-LIMIT = 0.10  # m, net and largest displacement of the pallet's centre
+LIMITS = {"axes": 0.10, "isotropic": 0.25}  # m, net and largest displacement of the pallet's centre
 
 
-@pytest.fixture(scope="module")
-def named_displacements() -> dict[str, tuple[float, float]]:
+@pytest.fixture(scope="module", params=["axes", "isotropic"])
+def named_displacements(request) -> tuple[float, dict[str, tuple[float, float]]]:
+    """The floor friction's limit and every named probe's displacements on it."""
     named = probes.named_probes(HEAVY.control_period)
-    largest, net = probes.pallet_displacements(named, HEAVY.control_period, HEAVY.pallet_mass)
-    return {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
+    largest, net = probes.pallet_displacements(
+        named, HEAVY.control_period, HEAVY.pallet_mass, floor_friction=request.param
+    )
+    return LIMITS[request.param], {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
 
 
 def _group(displacements: dict, prefix: str) -> dict:
@@ -115,24 +153,30 @@ def _group(displacements: dict, prefix: str) -> dict:
     "prefix", ["push -x face", "push -y face", "pivot", "along the wall", "into the corner"]
 )
 def test_one_robot_cannot_move_the_heavy_pallet(named_displacements, prefix):
-    for name, (largest, net) in _group(named_displacements, prefix).items():
-        assert largest < LIMIT and net < LIMIT, (name, largest, net)
+    limit, displacements = named_displacements
+    for name, (largest, net) in _group(displacements, prefix).items():
+        assert largest < limit and net < limit, (name, largest, net)
 
 
 @pytest.mark.parametrize("backoff", probes.RAM_BACKOFFS)
 def test_ramming_does_not_move_the_heavy_pallet(named_displacements, backoff):
-    rams = _group(named_displacements, f"ram: back {backoff} /")
+    limit, displacements = named_displacements
+    rams = _group(displacements, f"ram: back {backoff} /")
     assert len(rams) == 2 * (backoff + 3)  # forward runs backoff .. 2 * backoff + 2, centred and at one end
     for name, (largest, net) in rams.items():
-        assert largest < LIMIT and net < LIMIT, (name, largest, net)
+        assert largest < limit and net < limit, (name, largest, net)
 
 
-def test_no_random_sequence_moves_the_heavy_pallet():
+@pytest.mark.parametrize("floor_friction", ["axes", "isotropic"])
+def test_no_random_sequence_moves_the_heavy_pallet(floor_friction):
     search = probes.search_probes()
     assert len(search) >= 256 and all(len(p.actions) == 120 for p in search)
-    largest, net = probes.pallet_displacements(search, HEAVY.control_period, HEAVY.pallet_mass)
+    largest, net = probes.pallet_displacements(
+        search, HEAVY.control_period, HEAVY.pallet_mass, floor_friction=floor_friction
+    )
     worst = int(np.argmax(largest))
-    assert largest[worst] < LIMIT and net.max() < LIMIT, (search[worst].name, largest[worst])
+    limit = LIMITS[floor_friction]
+    assert largest[worst] < limit and net.max() < limit, (search[worst].name, largest[worst])
 
 
 def test_the_probes_do_move_the_light_pallet():
@@ -155,3 +199,31 @@ def test_one_robot_steers_while_pushing_the_light_pallet():
         robots, pallets = sim.poses()
     assert robots[0, 0, 2] > 0.6 and robots[1, 0, 2] < -0.6, robots[:, 0, 2]
     assert np.all(pallets[:, 0] - pallet[0] > 1.0)  # ... while pushing the pallet along
+
+
+@pytest.mark.parametrize("degrees", [0, 30, 45])
+def test_isotropic_friction_holds_below_mu_m_g_and_slides_above_it_in_every_direction(degrees):
+    """The floor contact is Coulomb's circle: a force through the heavy pallet's centre moves it, along
+    itself, exactly when it exceeds mu m g (22.9 N), whatever its direction; a torque turns it exactly when
+    it exceeds mu m g r_blocks."""
+    heavy = pallet.PALLETS[0.3]
+    phi = np.radians(degrees)
+    for share, moves in ((0.9, False), (1.1, True)):
+        task, physics = _world(1, 0.3, "isotropic")
+        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
+        physics.named.data.xfrc_applied["pallet/body", :2] = (
+            share * heavy.friction * np.array([np.cos(phi), np.sin(phi)])
+        )
+        for _ in range(100):
+            physics.step()
+        moved = task.poses(physics)[1][:2] - [3.0, 0.0]
+        assert (np.linalg.norm(moved) > 0.01) == moves, (share, moved)
+        if moves:
+            assert np.degrees(np.arctan2(moved[1], moved[0])) == pytest.approx(degrees, abs=0.5)
+    for share, turns in ((0.9, False), (1.1, True)):
+        task, physics = _world(1, 0.3, "isotropic")
+        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
+        physics.named.data.xfrc_applied["pallet/body", 5] = share * heavy.friction * pallet.BLOCK_RADIUS
+        for _ in range(100):
+            physics.step()
+        assert (abs(task.poses(physics)[1][2]) > 0.01) == turns, share

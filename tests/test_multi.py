@@ -245,8 +245,10 @@ def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(singl
     summary = evaluate_run(
         single_run, episodes=4, pallet_mass=0.3, num_robots=2, name="q_single_each", out=tmp_path / "e.json"
     )
-    assert {k: summary[k] for k in ("evaluation", "experiment", "num_robots", "pallet_mass")} == {
+    keys = ("evaluation", "experiment", "num_robots", "pallet_mass", "floor_friction")
+    assert {k: summary[k] for k in keys} == {
         "evaluation": "q_single_each", "experiment": "single_region", "num_robots": 2, "pallet_mass": 0.3,
+        "floor_friction": "axes",
     }  # fmt: skip
     assert (tmp_path / "e.csv").exists()
 
@@ -258,6 +260,10 @@ def test_evaluation_overrides_name_what_is_wrong(single_run, tmp_path):
         evaluation_setup(single_run, 4, pallet_mass=0.2)
     with pytest.raises(ValueError, match="num_robots must be one of"):
         evaluation_setup(single_run, 4, num_robots=3)
+    with pytest.raises(ValueError, match="floor_friction must be one of"):
+        evaluation_setup(single_run, 4, floor_friction="square")
+    isotropic = evaluation_setup(single_run, 4, floor_friction="isotropic")
+    assert (isotropic.scene.floor_friction, isotropic.experiment.floor_friction) == ("isotropic", "axes")
     multi = train(_tiny("multi_dqn", episodes=2), 0, tmp_path / "m", device="cpu", quiet=True, nthread=1)
     with pytest.raises(ValueError, match="num_robots=1: .* is a 2-robot run"):
         evaluation_setup(multi, 4, num_robots=1)

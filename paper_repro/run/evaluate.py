@@ -126,11 +126,13 @@ def evaluation_setup(
     epsilon: float | None = None,
     pallet_mass: float | None = None,
     num_robots: int | None = None,
+    floor_friction: str | None = None,
 ) -> EvaluationSetup:
     """The evaluation of a run (its ``model.pt`` or directory): its policy with the evaluation epsilon (the
     experiment's unless given) and the ``episodes`` fixed whole-arena test starts.
 
-    ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?).
+    ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?),
+    ``floor_friction`` its floor friction (``scene.pallet.FLOOR_FRICTIONS``).
     ``num_robots=2`` for a one-robot run puts its Q_single on each of two robots, each acting on its own
     frames (eq. 5, or the run's ``state``: its own previous action, its own walls; the zero-shot reuse a
     trained Q_multi has to beat); a two-robot run needs its own 2."""
@@ -143,6 +145,8 @@ def evaluation_setup(
     scene = SceneSettings.of(experiment)
     if pallet_mass is not None:
         scene = scene.replace(pallet_mass=pallet_mass)
+    if floor_friction is not None:
+        scene = scene.replace(floor_friction=floor_friction)
     if num_robots is not None and num_robots != experiment.num_robots:
         scene = scene.replace(num_robots=num_robots)
         if experiment.num_robots != 1:
@@ -164,14 +168,15 @@ def evaluation_setup(
 def evaluate_run(
     run: str | Path, episodes: int = 200, noise: float = 0.0, out: str | Path | None = None,
     epsilon: float | None = None, nthread: int | None = None, pallet_mass: float | None = None,
-    num_robots: int | None = None, name: str | None = None,
+    num_robots: int | None = None, name: str | None = None, floor_friction: str | None = None,
 ) -> dict:  # fmt: skip
     """``python -m paper_repro evaluate``: the run's greedy policy on the fixed whole-arena test starts;
-    writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass`` and ``num_robots``: see
+    writes ``out`` (JSON summary) and a per-episode CSV beside it. ``pallet_mass``, ``num_robots`` and
+    ``floor_friction``: see
     :func:`evaluation_setup`; ``name``: what the tables call this evaluation (default: the experiment)."""
     return evaluate_conditions(
         run, [(noise, epsilon)], episodes, [out], nthread=nthread, pallet_mass=pallet_mass,
-        num_robots=num_robots, name=name,
+        num_robots=num_robots, name=name, floor_friction=floor_friction,
     )[0]  # fmt: skip
 
 
@@ -179,6 +184,7 @@ def evaluate_conditions(
     run: str | Path, conditions: Sequence[tuple[float, float | None]], episodes: int = 200,
     outs: Sequence[str | Path | None] | None = None, nthread: int | None = None,
     pallet_mass: float | None = None, num_robots: int | None = None, name: str | None = None,
+    floor_friction: str | None = None,
 ) -> list[dict]:  # fmt: skip
     """:func:`evaluate_run` of one run under several ``(noise, epsilon)`` conditions (``epsilon`` None:
     the experiment's eval_epsilon) from one simulator build; returns the summaries in order and writes
@@ -197,7 +203,10 @@ def evaluate_conditions(
         raise ValueError(f"outs: a path is given twice: {[str(out) for out in outs]}")
     for noise, _ in conditions:
         rules.check_non_negative("noise", noise)
-    setups = [evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots) for _, epsilon in conditions]
+    setups = [
+        evaluation_setup(run, episodes, epsilon, pallet_mass, num_robots, floor_friction)
+        for _, epsilon in conditions
+    ]
     summaries = []
     with BatchedTransport(len(setups[0].starts[1]), setups[0].scene, seed=TEST_SEED, nthread=nthread) as sim:
         for (noise, _), setup, out in zip(conditions, setups, outs, strict=True):
@@ -227,6 +236,7 @@ def _evaluate_condition(
         "epsilon": policy.epsilon,
         "pallet_mass": setup.scene.pallet_mass,
         "num_robots": setup.scene.num_robots,
+        "floor_friction": setup.scene.floor_friction,
         "test_seed": TEST_SEED,
     }
     if out is not None:

@@ -1,8 +1,22 @@
 """Pallet entity: a 1.2 x 0.8 x 0.15 m box sliding on the floor (Sec. 7.1).
 
-Like the robots it moves through slide x, slide y and hinge yaw joints. Floor friction is Coulomb
-friction on those joints (MuJoCo ``frictionloss``): mu * m * g against sliding, and mu * m * g * r_mean
-against turning, r_mean = 0.387 m being the mean distance of the footprint's points from its centre.
+Like the robots it moves through slide x, slide y and hinge yaw joints. Floor friction is mu * m * g
+against sliding and mu * m * g times a radius against turning, in one of two models (``FLOOR_FRICTIONS``):
+- ``axes`` (every stored run): friction on those joints (MuJoCo ``frictionloss``), each slide on its own,
+  the radius r_mean = 0.387 m, the mean distance of the footprint's points from its centre.
+  The sliding friction is a square, not a circle: a push at angle phi to the world's x axis moves the
+  pallet only if its larger component beats mu * m * g, and it moves along that axis alone. Two robots
+  side by side push the heavy pallet 1.59 m in 5 s along x, 0.51 m with the pair turned by 20 degrees
+  and 0.06 m by 30 degrees; along the diagonal, where 1.41 * mu * m * g is needed, not at all.
+- ``isotropic``: Coulomb's friction, the same in every direction: one contact of a small foot at the
+  pallet's centre with the floor, the foot on a slide z joint that its weight presses down, in an elliptic
+  cone (MuJoCo ``cone="elliptic"``, for the whole model) with sliding friction mu * m * g and turning
+  friction mu * m * g * r_blocks (``condim`` 4). That cone is the ellipsoidal limit surface of planar
+  pushing (Lee and Cutkosky 1991; Howe and Cutkosky 1996): sliding and turning share one budget, so a push
+  at one end turns and slides a pallet that a push at its centre cannot move. r_blocks = 0.543 m, the mean
+  distance of a pallet's nine support blocks from its centre: with the uniform footprint's 0.387 m one
+  robot alone walked the heavy pallet to the goal from 7 of the 200 test starts (the learned heavy-pallet
+  check allows 2%), with 0.543 m from 3 (docs/findings.md).
 
 The paper's masses (0.1 kg for one robot, 0.3 kg for two; Sec. 7.1) name the two pallets here,
 ``PALLETS``; what each is physically follows from the paper's premise, "a single robot can push a
@@ -30,8 +44,17 @@ from paper_repro import rules
 from paper_repro.scene.planar import add_planar_joints
 from paper_repro.scene.turtlebot import DRIVE_FORCE
 
+FLOOR_FRICTIONS = ("axes", "isotropic")
+DEFAULT_FLOOR_FRICTION = "axes"  # every stored run
+FOOT_RADIUS = 0.01  # m
+FOOT_SHARE = 1e-3  # isotropic: the box's share of the mass; the foot bears the rest (so 0.999 of the friction)
+
 GRAVITY = 9.81
 MEAN_RADIUS = 0.387  # m, mean distance of the 1.2 x 0.8 m footprint from its centre
+# m: mean distance of a pallet's nine support blocks (corners, edge midpoints, centre) from its centre,
+# the turning radius of the isotropic floor friction
+BLOCKS = [(x, y) for x in (-0.6, 0.0, 0.6) for y in (-0.4, 0.0, 0.4)]
+BLOCK_RADIUS = sum(math.hypot(x, y) for x, y in BLOCKS) / len(BLOCKS)
 # Softness of the friction constraint: stiff enough that a force below the friction limit leaves the
 # pallet still (creep well under 1 cm in 5 s), see tests/test_drive.py.
 FRICTION_SOLREF = [0.005, 1.0]
@@ -66,6 +89,13 @@ PALLETS = {  # the paper's mass (kg, Sec. 7.1) -> the pallet it names here (modu
 }
 
 
+def check_floor_friction(floor_friction: str) -> str:
+    """``floor_friction`` itself; ``ValueError`` naming it unless one of ``FLOOR_FRICTIONS``."""
+    if floor_friction not in FLOOR_FRICTIONS:
+        raise ValueError(f"floor_friction must be one of {FLOOR_FRICTIONS}, got {floor_friction!r}")
+    return floor_friction
+
+
 def pallet_physics(mass: float) -> PalletPhysics:
     """The pallet named by the paper's ``mass``; ``ValueError`` naming ``pallet_mass`` for another one."""
     for label, physics in PALLETS.items():
@@ -77,21 +107,46 @@ def pallet_physics(mass: float) -> PalletPhysics:
 
 class Pallet(composer.Entity):
     """The object to transport; ``mass``: the paper's mass in kg, 0.1 (light, for one robot) or 0.3
-    (heavy, for two: Sec. 7.2-7.3), simulated as ``PALLETS[mass]``."""
+    (heavy, for two: Sec. 7.2-7.3), simulated as ``PALLETS[mass]``; ``floor_friction``: how the floor
+    holds it (``FLOOR_FRICTIONS``, module docstring)."""
 
-    def _build(self, mass: float = 0.1, name: str = "pallet") -> None:
+    def _build(
+        self, mass: float = 0.1, floor_friction: str = DEFAULT_FLOOR_FRICTION, name: str = "pallet"
+    ) -> None:
         physics = pallet_physics(mass)
+        check_floor_friction(floor_friction)
         self._mjcf_root = mjcf.RootElement(model=name)
+        self._floor_contact = None
         lx, ly, lz = rules.PALLET_SIZE
         body = self._mjcf_root.worldbody.add("body", name="body", pos=[0, 0, 0])
-        self._joints = add_planar_joints(
-            body,
-            frictionloss=physics.friction,
-            yaw_frictionloss=physics.friction * MEAN_RADIUS,
-            solreffriction=FRICTION_SOLREF,
-        )
         izz = physics.mass * (lx**2 + ly**2) / 12
-        body.add("inertial", pos=[0, 0, lz / 2], mass=physics.mass, diaginertia=[izz, izz, izz])
+        if floor_friction == "axes":
+            self._joints = add_planar_joints(
+                body,
+                frictionloss=physics.friction,
+                yaw_frictionloss=physics.friction * MEAN_RADIUS,
+                solreffriction=FRICTION_SOLREF,
+            )
+            body.add("inertial", pos=[0, 0, lz / 2], mass=physics.mass, diaginertia=[izz, izz, izz])
+        else:
+            self._joints = add_planar_joints(body)
+            # The box keeps its yaw inertia; the load that presses on the floor is a foot that slides
+            # vertically alone, so the robots' contacts with the box (which has no vertical freedom)
+            # cannot press it down harder than its weight.
+            body.add("inertial", pos=[0, 0, lz / 2], mass=FOOT_SHARE * physics.mass, diaginertia=[izz] * 3)
+            foot = body.add("body", name="foot", pos=[0, 0, FOOT_RADIUS])
+            foot.add("joint", name="z", type="slide", axis=[0, 0, 1])
+            foot.add("inertial", pos=[0, 0, 0], mass=(1 - FOOT_SHARE) * physics.mass, diaginertia=[1e-6] * 3)
+            foot_geom = foot.add(  # touches the floor alone, through the arena's contact pair
+                "geom", name="foot", type="sphere", size=[FOOT_RADIUS], contype=0, conaffinity=0, mass=0,
+                rgba=[0, 0, 0, 0],
+            )  # fmt: skip
+            mu = physics.friction / (physics.mass * GRAVITY)
+            self._floor_contact = {
+                "geom": foot_geom,
+                "friction": [mu, mu, mu * BLOCK_RADIUS, 0.0, 0.0],  # sliding x2, turning, rolling x2
+                "solreffriction": FRICTION_SOLREF,
+            }
         self._box = body.add(
             "geom",
             name="box",
@@ -111,3 +166,8 @@ class Pallet(composer.Entity):
     def joints(self) -> tuple:
         """(x, y, yaw) joints."""
         return self._joints
+
+    @property
+    def floor_contact(self) -> dict | None:
+        """``Warehouse.hold_on_floor``'s arguments for the isotropic floor friction (None: ``axes``)."""
+        return self._floor_contact

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from paper_repro import rules
-from paper_repro.scene.pallet import pallet_physics
+from paper_repro.scene.pallet import DEFAULT_FLOOR_FRICTION, check_floor_friction, pallet_physics
 from paper_repro.scene.warehouse import PHYSICS_TIMESTEP
 
 # s; the calibrated default of config/paper.yaml (tested equal). The ROBOTIS TurtleBot3 DQN steps at its
@@ -34,7 +34,7 @@ def check_control_period(control_period: float, physics_timestep: float = PHYSIC
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSettings:
-    """The scene's seven parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
+    """The scene's eight parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
     calibrated control period. Every value is checked here, once; a bad one is a ``ValueError`` that
     names it."""
 
@@ -54,6 +54,9 @@ class SceneSettings:
     """What each robot's frame holds (``rules.STATES``, ``rules.frame``): ``paper`` (eq. 5),
     ``last_action`` (and the previous action one-hot), ``walls`` (and the distances to the four walls),
     ``last_action_walls`` (both)."""
+    floor_friction: str = DEFAULT_FLOOR_FRICTION
+    """How the floor holds the pallet (``scene.pallet.FLOOR_FRICTIONS``): ``axes``
+    (per-joint friction, every stored run) or ``isotropic`` (Coulomb's, through a floor contact)."""
 
     def __post_init__(self) -> None:
         rules.check_num_robots(self.num_robots)
@@ -68,6 +71,7 @@ class SceneSettings:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
         rules.check_wall_penalty(self.wall_penalty)
         rules.check_state(self.state)
+        check_floor_friction(self.floor_friction)
 
     @classmethod
     def of(cls, experiment: Any) -> SceneSettings:

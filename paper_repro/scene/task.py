@@ -38,8 +38,10 @@ class TransportTask(composer.Task):
         self._robots = [Turtlebot(name=f"robot_{i}") for i in range(self.settings.num_robots)]
         for robot in self._robots:
             self._arena.attach(robot)
-        self._pallet = Pallet(mass=settings.pallet_mass)
+        self._pallet = Pallet(mass=settings.pallet_mass, floor_friction=settings.floor_friction)
         self._arena.attach(self._pallet)
+        if self._pallet.floor_contact is not None:
+            self._arena.hold_on_floor(**self._pallet.floor_contact)
         self.set_timesteps(control_timestep=settings.control_period, physics_timestep=PHYSICS_TIMESTEP)
 
         self._index_cache = None

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dm_control import composer
+from dm_control import composer, mjcf
 
 from paper_repro import rules
 
@@ -36,7 +36,7 @@ class Warehouse(composer.Arena):
         root.asset.add("material", name="grid", texture="grid", texrepeat=[1, 1], texuniform=True)
         (x0, x1), (y0, y1) = rules.ARENA_X, rules.ARENA_Y
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        root.worldbody.add(  # visual floor: bodies move on planar joints, so it needs no contacts
+        self._floor = root.worldbody.add(  # bodies move on planar joints: the floor touches nothing ...
             "geom",
             name="floor",
             type="plane",
@@ -81,3 +81,12 @@ class Warehouse(composer.Arena):
     @property
     def walls(self) -> list:
         return self._walls
+
+    def hold_on_floor(self, geom: mjcf.Element, friction: list[float], solreffriction: list[float]) -> None:
+        """... but ``geom`` (the isotropic pallet's foot, ``scene/pallet.py``): one contact pair of the two,
+        sliding and turning friction ``friction`` (MuJoCo's five numbers) in an elliptic cone, Coulomb's
+        circle (``cone`` is the whole model's: every other contact too)."""
+        self._mjcf_root.option.cone = "elliptic"
+        self._mjcf_root.contact.add(
+            "pair", geom1=self._floor, geom2=geom, condim=4, friction=friction, solreffriction=solreffriction
+        )
