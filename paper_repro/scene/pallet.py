@@ -47,7 +47,7 @@ from paper_repro.scene.turtlebot import DRIVE_FORCE
 FLOOR_FRICTIONS = ("axes", "isotropic")
 DEFAULT_FLOOR_FRICTION = "axes"  # every stored run
 FOOT_RADIUS = 0.01  # m
-FOOT_SHARE = 1e-3  # isotropic: the box's share of the mass; the foot bears the rest (so 0.999 of the friction)
+FOOT_SHARE = 1e-3  # isotropic: the box's share of the mass; the foot bears the rest (0.999 of the friction)
 
 GRAVITY = 9.81
 MEAN_RADIUS = 0.387  # m, mean distance of the 1.2 x 0.8 m footprint from its centre
@@ -145,7 +145,6 @@ class Pallet(composer.Entity):
             self._floor_contact = {
                 "geom": foot_geom,
                 "friction": [mu, mu, mu * BLOCK_RADIUS, 0.0, 0.0],  # sliding x2, turning, rolling x2
-                "solreffriction": FRICTION_SOLREF,
             }
         self._box = body.add(
             "geom",

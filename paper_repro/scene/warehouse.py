@@ -82,11 +82,10 @@ class Warehouse(composer.Arena):
     def walls(self) -> list:
         return self._walls
 
-    def hold_on_floor(self, geom: mjcf.Element, friction: list[float], solreffriction: list[float]) -> None:
+    def hold_on_floor(self, geom: mjcf.Element, friction: list[float]) -> None:
         """... but ``geom`` (the isotropic pallet's foot, ``scene/pallet.py``): one contact pair of the two,
         sliding and turning friction ``friction`` (MuJoCo's five numbers) in an elliptic cone, Coulomb's
-        circle (``cone`` is the whole model's: every other contact too)."""
+        circle (``cone`` is the whole model's: every other contact too), with MuJoCo's default softness
+        (a stiffer time constant than 2 physics steps, 0.04 s, is raised to it)."""
         self._mjcf_root.option.cone = "elliptic"
-        self._mjcf_root.contact.add(
-            "pair", geom1=self._floor, geom2=geom, condim=4, friction=friction, solreffriction=solreffriction
-        )
+        self._mjcf_root.contact.add("pair", geom1=self._floor, geom2=geom, condim=4, friction=friction)
