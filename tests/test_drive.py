@@ -115,7 +115,7 @@ def test_isotropic_friction_lets_two_robots_push_the_heavy_pallet_in_any_directi
     """Coulomb's friction is a circle: the turned pair pushes the pallet as far, and where it heads."""
     heading = np.radians(degrees)
     moved = _push(2, 0.3, "isotropic", heading)
-    assert np.linalg.norm(moved) >= 1.5
+    assert np.linalg.norm(moved) >= 1.0
     assert np.degrees(np.arctan2(moved[1], moved[0])) == pytest.approx(degrees, abs=1.0)
 
 
@@ -206,13 +206,13 @@ def test_isotropic_friction_holds_below_mu_m_g_and_slides_above_it_in_every_dire
     """The floor contact is Coulomb's circle: a force through the heavy pallet's centre moves it, along
     itself, exactly when it exceeds mu m g (22.9 N), whatever its direction; a torque turns it exactly when
     it exceeds mu m g r_blocks."""
-    heavy = pallet.PALLETS[0.3]
+    friction = pallet.PALLETS[0.3].sliding_friction("isotropic")
     phi = np.radians(degrees)
     for share, moves in ((0.9, False), (1.1, True)):
         task, physics = _world(1, 0.3, "isotropic")
         task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
         physics.named.data.xfrc_applied["pallet/body", :2] = (
-            share * heavy.friction * np.array([np.cos(phi), np.sin(phi)])
+            share * friction * np.array([np.cos(phi), np.sin(phi)])
         )
         for _ in range(100):
             physics.step()
@@ -223,7 +223,25 @@ def test_isotropic_friction_holds_below_mu_m_g_and_slides_above_it_in_every_dire
     for share, turns in ((0.9, False), (1.1, True)):
         task, physics = _world(1, 0.3, "isotropic")
         task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
-        physics.named.data.xfrc_applied["pallet/body", 5] = share * heavy.friction * pallet.BLOCK_RADIUS
+        physics.named.data.xfrc_applied["pallet/body", 5] = share * friction * pallet.BLOCK_RADIUS
         for _ in range(100):
             physics.step()
         assert (abs(task.poses(physics)[1][2]) > 0.01) == turns, share
+
+
+def test_one_robot_cannot_move_the_isotropic_heavy_pallet_pushing_anywhere():
+    """``ONE_ROBOT_HOLD``: one robot's largest push put at a corner, square to the radius (the most torque
+    with the force), sits on the edge of the isotropic heavy pallet's cone: 90% of it leaves the pallet
+    still, 115% moves it (at 100% the soft contact creeps 4 mm and 0.009 rad in 2 s)."""
+    for share, moves in ((0.9, False), (1.15, True)):
+        task, physics = _world(1, 0.3, "isotropic")
+        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
+        force = share * turtlebot.DRIVE_FORCE
+        corner = np.array([0.6, 0.4])
+        direction = np.array([-corner[1], corner[0]]) / np.linalg.norm(corner)  # square to the radius
+        physics.named.data.xfrc_applied["pallet/body", :2] = force * direction
+        physics.named.data.xfrc_applied["pallet/body", 5] = force * pallet.CORNER_RADIUS
+        for _ in range(100):
+            physics.step()
+        _, pose = task.poses(physics)
+        assert (np.linalg.norm(pose[:2] - [3.0, 0.0]) + abs(pose[2]) > 0.01) == moves, share

@@ -14,9 +14,12 @@ against sliding and mu * m * g times a radius against turning, in one of two mod
   friction mu * m * g * r_blocks (``condim`` 4). That cone is the ellipsoidal limit surface of planar
   pushing (Lee and Cutkosky 1991; Howe and Cutkosky 1996): sliding and turning share one budget, so a push
   at one end turns and slides a pallet that a push at its centre cannot move. r_blocks = 0.543 m, the mean
-  distance of a pallet's nine support blocks from its centre: with the uniform footprint's 0.387 m one
-  robot alone walked the heavy pallet to the goal from 7 of the 200 test starts (the learned heavy-pallet
-  check allows 2%), with 0.543 m from 3 (docs/findings.md).
+  distance of a pallet's nine support blocks from its centre. Sliding and turning in one budget also let
+  one robot walk the heavy pallet of 22.9 N by pushing near a corner: with the footprint's radius, 0.387 m,
+  one robot alone took it to the goal from 7 of the 200 test starts (the learned heavy-pallet check allows
+  2%), with the blocks' from 6. So on this floor the heavy pallet's sliding friction is ``ONE_ROBOT_HOLD``,
+  25.3 N, the least that no push of one robot (15.2 N at most, at most 0.721 m from the centre) overcomes
+  anywhere; two robots keep 5.1 N to spare (docs/findings.md).
 
 The paper's masses (0.1 kg for one robot, 0.3 kg for two; Sec. 7.1) name the two pallets here,
 ``PALLETS``; what each is physically follows from the paper's premise, "a single robot can push a
@@ -55,6 +58,10 @@ MEAN_RADIUS = 0.387  # m, mean distance of the 1.2 x 0.8 m footprint from its ce
 # the turning radius of the isotropic floor friction
 BLOCKS = [(x, y) for x in (-0.6, 0.0, 0.6) for y in (-0.4, 0.0, 0.4)]
 BLOCK_RADIUS = sum(math.hypot(x, y) for x, y in BLOCKS) / len(BLOCKS)
+CORNER_RADIUS = math.hypot(0.6, 0.4)  # m: the farthest a push can act from the pallet's centre
+# N: on the isotropic floor, the least sliding friction that one robot's push (DRIVE_FORCE at most, at most
+# CORNER_RADIUS from the centre) cannot overcome anywhere: (F / f)^2 + (F r / (f BLOCK_RADIUS))^2 <= 1
+ONE_ROBOT_HOLD = DRIVE_FORCE * math.hypot(1.0, CORNER_RADIUS / BLOCK_RADIUS)
 # Softness of the friction constraint: stiff enough that a force below the friction limit leaves the
 # pallet still (creep well under 1 cm in 5 s), see tests/test_drive.py.
 FRICTION_SOLREF = [0.005, 1.0]
@@ -81,11 +88,25 @@ class PalletPhysics:
     """N of Coulomb floor friction against sliding (times ``MEAN_RADIUS`` against turning)."""
     contact: dict = field(default_factory=dict)
     """Attributes of its geom for its contacts (MuJoCo's default when empty)."""
+    isotropic_friction: float | None = None
+    """N against sliding on the isotropic floor where it is not ``friction`` (module docstring)."""
+
+    def sliding_friction(self, floor_friction: str) -> float:
+        """N of floor friction against sliding on ``floor_friction``."""
+        if floor_friction == "isotropic" and self.isotropic_friction is not None:
+            return self.isotropic_friction
+        return self.friction
 
 
 PALLETS = {  # the paper's mass (kg, Sec. 7.1) -> the pallet it names here (module docstring)
     0.1: PalletPhysics("light", mass=0.1, friction=2.0 * 0.1 * GRAVITY),
-    0.3: PalletPhysics("heavy", mass=60.0, friction=1.5 * DRIVE_FORCE, contact=HEAVY_CONTACT),
+    0.3: PalletPhysics(
+        "heavy",
+        mass=60.0,
+        friction=1.5 * DRIVE_FORCE,
+        contact=HEAVY_CONTACT,
+        isotropic_friction=ONE_ROBOT_HOLD,
+    ),
 }
 
 
@@ -141,7 +162,7 @@ class Pallet(composer.Entity):
                 "geom", name="foot", type="sphere", size=[FOOT_RADIUS], contype=0, conaffinity=0, mass=0,
                 rgba=[0, 0, 0, 0],
             )  # fmt: skip
-            mu = physics.friction / (physics.mass * GRAVITY)
+            mu = physics.sliding_friction(floor_friction) / (physics.mass * GRAVITY)
             self._floor_contact = {
                 "geom": foot_geom,
                 "friction": [mu, mu, mu * BLOCK_RADIUS, 0.0, 0.0],  # sliding x2, turning, rolling x2
