@@ -3,10 +3,9 @@
 The heavy pallet against one robot (Sec. 7.1, 7.3: "a single robot ... cannot push a heavyweight pallet")
 is checked over 60 s at the configured control period against every probe of ``paper_repro.probes``:
 steady pushes, pivots, ramming, walls, corners and a random search. Net and largest displacement of the
-pallet's centre stay under 0.10 m for each (measured worst: 0.067 m, ramming back 1 / forward 2); on the
-isotropic floor friction under 0.25 m (measured worst: 0.110 m named, 0.206 m random rams): Coulomb's
-friction ties sliding and turning in one cone, so a push or a ram at one end turns the pallet a little and
-it creeps, as a real one does, where the per-joint friction holds the two apart.
+pallet's centre stay under 0.10 m for each, on both floor frictions (measured worst: 0.067 m, ramming
+back 1 / forward 2, on ``axes``; 0.068 m, the same ram at one end, and 0.093 m, a random sequence, on
+``isotropic``).
 """
 
 from pathlib import Path
@@ -130,17 +129,17 @@ def test_axes_friction_holds_the_heavy_pallet_against_two_robots_off_the_world_a
 
 # --- one robot and the heavy pallet, 60 s at the configured control period ------------------------------
 HEAVY = load_experiment(Path(__file__).parents[1] / "config" / "paper.yaml", "multi_region_reuse")
-LIMITS = {"axes": 0.10, "isotropic": 0.25}  # m, net and largest displacement of the pallet's centre
+LIMIT = 0.10  # m, net and largest displacement of the pallet's centre
 
 
 @pytest.fixture(scope="module", params=["axes", "isotropic"])
-def named_displacements(request) -> tuple[float, dict[str, tuple[float, float]]]:
-    """The floor friction's limit and every named probe's displacements on it."""
+def named_displacements(request) -> dict[str, tuple[float, float]]:
+    """Every named probe's displacements, on each floor friction."""
     named = probes.named_probes(HEAVY.control_period)
     largest, net = probes.pallet_displacements(
         named, HEAVY.control_period, HEAVY.pallet_mass, floor_friction=request.param
     )
-    return LIMITS[request.param], {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
+    return {p.name: (m, n) for p, m, n in zip(named, largest, net, strict=True)}
 
 
 def _group(displacements: dict, prefix: str) -> dict:
@@ -153,18 +152,16 @@ def _group(displacements: dict, prefix: str) -> dict:
     "prefix", ["push -x face", "push -y face", "pivot", "along the wall", "into the corner"]
 )
 def test_one_robot_cannot_move_the_heavy_pallet(named_displacements, prefix):
-    limit, displacements = named_displacements
-    for name, (largest, net) in _group(displacements, prefix).items():
-        assert largest < limit and net < limit, (name, largest, net)
+    for name, (largest, net) in _group(named_displacements, prefix).items():
+        assert largest < LIMIT and net < LIMIT, (name, largest, net)
 
 
 @pytest.mark.parametrize("backoff", probes.RAM_BACKOFFS)
 def test_ramming_does_not_move_the_heavy_pallet(named_displacements, backoff):
-    limit, displacements = named_displacements
-    rams = _group(displacements, f"ram: back {backoff} /")
+    rams = _group(named_displacements, f"ram: back {backoff} /")
     assert len(rams) == 2 * (backoff + 3)  # forward runs backoff .. 2 * backoff + 2, centred and at one end
     for name, (largest, net) in rams.items():
-        assert largest < limit and net < limit, (name, largest, net)
+        assert largest < LIMIT and net < LIMIT, (name, largest, net)
 
 
 @pytest.mark.parametrize("floor_friction", ["axes", "isotropic"])
@@ -175,8 +172,7 @@ def test_no_random_sequence_moves_the_heavy_pallet(floor_friction):
         search, HEAVY.control_period, HEAVY.pallet_mass, floor_friction=floor_friction
     )
     worst = int(np.argmax(largest))
-    limit = LIMITS[floor_friction]
-    assert largest[worst] < limit and net.max() < limit, (search[worst].name, largest[worst])
+    assert largest[worst] < LIMIT and net.max() < LIMIT, (search[worst].name, largest[worst])
 
 
 def test_the_probes_do_move_the_light_pallet():
