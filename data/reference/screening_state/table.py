@@ -1,4 +1,5 @@
-"""The screening table of issue 25 (docs/findings.md) from the files stored here, one row per run.
+"""The screening tables of issue 25 (docs/findings.md) from the files stored here: one row per run, the
+means over seeds, and the networks of the stored floor on the isotropic one (``floor_friction/``).
 
     python data/reference/screening_state/table.py
 
@@ -85,7 +86,46 @@ def seed_means() -> list[str]:
     return out
 
 
+def _seeds(paths: list[Path]) -> str:
+    return " / ".join(_rate(path) for path in paths)
+
+
+def floor_rows() -> list[str]:
+    """Networks trained on the stored ``axes`` floor, evaluated on it and on the committed isotropic floor
+    (``floor_friction/committed``): one robot, the pair, one robot alone on the heavy pallet, seeds 0-2."""
+    wide = HERE / "single_region_last_action_add_wide"
+    floor = HERE / "floor_friction" / "committed"
+    seeds = (0, 1, 2)
+    out = [
+        "| network | floor | one robot, light pallet (seeds 0 / 1 / 2) | pair, heavy pallet | "
+        "one robot alone, heavy pallet |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    eq5 = [REFERENCE / "single_region" / f"seed{k}" for k in seeds]
+    out.append("| eq. 5 (`single_region`, committed) | square | " + " | ".join([
+        _seeds([run / "eval_noise0.json" for run in eq5]),
+        _seeds([REFERENCE / "q_single_each" / f"seed{k}_noise0.json" for k in seeds]),
+        _seeds([REFERENCE / "single_region_heavy" / f"seed{k}_noise0.json" for k in seeds]),
+    ]) + " |")  # fmt: skip
+    out.append(
+        "| eq. 5 | isotropic | - | "
+        + _seeds([floor / f"eq5_{k}" / "q_single_each_isotropic.json" for k in seeds])
+        + " | - |"
+    )
+    out.append("| previous action, penalty added, 256 wide | square | " + " | ".join(
+        _seeds([wide / f"seed{k}" / name for k in seeds])
+        for name in ("eval_noise0.json", "q_single_each_noise0.json", "single_on_heavy_noise0.json")
+    ) + " |")  # fmt: skip
+    out.append("| the same | isotropic | " + " | ".join(
+        _seeds([floor / f"wide{k}" / name for k in seeds])
+        for name in ("eval_isotropic.json", "q_single_each_isotropic.json", "single_on_heavy_isotropic.json")
+    ) + " |")  # fmt: skip
+    return out
+
+
 if __name__ == "__main__":
     print("\n".join(rows()))
     print()
     print("\n".join(seed_means()))
+    print()
+    print("\n".join(floor_rows()))
