@@ -197,47 +197,42 @@ def test_one_robot_steers_while_pushing_the_light_pallet():
     assert np.all(pallets[:, 0] - pallet[0] > 1.0)  # ... while pushing the pallet along
 
 
+def _heavy_pallet_under(force: np.ndarray, torque: float) -> np.ndarray:
+    """The isotropic heavy pallet's pose change (x, y, yaw) after 2 s of ``force`` (N, x and y) and
+    ``torque`` (N m) through its centre."""
+    task, physics = _world(1, 0.3, "isotropic")
+    task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
+    physics.named.data.xfrc_applied["pallet/body", :2] = force
+    physics.named.data.xfrc_applied["pallet/body", 5] = torque
+    for _ in range(100):
+        physics.step()
+    return task.poses(physics)[1] - [3.0, 0.0, 0.0]
+
+
 @pytest.mark.parametrize("degrees", [0, 30, 45])
 def test_isotropic_friction_holds_below_mu_m_g_and_slides_above_it_in_every_direction(degrees):
     """The floor contact is Coulomb's circle: a force through the heavy pallet's centre moves it, along
-    itself, exactly when it exceeds mu m g (22.9 N), whatever its direction; a torque turns it exactly when
-    it exceeds mu m g r_blocks."""
+    itself, exactly when it exceeds mu m g (``sliding_friction``: 25.4 N), whatever its direction; a torque
+    turns it exactly when it exceeds mu m g r_blocks."""
     friction = pallet.PALLETS[0.3].sliding_friction("isotropic")
     phi = np.radians(degrees)
     for share, moves in ((0.9, False), (1.1, True)):
-        task, physics = _world(1, 0.3, "isotropic")
-        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
-        physics.named.data.xfrc_applied["pallet/body", :2] = (
-            share * friction * np.array([np.cos(phi), np.sin(phi)])
-        )
-        for _ in range(100):
-            physics.step()
-        moved = task.poses(physics)[1][:2] - [3.0, 0.0]
+        moved = _heavy_pallet_under(share * friction * np.array([np.cos(phi), np.sin(phi)]), 0.0)[:2]
         assert (np.linalg.norm(moved) > 0.01) == moves, (share, moved)
         if moves:
             assert np.degrees(np.arctan2(moved[1], moved[0])) == pytest.approx(degrees, abs=0.5)
     for share, turns in ((0.9, False), (1.1, True)):
-        task, physics = _world(1, 0.3, "isotropic")
-        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
-        physics.named.data.xfrc_applied["pallet/body", 5] = share * friction * pallet.BLOCK_RADIUS
-        for _ in range(100):
-            physics.step()
-        assert (abs(task.poses(physics)[1][2]) > 0.01) == turns, share
+        turned = _heavy_pallet_under(np.zeros(2), share * friction * pallet.BLOCK_RADIUS)[2]
+        assert (abs(turned) > 0.01) == turns, share
 
 
 def test_one_robot_cannot_move_the_isotropic_heavy_pallet_pushing_anywhere():
     """``ONE_ROBOT_HOLD``: one robot's largest push put at a corner, square to the radius (the most torque
     with the force), sits on the edge of the isotropic heavy pallet's cone: 90% of it leaves the pallet
     still, 115% moves it (at 100% the soft contact creeps 4 mm and 0.009 rad in 2 s)."""
+    corner = np.array([0.6, 0.4])
+    direction = np.array([-corner[1], corner[0]]) / np.linalg.norm(corner)  # square to the radius
     for share, moves in ((0.9, False), (1.15, True)):
-        task, physics = _world(1, 0.3, "isotropic")
-        task.set_poses(physics, FREE_ROBOT, [3.0, 0.0, 0.0])
         force = share * turtlebot.DRIVE_FORCE
-        corner = np.array([0.6, 0.4])
-        direction = np.array([-corner[1], corner[0]]) / np.linalg.norm(corner)  # square to the radius
-        physics.named.data.xfrc_applied["pallet/body", :2] = force * direction
-        physics.named.data.xfrc_applied["pallet/body", 5] = force * pallet.CORNER_RADIUS
-        for _ in range(100):
-            physics.step()
-        _, pose = task.poses(physics)
-        assert (np.linalg.norm(pose[:2] - [3.0, 0.0]) + abs(pose[2]) > 0.01) == moves, share
+        change = _heavy_pallet_under(force * direction, force * pallet.CORNER_RADIUS)
+        assert (np.linalg.norm(change[:2]) + abs(change[2]) > 0.01) == moves, share

@@ -85,11 +85,12 @@ class PalletPhysics:
     mass: float
     """kg."""
     friction: float
-    """N of Coulomb floor friction against sliding (times ``MEAN_RADIUS`` against turning)."""
+    """N of floor friction against sliding on the ``axes`` floor (times ``MEAN_RADIUS`` against turning)."""
     contact: dict = field(default_factory=dict)
     """Attributes of its geom for its contacts (MuJoCo's default when empty)."""
     isotropic_friction: float | None = None
-    """N against sliding on the isotropic floor where it is not ``friction`` (module docstring)."""
+    """N against sliding on the isotropic floor where it is not ``friction`` (times ``BLOCK_RADIUS``
+    against turning; module docstring)."""
 
     def sliding_friction(self, floor_friction: str) -> float:
         """N of floor friction against sliding on ``floor_friction``."""
