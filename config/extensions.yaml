@@ -47,6 +47,37 @@ experiments:
   multi_region_reuse_init:
     inherit: multi_region_reuse
     q_single_init_steps: 2000  # batches of 512 from the states stored by the first finished episode
+  # Beyond the paper: a residual Q_multi = P + R on the frozen Q_single pair P, R starting at zero, so that
+  # the greedy policy starts as the pair's and leaves it only where the data says so (docs/findings.md).
+  multi_region_reuse_residual:
+    inherit: multi_region_reuse
+    residual_prior: advantages  # the robots' mean value plus each robot's own advantages
+  multi_region_reuse_residual_l2:
+    inherit: multi_region_reuse_residual
+    residual_l2: 1.0
+  # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
+  # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
+  # driving the first psi T steps of each episode instead of the coin of every step.
+  multi_region_reuse_kickstart:
+    inherit: multi_region_reuse
+    kickstart_weight: 0.01
+  multi_region_reuse_jump_start:
+    inherit: multi_region_reuse
+    reuse_choice: jump_start
+  # The same on issue 25's best screened Q_single (the previous action in each frame, eq. 7's wall
+  # penalty added, 256 wide, the isotropic floor), where the pair alone reaches 0.560-0.625 (seeds 0-2).
+  multi_region_reuse_last_action_add_isotropic:
+    inherit: multi_region_reuse
+    state: last_action
+    wall_penalty: add
+    floor_friction: isotropic
+    q_single_source: single_region_last_action_add_wide_isotropic
+  multi_region_reuse_residual_last_action_add_isotropic:
+    inherit: multi_region_reuse_last_action_add_isotropic
+    residual_prior: advantages
+  multi_region_reuse_residual_l2_last_action_add_isotropic:
+    inherit: multi_region_reuse_residual_last_action_add_isotropic
+    residual_l2: 1.0
   # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:
@@ -118,6 +149,13 @@ experiments:
   single_region_last_action_add_wide_isotropic:
     inherit: single_region_last_action_add_wide
     floor_friction: isotropic
+  # Capacity on the isotropic floor (issue 25: of the learner changes only a wider network helped).
+  single_region_last_action_add_deep_isotropic:
+    inherit: single_region_last_action_add_wide_isotropic
+    hidden: [256, 256, 256]
+  single_region_last_action_add_wide512_isotropic:
+    inherit: single_region_last_action_add_wide_isotropic
+    hidden: [512, 512]
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

@@ -49,7 +49,7 @@ $defs:
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}
       q_single_source: {type: string, minLength: 1, description: "policy reuse: the experiment whose same-seed run gives Q_single (the workflow's --reuse-from)"}
-      reuse_choice: {enum: [step, episode], description: "Algorithm 2's psi coin, drawn every step (as printed) or once per episode"}
+      reuse_choice: {enum: [step, episode, jump_start], description: "Algorithm 2's psi coin, drawn every step (as printed) or once per episode; or Q_single's first round(psi T) steps of each episode (JSRL)"}
       reuse_epsilon: {type: number, minimum: 0, maximum: 1, description: per-robot exploration of the Q_single actions}
       episodes: {type: integer, minimum: 1, description: M in Table 2}
       max_steps: {type: integer, minimum: 1, description: T in Table 2}
@@ -77,6 +77,10 @@ $defs:
       demo_margin: {type: number, minimum: 0, description: "l of the large-margin loss: how far Q_single's action must stay above the others"}
       bcq_threshold: {type: number, minimum: 0, exclusiveMaximum: 1, description: "tau of discrete BCQ: the target's max only over actions a behaviour-cloning net gives tau of the likeliest's probability (Fujimoto et al. 2019; 0: off)"}
       q_single_init_steps: {type: integer, minimum: 0, description: "regression steps fitting Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) + Q_single(s2, a2) before the first update (policy reuse; 0: off)"}
+      residual_prior: {enum: [none, sum, mean, advantages], description: "Q_multi = P + R on the frozen Q_single pair P (policy reuse; none: one network, Fig. 3)"}
+      residual_l2: {type: number, minimum: 0, description: "weight of the L2 term that pulls a residual Q_multi's R towards zero (0: off)"}
+      kickstart_weight: {type: number, minimum: 0, description: "lambda of kickstarting: the KL term towards the Q_single pair's joint softmax on every replayed state, annealed by psi (0: off)"}
+      kickstart_temperature: {type: number, exclusiveMinimum: 0, description: "tau of kickstarting's softmaxes, in units of Q"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       update: {enum: [fast, reference], description: "the gradient step: hand-written (fast) or autograd and torch.optim.Adam (reference); tested equal"}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}

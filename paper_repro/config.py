@@ -56,7 +56,10 @@ class Experiment(LearnerSettings):
     ``train --reuse-from``; a direct ``train`` call names the run itself)."""
     reuse_choice: str
     """Who draws the psi coin of Algorithm 2: ``step`` (line 12 as printed: every control step), or
-    ``episode`` (once per episode: Q_single drives the whole episode, or Q_multi does)."""
+    ``episode`` (once per episode: Q_single drives the whole episode, or Q_multi does); or, beyond the
+    paper, no coin: ``jump_start`` (JSRL, Uchendu et al. 2022), Q_single drives the first round(psi T)
+    steps of each episode and Q_multi the rest, so Q_multi acts, and is corrected, on the states the
+    pair leads it to."""
     reuse_epsilon: float
     """Per-robot exploration of the Q_single branch: each robot's Q_single action is replaced by a random
     one with this probability (0: Algorithm 2, lines 12-15, as printed: greedy)."""
@@ -92,6 +95,11 @@ class Experiment(LearnerSettings):
     q_single_init_steps: int
     """Policy reuse: regression steps that fit Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) +
     Q_single(s2, a2) on the stored states before the first update (0: off)."""
+    residual_prior: str
+    """Policy reuse (beyond the paper): ``none``, Q_multi is one network (Fig. 3); otherwise a residual
+    Q_multi = P + R, P the frozen Q_single on each robot's own frames combined by this key (``sum``,
+    ``mean`` or ``advantages``: ``learn.networks.PairPrior``) and R a network whose output layer starts
+    at zero, so that its greedy policy starts as the pair's."""
     update: str
     """Which implementation of the gradient step runs: ``fast`` (``learn.fast_update.FastLearner``,
     hand-written, 2.5-3x faster) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd and

@@ -13,7 +13,13 @@ import torch
 
 from paper_repro.learn.fast_update import FastLearner
 from paper_repro.learn.learner import UPDATE_STATS
-from paper_repro.learn.networks import QNetwork, action_gaps, reference_optimizer
+from paper_repro.learn.networks import (
+    PairPrior,
+    QNetwork,
+    ResidualQNetwork,
+    action_gaps,
+    reference_optimizer,
+)
 from paper_repro.learn.reference_update import ReferenceLearner, reference_update
 from paper_repro.learn.settings import UpdateSettings
 
@@ -155,6 +161,182 @@ def test_fast_update_equals_reference_with_demonstrations(
         assert_nets_close(learner.online, online)
     if behaviour is not None:
         assert_nets_close(learner.behaviour.net, behaviour.net)
+
+
+def pair_prior(kind: str = "advantages", seed: int = 50) -> PairPrior:
+    """A prior over N_IN = 2 robots x 3 frames x 6 and N_ACT = 36, its Q_single reading each robot's last
+    two frames."""
+    torch.manual_seed(seed)
+    return PairPrior(QNetwork(12, 6, (8,)), num_robots=2, frames=3, frame_size=6, kind=kind)
+
+
+@pytest.mark.parametrize(
+    ("residual_l2", "double_dqn", "advantage_alpha", "dueling", "margin_weight"),
+    list(itertools.product([0.0, 0.5], [False, True], [0.0, 0.5], [False, True], [0.0, 0.5])),
+)
+def test_fast_update_equals_reference_with_a_residual_q_multi(
+    residual_l2: float, double_dqn: bool, advantage_alpha: float, dueling: bool, margin_weight: float
+) -> None:
+    """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax, advantage
+    learning, the margin), the L2 term on R; both learners start from R = 0 and stay equal."""
+    settings = eq4(
+        residual_l2=residual_l2, double_dqn=double_dqn, advantage_alpha=advantage_alpha,
+        demo_margin_weight=margin_weight, demo_margin=0.4, grad_clip=5.0,
+    )  # fmt: skip
+    prior = pair_prior()
+    learners = []
+    for kind in (FastLearner, ReferenceLearner):
+        torch.manual_seed(51)
+        learners.append(kind(N_IN, N_ACT, settings=settings, dueling=dueling, prior=prior))
+    fast, reference = learners
+    gen = torch.Generator().manual_seed(52)
+    for step in range(5):
+        if step == 2:
+            fast.sync_target(), reference.sync_target()
+        batch = (*make_batch(gen), torch.rand(BATCH, generator=gen) < 0.5)
+        fast.update(*batch), reference.update(*batch)
+        fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
+        for key in UPDATE_STATS:
+            assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
+        assert_nets_close(fast.online, reference.online)
+    assert fast.online.layers[-1].weight.abs().max() > 0  # R has left zero
+
+
+def test_pair_prior_by_hand() -> None:
+    """P(S, a1 * 6 + a2) of each kind on a hand-built Q_single (Q_k(a) = the robot's last frame's a-th
+    number) and a hand-built state; every kind is greedy at (argmax Q_1, argmax Q_2)."""
+    q_single = QNetwork(6, 6, ())
+    with torch.no_grad():
+        q_single.layers[0].weight.copy_(torch.eye(6)), q_single.layers[0].bias.zero_()
+    q1 = torch.tensor([0.1, 0.5, 0.2, 0.0, 0.3, 0.4])
+    q2 = torch.tensor([0.6, 0.1, 0.0, 0.7, 0.2, 0.3])
+    obs = torch.cat([torch.zeros(12), q1, torch.zeros(12), q2])[None]  # robot 1's 3 frames, robot 2's
+    sums = (q1[:, None] + q2[None, :]).flatten()
+    advantages = ((q1 - 0.5)[:, None] + (q2 - 0.7)[None, :]).flatten() + 0.6  # + the mean of 0.5, 0.7
+    for kind, wanted in (("sum", sums), ("mean", sums / 2), ("advantages", advantages)):
+        prior = PairPrior(q_single, num_robots=2, frames=3, frame_size=6, kind=kind)
+        p = prior(obs)
+        torch.testing.assert_close(p[0], wanted)
+        assert p[0, 1 * 6 + 3] == pytest.approx(wanted[9]) and int(p.argmax()) == 1 * 6 + 3
+        assert not p.requires_grad
+    with pytest.raises(ValueError, match="kind"):
+        PairPrior(q_single, 2, 3, 6, "max")
+    with pytest.raises(ValueError, match="Q_single reads 6 inputs"):
+        PairPrior(q_single, 2, 3, 4, "sum")
+
+
+def test_a_residual_learner_starts_at_its_prior() -> None:
+    """R's output layer starts at zero in both learners (the dueling value output too), so Q_multi = P and
+    its greedy joint action is the pair's; the policy network is P + R and follows R's weights."""
+    prior = pair_prior("sum")
+    obs = torch.randn(256, N_IN, generator=torch.Generator().manual_seed(53))
+    with torch.no_grad():
+        q = prior.q_single(obs.view(256, 2, 3, 6)[:, :, 1:].reshape(512, 12)).view(256, 2, 6)
+    pair = q[:, 0].argmax(dim=1) * 6 + q[:, 1].argmax(dim=1)
+    for kind, dueling in itertools.product((FastLearner, ReferenceLearner), (False, True)):
+        learner = kind(N_IN, N_ACT, settings=eq4(), dueling=dueling, prior=prior)
+        policy = learner.policy_network()
+        assert isinstance(policy, ResidualQNetwork)
+        with torch.no_grad():
+            assert torch.equal(policy(obs), prior(obs))
+            assert torch.equal(learner.target(obs), torch.zeros(256, 36))
+        assert torch.equal(learner.q_values(obs).argmax(dim=1), pair)
+        learner.update(*make_batch(torch.Generator().manual_seed(54)))
+        with torch.no_grad():
+            assert torch.equal(policy(obs), prior(obs) + learner.online(obs))
+            assert not torch.equal(policy(obs), prior(obs))
+    with pytest.raises(ValueError, match="regress"):
+        learner.regress(obs, torch.zeros(256, 36), steps=1, batch_size=4, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="residual_l2 needs the prior"):
+        FastLearner(N_IN, N_ACT, settings=eq4(residual_l2=1.0))
+    with pytest.raises(ValueError, match="the prior maps 36 inputs"):
+        FastLearner(N_IN + 1, N_ACT, prior=prior)
+
+
+def test_the_l2_term_keeps_the_residual_near_zero() -> None:
+    """Trained on the same batches, R moves less from zero with the L2 term than without it."""
+    prior = pair_prior()
+    gen = torch.Generator().manual_seed(55)
+    batches = [make_batch(gen) for _ in range(30)]
+    obs = torch.cat([b[0] for b in batches])
+    sizes = []
+    for residual_l2 in (0.0, 20.0):
+        torch.manual_seed(56)
+        learner = FastLearner(N_IN, N_ACT, settings=eq4(lr=3e-3, residual_l2=residual_l2), prior=prior)
+        for batch in batches:
+            learner.update(*batch)
+        with torch.no_grad():
+            sizes.append(learner.online(obs).square().mean().item())
+    assert sizes[1] < sizes[0] / 3
+
+
+@pytest.mark.parametrize(
+    ("residual", "dueling", "scale"), list(itertools.product([False, True], [False, True], [1.0, 0.3]))
+)
+def test_fast_update_equals_reference_with_kickstarting(residual: bool, dueling: bool, scale: float) -> None:
+    """Kickstarting's KL term towards the pair's joint softmax, on a plain and on a residual Q_multi, at two
+    values of its annealing."""
+    settings = eq4(kickstart_weight=0.05, kickstart_temperature=0.5, double_dqn=True, grad_clip=5.0)
+    teacher = pair_prior("sum", seed=57)
+    # another Q_single than the teacher's: with the same one, softmax(P / tau) is the teacher's at R = 0,
+    # and the term's gradient is round-off (which Adam's first steps magnify differently in the two paths)
+    prior = pair_prior("advantages", seed=64) if residual else None
+    learners = []
+    for kind in (FastLearner, ReferenceLearner):
+        torch.manual_seed(58)
+        learner = kind(N_IN, N_ACT, settings=settings, dueling=dueling, prior=prior, teacher=teacher)
+        learner.kickstart_scale = scale
+        learners.append(learner)
+    fast, reference = learners
+    gen = torch.Generator().manual_seed(59)
+    for _ in range(4):
+        batch = make_batch(gen)
+        fast.update(*batch), reference.update(*batch)
+        fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
+        for key in UPDATE_STATS:
+            assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
+        assert_nets_close(fast.online, reference.online)
+
+
+def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
+    """On the KL term alone (terminal zero rewards, the TD loss keeps Q(s, a) near 0), softmax(Q / tau)
+    approaches the pair's product of softmaxes and the greedy joint action becomes the pair's; at scale 0
+    (psi 0, the end of training) the term is gone."""
+    settings = eq4(lr=1e-2, kickstart_weight=1.0, kickstart_temperature=0.5)
+    teacher = pair_prior("sum", seed=60)
+    gen = torch.Generator().manual_seed(61)
+    obs, actions, _, next_obs, _ = make_batch(gen, batch=32)
+    rewards, terminated = torch.zeros(32), torch.ones(32, dtype=torch.bool)
+    torch.manual_seed(62)
+    learner = FastLearner(N_IN, N_ACT, settings=settings, teacher=teacher)
+    with torch.no_grad():
+        q1, q2 = teacher.q_single(obs.view(32, 2, 3, 6)[:, :, 1:].reshape(64, 12)).view(32, 2, 6).unbind(1)
+    pair = (torch.softmax(q1 / 0.5, 1)[:, :, None] * torch.softmax(q2 / 0.5, 1)[:, None, :]).flatten(1)
+
+    def divergence() -> float:
+        student = torch.log_softmax(learner.q_values(obs) / 0.5, dim=1)
+        return torch.nn.functional.kl_div(student, pair, reduction="batchmean").item()
+
+    before = divergence()
+    for _ in range(300):
+        learner.update(obs, actions, rewards, next_obs, terminated)
+    assert divergence() < before / 10
+    assert torch.equal(learner.q_values(obs).argmax(dim=1), pair.argmax(dim=1))
+    nets = []
+    for teacher_or_none, scale in ((teacher, 0.0), (None, 1.0)):
+        torch.manual_seed(63)
+        plain = FastLearner(
+            N_IN,
+            N_ACT,
+            settings=eq4(kickstart_weight=1.0 if teacher_or_none else 0.0),
+            teacher=teacher_or_none,
+        )
+        plain.kickstart_scale = scale
+        plain.update(obs, actions, rewards, next_obs, terminated)
+        nets.append(plain.online)
+    assert_nets_close(*nets)
+    with pytest.raises(ValueError, match="kickstart_weight > 0 needs a teacher"):
+        FastLearner(N_IN, N_ACT, settings=eq4(kickstart_weight=1.0))
 
 
 def test_demonstration_terms_vanish_without_demonstrations() -> None:

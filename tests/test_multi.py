@@ -11,8 +11,8 @@ import torch
 import paper_repro
 from paper_repro.config import load_experiment
 from paper_repro.learn.dqn import DQNTraining
-from paper_repro.learn.networks import SupportedQNetwork, supported_actions
-from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model
+from paper_repro.learn.networks import ResidualQNetwork, SupportedQNetwork, supported_actions
+from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model, save_model
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import load_q_single, stored_path, train
 
@@ -97,6 +97,52 @@ def test_reuse_choice_episode_keeps_one_driver_for_a_whole_episode(single_run):
     assert np.array_equal(training.env_single, drivers)
 
 
+def test_jump_start_lets_q_single_drive_the_first_psi_t_steps(single_run):
+    """reuse_choice jump_start (JSRL): in an episode of psi 0.5 and T = 20 the pair of Q_single drives
+    steps 0-9 and Q_multi steps 10-19, no coin drawn; psi 1 is Q_single throughout, psi 0 Q_multi."""
+    experiment = _tiny("multi_reuse", num_envs=3, reuse_choice="jump_start")
+    q_single, frames = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=(q_single, frames))
+    training.start_episodes()
+    psi = np.array([0.5, 1.0, 0.0])
+    for step in range(20):
+        own = training.frames.history[:, :, -frames:].reshape(6, -1)
+        by_single = greedy(q_single, own, "cpu").reshape(3, 2)
+        rng_state = training.act_rng.bit_generator.state
+        actions, demonstration = training.act(np.zeros(3), psi)
+        np.testing.assert_array_equal(demonstration, [step < 10, True, False])
+        np.testing.assert_array_equal(actions[demonstration], by_single[demonstration])
+        training.act_rng.bit_generator.state = rng_state  # only epsilon_greedy drew (epsilon 0: greedy)
+        by_multi = epsilon_greedy(
+            training.acting_networks, training.frames, np.zeros(3), training.act_rng, "cpu"
+        )
+        np.testing.assert_array_equal(actions[~demonstration], by_multi[~demonstration])
+        obs, *_ = training.sim.step(actions)
+        training.frames.push(obs)
+        training.stats.steps += 1
+
+
+def test_kickstarting_is_annealed_by_psi_and_needs_the_pair(single_run, tmp_path):
+    """kickstart_weight: the learner gets the pair (kind sum) as its teacher, and its term is weighted by
+    the psi of the episodes finished so far (1 at the first update, 0 after the last episode)."""
+    experiment = _tiny("multi_region_reuse_kickstart", episodes=6)
+    q_single, frames = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=(q_single, frames))
+    (learner,) = training.learners
+    assert learner.teacher.kind == "sum" and learner.prior is None
+    scales = []
+    training.start_episodes()
+    while not training.done:
+        finished = training.finished
+        training.step()
+        if training.finished > finished:  # psi(k) = 1 - k / 5 of the last episode k finished
+            scales.append((learner.kickstart_scale, training.schedule.psi(training.finished - 1)))
+    assert [scale for scale, _ in scales] == pytest.approx([psi for _, psi in scales])
+    assert scales[-1][0] == 0.0 and len(scales) >= 3
+    with pytest.raises(ValueError, match="kickstart_weight needs policy reuse"):
+        DQNTraining(_tiny("multi_region", kickstart_weight=1.0), seed=0)
+
+
 def test_demonstrations_are_the_transitions_whose_joint_action_q_single_chose(single_run):
     """Stored with the demonstration flag: exactly the rows whose joint action is Q_single's greedy one on
     each robot's own frames of s (one-step returns: the row's s is the step's)."""
@@ -158,6 +204,47 @@ def test_bcq_acts_and_is_stored_among_the_supported_actions(single_run, tmp_path
     assert summary["episodes"] == 4 and math.isfinite(summary["q_statistics"]["q_best_mean"])
 
 
+def test_a_residual_q_multi_starts_as_the_pair_of_q_single(single_run, tmp_path):
+    """Q_multi = P + R with R = 0 at the start: on every state of some steps the greedy joint action is
+    Q_single's on each robot's own frames, and so is the evaluation of the untrained network, episode by
+    episode, against the q_single_each baseline (the same test starts, heavy pallet)."""
+    experiment = _tiny("multi_region_reuse_residual", num_envs=32)
+    q_single, frames = load_q_single(single_run, experiment)
+    training = DQNTraining(experiment, seed=0, q_single=(q_single, frames))
+    training.start_episodes()
+    (policy,) = training.acting_networks
+    assert isinstance(policy, ResidualQNetwork) and policy.prior.kind == "advantages"
+    for _ in range(10):
+        own = training.frames.history[:, :, -frames:].reshape(64, -1)
+        by_pair = encode_joint_actions(greedy(q_single, own, "cpu").reshape(32, 2))
+        np.testing.assert_array_equal(greedy(policy, training.frames.joint(), "cpu"), by_pair)
+        training.step()  # epsilon and psi of the first episodes: random and Q_single's actions
+    assert training.updates == 0  # no episode of 20 steps has ended: R is still zero
+    save_model(tmp_path / "model.pt", training.acting_networks, experiment.to_dict(), 0)
+    (loaded,), _ = load_model(tmp_path / "model.pt")
+    assert isinstance(loaded, ResidualQNetwork)
+    obs = torch.from_numpy(training.frames.joint())
+    with torch.no_grad():
+        assert torch.equal(loaded(obs), policy(obs))
+    residual = evaluate_run(tmp_path / "model.pt", episodes=4, out=tmp_path / "residual.json")
+    pair = evaluate_run(single_run, episodes=4, pallet_mass=0.3, num_robots=2, out=tmp_path / "pair.json")
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "residual.csv"), pd.read_csv(tmp_path / "pair.csv"))
+    assert residual["success_rate"] == pair["success_rate"]
+
+
+def test_a_residual_q_multi_names_what_it_needs(single_run):
+    with pytest.raises(ValueError, match="residual_prior needs policy reuse"):
+        DQNTraining(_tiny("multi_region", residual_prior="sum"), seed=0)
+    experiment = _tiny("multi_region_reuse_residual", learner="iql")
+    with pytest.raises(ValueError, match="residual_prior needs policy reuse and the joint Q_multi"):
+        DQNTraining(experiment, seed=0, q_single=load_q_single(single_run, experiment))
+    experiment = _tiny("multi_region_reuse_residual", q_single_init_steps=5)
+    with pytest.raises(ValueError, match="takes no q_single_init_steps"):
+        DQNTraining(experiment, seed=0, q_single=load_q_single(single_run, experiment))
+    with pytest.raises(ValueError, match="residual_l2 needs the prior"):
+        DQNTraining(_tiny("multi_region", residual_l2=1.0), seed=0)
+
+
 def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
     experiment = _tiny("multi_region_reuse_conservative")
     assert experiment.policy_reuse and experiment.conservative_alpha == 1.0
@@ -172,6 +259,7 @@ def test_conservative_experiments_add_the_cql_term_to_the_learner(single_run):
         ("multi_region_reuse", {}),
         ("multi_iql", {}),
         ("multi_region_reuse_bcq", {"demo_margin_weight": 1.0, "q_single_init_steps": 5}),
+        ("multi_region_reuse_residual_l2", {"demo_margin_weight": 1.0}),
     ],
 )
 def test_an_interrupted_multi_run_resumes_to_the_same_result(single_run, tmp_path, name, changes):

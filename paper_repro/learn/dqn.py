@@ -24,7 +24,7 @@ from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
 from paper_repro.learn.learner import UPDATE_STATS
-from paper_repro.learn.networks import QFunction
+from paper_repro.learn.networks import PairPrior, QFunction, QNetwork
 from paper_repro.learn.nstep import NStepReturns
 from paper_repro.learn.policy import (
     FrameStack,
@@ -122,14 +122,22 @@ class DQNTraining:
         settings = UpdateSettings.from_experiment(e)
         n_learners = e.num_robots if self.independent else 1
         learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
+        prior = self._pair_prior(q_single, e.residual_prior, "residual_prior")
+        teacher = self._pair_prior(q_single, "sum" if e.kickstart_weight > 0 else "none", "kickstart_weight")
         self.learners = [
-            learner_class(n_inputs, n_actions, e.hidden, settings, device=self.device, dueling=e.dueling)
+            learner_class(
+                n_inputs,
+                n_actions,
+                e.hidden,
+                settings,
+                device=self.device,
+                dueling=e.dueling,
+                prior=prior,
+                teacher=teacher,
+            )  # fmt: skip
             for _ in range(n_learners)
         ]
-        self._acting = [
-            learner.online if learner.behaviour is None else learner.behaviour.restrict(learner.online)
-            for learner in self.learners
-        ]
+        self._acting = [learner.policy_network() for learner in self.learners]
         self.replays = [
             ReplayMemory(e.replay_capacity, n_inputs, device=self.device) for _ in range(n_learners)
         ]
@@ -160,10 +168,25 @@ class DQNTraining:
         self.schedule = schedules.Schedule.of(e)  # stage, epsilon and psi of each episode
         self.timers = Timers()
 
+    def _pair_prior(self, q_single: tuple[QFunction, int] | None, kind: str, key: str) -> PairPrior | None:
+        """``q_single`` on each robot's own frames combined by ``kind`` (``none``: no pair): a residual
+        Q_multi's frozen P, or kickstarting's teacher; ``key`` is the experiment key that asks for it."""
+        e = self.experiment
+        if kind == "none":
+            return None
+        if q_single is None or self.independent:
+            raise ValueError(f"experiment {e.name}: {key} needs policy reuse and the joint Q_multi (dqn)")
+        if e.q_single_init_steps > 0 and key == "residual_prior":
+            raise ValueError(f"experiment {e.name}: a residual Q_multi takes no q_single_init_steps")
+        if not isinstance(q_single[0], QNetwork):
+            raise ValueError(f"experiment {e.name}: {key} needs a plain Q-network as Q_single")
+        frame_size = rules.frame_size(e.state)
+        return PairPrior(q_single[0], e.num_robots, e.frames, frame_size, kind).to(self.device)
+
     @property
     def acting_networks(self) -> list[QFunction]:
-        """The networks that act: one joint Q-network, or one per robot (IQL); with discrete BCQ each
-        restricted to the actions its behaviour-cloning net supports."""
+        """The networks that act: one joint Q-network (a residual one: P + R), or one per robot (IQL); with
+        discrete BCQ each restricted to the actions its behaviour-cloning net supports."""
         return self._acting
 
     @property
@@ -200,13 +223,16 @@ class DQNTraining:
     def act(self, epsilon: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``(E, R)``: epsilon-greedy by the learners (Algorithm 1 line 10, Algorithm 2 lines
         17-18); with probability psi both robots act greedily by Q_single instead (lines 12-14), the coin
-        drawn at this step or at the start of the episode (``reuse_choice``). Also ``(E,)``: whether
-        Q_single chose every robot's action (a demonstration)."""
+        drawn at this step or at the start of the episode (``reuse_choice``); or (``jump_start``) Q_single
+        acts in the first round(psi T) steps of the episode. Also ``(E,)``: whether Q_single chose every
+        robot's action (a demonstration)."""
         actions = epsilon_greedy(self.acting_networks, self.frames, epsilon, self.act_rng, self.device)
         if self.q_single is None:
             return actions, np.zeros(len(actions), dtype=bool)
         if self.experiment.reuse_choice == "episode":
             use_single = self.env_single
+        elif self.experiment.reuse_choice == "jump_start":
+            use_single = self.stats.steps < np.round(psi * self.experiment.max_steps)
         else:
             use_single = self.act_rng.random(len(actions)) < psi
         own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
@@ -294,7 +320,8 @@ class DQNTraining:
     def _learn_after_episode(self) -> list[dict]:
         """Algorithm 1 lines 15-18 (Algorithm 2: 25-28): L gradient steps on random mini-batches (line 16:
         sample, line 17: the step of eq. 4; every learner for IQL); every K episodes the target networks
-        become copies of the online ones (line 18). Returns the rows of ``updates.csv`` of these steps."""
+        become copies of the online ones (line 18). Kickstarting's term is weighted by the psi of the
+        episodes finished so far. Returns the rows of ``updates.csv`` of these steps."""
         e = self.experiment
         self.finished += 1
         rows = []
@@ -302,6 +329,8 @@ class DQNTraining:
             with self.timers.timed("updates"):
                 if self.updates == 0 and e.q_single_init_steps > 0:
                     self._init_from_q_single()
+                for learner in self.learners:
+                    learner.kickstart_scale = self.schedule.psi(self.finished - 1)
                 for _ in range(e.iterations):
                     for learner, replay in zip(self.learners, self.replays, strict=True):
                         learner.update(*replay.sample(e.batch_size, self.replay_rng))

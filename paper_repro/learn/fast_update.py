@@ -59,7 +59,8 @@ class FastLearner(Learner):
         {
             "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "conservative_alpha",
             "advantage_alpha", "n_step", "conservative_data", "demo_margin_weight", "demo_margin",
-            "bcq_threshold", "adam_betas", "adam_eps",
+            "bcq_threshold", "residual_l2", "kickstart_weight", "kickstart_temperature", "adam_betas",
+            "adam_eps",
         }
     )  # fmt: skip
     STATE_KEYS = ("online", "target", "exp_avg", "exp_avg_sq", "step", "stat_sum")
@@ -154,6 +155,11 @@ class FastLearner(Learner):
         self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         self._q_masked = torch.empty(b, self.n_actions, **f32)
         self._dv = torch.empty(b, 1, **f32)
+        self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
+        self._pair, self._student = (
+            torch.empty(b, self.n_actions, **f32),
+            torch.empty(b, self.n_actions, **f32),
+        )
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
@@ -210,6 +216,8 @@ class FastLearner(Learner):
         else:
             self._demo.copy_(demonstration)
         a = actions.view(b, 1)
+        if self.teacher is not None:  # kickstarting's pi_pair(s): softmax of Q_1(a1) + Q_2(a2) over tau
+            torch.softmax(self.teacher(obs) / self.settings.kickstart_temperature, dim=1, out=self._pair)
         x = self._forward_pass(obs, next_obs)
         y = self._td_target(rewards, next_obs, terminated, a)
         self._loss(y, a)
@@ -242,8 +250,9 @@ class FastLearner(Learner):
 
     def _forward_pass(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
         """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
-        learning on [s'; s]); returns the online net's input."""
-        s = self.settings
+        learning on [s'; s]); a residual Q_multi adds the prior P to each (R's Q-values become P + R;
+        ``_r`` keeps R(s, .) for the L2 term). Returns the online net's input."""
+        s, b = self.settings, obs.shape[0]
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
         self._forward(self._wt, self._wt_value, x, self._act, self._v, self._a_mean)
         x_target = torch.cat((next_obs, obs), out=self._x_target) if s.advantage_alpha > 0.0 else next_obs
@@ -251,6 +260,16 @@ class FastLearner(Learner):
             self._wt_target, self._wt_value_target, x_target, self._act_target, self._v_target,
             self._a_mean_target,
         )  # fmt: skip
+        if self.prior is not None:
+            p, p_next = self.prior(obs), self.prior(next_obs)
+            q, q_target = self._act[-1], self._act_target[-1]
+            self._r.copy_(q[:b])
+            q[:b].add_(p)
+            q_target[:b].add_(p_next)
+            if s.double_dqn:
+                q[b:].add_(p_next)
+            if s.advantage_alpha > 0.0:
+                q_target[b:].add_(p)
         return x
 
     def _td_target(
@@ -307,10 +326,13 @@ class FastLearner(Learner):
         """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; the CQL(H) term adds alpha / b
         times softmax(Q(s, .)) - onehot(a) to every row it covers; the large-margin loss lambda / b
         (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)]; a
-        dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). Returns
-        whether it is nonzero only in column a (the sparse backward)."""
+        dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). A residual
+        Q_multi's L2 term adds 2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant);
+        kickstarting lambda_K scale / (b tau) (softmax(Q(s, .) / tau) - pi_pair(s)). Returns whether it is
+        nonzero only in column a (the sparse backward)."""
         s, q, b = self.settings, self._q, self._batch_size
         conservative, margin = s.conservative_alpha > 0.0, s.demo_margin_weight > 0.0
+        pull_to_zero, kickstart = s.residual_l2 > 0.0, s.kickstart_weight > 0.0
         g_q = self._backward[0][0]
         if conservative:
             covered = self._covered
@@ -328,10 +350,16 @@ class FastLearner(Learner):
             torch.argmax(q_margin, dim=1, keepdim=True, out=self._best_margin)
             weight = self._demo_col * (s.demo_margin_weight / b)
             g_q.scatter_add_(1, self._best_margin, weight).scatter_add_(1, a, weight.neg_())
+        if pull_to_zero:
+            g_q.add_(self._r, alpha=2.0 * s.residual_l2 / (b * self.n_actions))
+        if kickstart:
+            tau = s.kickstart_temperature
+            torch.softmax(q / tau, dim=1, out=self._student).sub_(self._pair)
+            g_q.add_(self._student, alpha=s.kickstart_weight * self.kickstart_scale / (b * tau))
         if self.dueling:
             torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
             g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
-        return not (conservative or margin or self.dueling)
+        return not (conservative or margin or pull_to_zero or kickstart or self.dueling)
 
     def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
         """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.

@@ -13,7 +13,10 @@ Two implementations of one gradient step (eq. 4 and the variants beyond the pape
 :class:`Learner` is their common part: the one constructor (the subclass builds the online net, the target
 net and discrete BCQ's G in that order, so both start from the same weights for a given torch seed),
 ``pop_stats`` of :data:`UPDATE_STATS`, the architecture record that ``state_dict`` / ``load_state_dict``
-check, the Q-values without gradient and the fit of the online net to given Q-values (``regress``).
+check, the Q-values without gradient and the fit of the online net to given Q-values (``regress``), and
+a residual Q_multi's frozen prior P (``prior``: the online and target nets are then R, whose output
+layer starts at zero, and the policy is P + R), and kickstarting's teacher (``teacher``, its term scaled
+by ``kickstart_scale``, which the training loop anneals).
 ``learn.updates.LEARNERS`` maps the key to the class.
 """
 
@@ -26,7 +29,14 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from paper_repro.learn.networks import BehaviourCloning, QNetwork, reference_optimizer
+from paper_repro.learn.networks import (
+    BehaviourCloning,
+    PairPrior,
+    QFunction,
+    QNetwork,
+    ResidualQNetwork,
+    reference_optimizer,
+)
 from paper_repro.learn.settings import UpdateSettings
 
 # What one update reports (pop_stats, reference_update): means of the TD loss, Q(s, a), max Q(s, .) of the
@@ -54,13 +64,34 @@ class Learner:
         settings: UpdateSettings = UpdateSettings(),  # noqa: B008 (immutable)
         device: str | torch.device = "cpu",
         dueling: bool = False,
+        prior: PairPrior | None = None,
+        teacher: PairPrior | None = None,
     ) -> None:
+        """``prior``: the frozen P of a residual Q_multi; ``teacher``: kickstarting's pair (kind ``sum``);
+        both on the learner's device."""
         if n_actions < 2:
             raise ValueError(f"n_actions must be >= 2 (the action gap needs two actions), got {n_actions}")
+        for name, net in (("prior", prior), ("teacher", teacher)):
+            if net is not None and (net.n_inputs, net.n_actions) != (n_inputs, n_actions):
+                raise ValueError(
+                    f"the {name} maps {net.n_inputs} inputs to {net.n_actions} actions, the learner "
+                    f"{n_inputs} to {n_actions}"
+                )
+        if prior is None and settings.residual_l2 > 0.0:
+            raise ValueError("residual_l2 needs the prior of a residual Q_multi (residual_prior)")
+        if (teacher is None) != (settings.kickstart_weight == 0.0):
+            raise ValueError("kickstart_weight > 0 needs a teacher (the Q_single pair), and only then")
         self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
         self.dueling, self.settings, self.device = dueling, settings, torch.device(device)
+        self.prior, self.teacher = prior, teacher
+        self.kickstart_scale = 1.0  # the annealing of the kickstarting term (set before each update)
         self._n_updates = 0  # updates since the last pop_stats
         self._build()
+        if prior is not None:  # R starts at zero: Q_multi = P, greedy where the pair is
+            with torch.no_grad():
+                for layer in self.online.linear_blocks()[-2 if dueling else -1 :]:
+                    layer.weight.zero_(), layer.bias.zero_()
+            self.sync_target()
 
     def _build(self) -> None:
         """Make the networks (online, target, then :meth:`_new_behaviour`), the optimizer state and the
@@ -142,6 +173,8 @@ class Learner:
         Adam at the learner's lr) on mean squared errors over every action of ``batch_size`` rows drawn by
         ``rng``; then the target net becomes a copy. The learner's own Adam state stays as it was.
         Returns the mean squared error over all rows at the end."""
+        if self.prior is not None:
+            raise ValueError("regress fits a whole Q_multi; a residual one starts at its prior already")
         if q_targets.shape != (obs.shape[0], self.n_actions) or obs.shape[1:] != (self.n_inputs,):
             raise ValueError(
                 f"obs, q_targets must be (N, {self.n_inputs}), (N, {self.n_actions}), got {obs.shape}, "
@@ -161,7 +194,14 @@ class Learner:
             self.sync_target()
             return F.mse_loss(self.online(obs), q_targets).item()
 
+    def policy_network(self) -> QFunction:
+        """What acts and what ``model.pt`` holds: the online net, or P + R (residual), restricted by G to
+        the actions it supports (discrete BCQ); it follows the online weights."""
+        q = self.online if self.prior is None else ResidualQNetwork(self.online, self.prior)
+        return q if self.behaviour is None else self.behaviour.restrict(q)
+
     @torch.no_grad()
     def q_values(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q(obs, .) of the online net, shape ``(B, n_actions)``, without gradient."""
-        return self.online(obs)
+        """Q(obs, .) of the online net (P + R for a residual Q_multi), shape ``(B, n_actions)``, without
+        gradient."""
+        return self.online(obs) if self.prior is None else self.prior(obs) + self.online(obs)

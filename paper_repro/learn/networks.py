@@ -8,6 +8,11 @@
   on every batch) allows the actions a with G(a | s) / max_b G(b | s) > tau (:func:`supported_actions`);
   the update's target maximises over those only (``learn.reference_update``), and so does the policy
   (:class:`SupportedQNetwork`: what acts and what ``model.pt`` holds).
+* a residual Q_multi (beyond the paper, against the same extrapolation error; Silver et al. 2018,
+  Residual Policy Learning; Li et al. 2023, Residual Q-Learning): Q_multi(S, a1, a2) = P(S, a1, a2) +
+  R(S, a1, a2), P the frozen Q_single on each robot's own frames (:class:`PairPrior`), R the learnt
+  Q-network, its output layer starting at zero (:class:`ResidualQNetwork`: what acts and what
+  ``model.pt`` holds), so that the greedy joint action at the start is the pair's.
 * :func:`reference_optimizer`: the ``torch.optim.Adam`` of every network trained by autograd (the
   reference update's, G's, the regression of ``Learner.regress``).
 """
@@ -15,6 +20,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -74,7 +80,7 @@ class SupportedQNetwork(nn.Module):
     action (G(a | s) / max_b G(b | s) > tau), -inf elsewhere, so a greedy policy picks among the actions
     the memory holds."""
 
-    def __init__(self, q: QNetwork, g: QNetwork, threshold: float) -> None:
+    def __init__(self, q: QNetwork | ResidualQNetwork, g: QNetwork, threshold: float) -> None:
         super().__init__()
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold!r}")
@@ -92,7 +98,103 @@ class SupportedQNetwork(nn.Module):
         return self.q(obs).masked_fill(~supported_actions(self.g, obs, self.threshold), -math.inf)
 
 
-QFunction = QNetwork | SupportedQNetwork  # what acts: Q(s, .), or discrete BCQ's restricted Q
+PRIORS = ("sum", "mean", "advantages")  # P's scale (the experiment key residual_prior, but for none)
+
+
+class PairPrior(nn.Module):
+    """P(S, .) of a residual Q_multi over the joint action index a1 * 6 + a2 (Fig. 3): the frozen Q_single
+    on each robot's own latest frames of the joint stack S, Q_k = Q_single(s_k, .), combined by ``kind``:
+
+    * ``sum``: Q_1(a1) + Q_2(a2). Each Q_single estimates a whole one-robot return, so the success reward
+      is counted once per robot;
+    * ``mean``: (Q_1(a1) + Q_2(a2)) / 2: one return, but each robot's action gaps halved;
+    * ``advantages``: mean_k V_k + A_1(a1) + A_2(a2), V_k = max_a Q_k(a) and A_k = Q_k - V_k: one return
+      and each robot's own gaps (what R adds is the value the pair learns beyond it).
+
+    Every kind is greedy where the pair is (argmax_a1 Q_1, argmax_a2 Q_2). No parameter trains."""
+
+    def __init__(self, q_single: QNetwork, num_robots: int, frames: int, frame_size: int, kind: str) -> None:
+        super().__init__()
+        if kind not in PRIORS:
+            raise ValueError(f"the prior's kind must be one of {PRIORS}, got {kind!r}")
+        single_frames, rest = divmod(q_single.n_inputs, frame_size)
+        if rest or not 0 < single_frames <= frames:
+            raise ValueError(
+                f"Q_single reads {q_single.n_inputs} inputs: not 1 to {frames} frames of {frame_size}"
+            )
+        self.q_single = q_single.requires_grad_(False)
+        self.num_robots, self.frames, self.frame_size, self.kind = num_robots, frames, frame_size, kind
+        self.single_frames = single_frames
+
+    @property
+    def n_inputs(self) -> int:
+        return self.num_robots * self.frames * self.frame_size
+
+    @property
+    def n_actions(self) -> int:
+        return self.q_single.n_actions**self.num_robots
+
+    def arch(self) -> dict[str, Any]:
+        """What rebuilds the prior from a ``model.pt`` (:meth:`from_arch`; the weights are its state_dict)."""
+        q = self.q_single
+        hidden = [layer.out_features for layer in q.layers[:-1]]
+        return {
+            "kind": self.kind, "num_robots": self.num_robots, "frames": self.frames,
+            "frame_size": self.frame_size, "q_single": [q.n_inputs, q.n_actions, hidden, q.dueling],
+        }  # fmt: skip
+
+    @classmethod
+    def from_arch(cls, arch: dict[str, Any]) -> PairPrior:
+        """A prior of the architecture :meth:`arch` returned, its Q_single's weights to be loaded."""
+        n_inputs, n_actions, hidden, dueling = arch["q_single"]
+        q_single = QNetwork(n_inputs, n_actions, tuple(hidden), dueling)
+        return cls(q_single, arch["num_robots"], arch["frames"], arch["frame_size"], arch["kind"])
+
+    @torch.no_grad()
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """P(S, .), shape ``(B, n_actions)``, column a1 * 6 + a2 (``policy.encode_joint_actions``)."""
+        b = obs.shape[0]
+        own = obs.view(b, self.num_robots, self.frames, self.frame_size)[:, :, -self.single_frames :]
+        q = self.q_single(own.reshape(b * self.num_robots, -1)).view(b, self.num_robots, -1)
+        if self.kind == "advantages":
+            values = q.max(dim=2, keepdim=True).values
+            q, offset = q - values, values.mean(dim=1)  # the advantages, the robots' mean value
+        else:
+            offset = torch.zeros(b, 1, dtype=q.dtype, device=q.device)
+        joint = q[:, 0]
+        for k in range(1, self.num_robots):  # the outer sum, the first robot's action most significant
+            joint = (joint[:, :, None] + q[:, k][:, None, :]).flatten(1)
+        if self.kind == "mean":
+            joint = joint / self.num_robots
+        return joint + offset
+
+
+class ResidualQNetwork(nn.Module):
+    """A residual Q_multi: Q(S, .) = P(S, .) + R(S, .), ``prior`` P frozen (:class:`PairPrior`),
+    ``residual`` R the Q-network that trains (module docstring)."""
+
+    def __init__(self, residual: QNetwork, prior: PairPrior) -> None:
+        super().__init__()
+        if (residual.n_inputs, residual.n_actions) != (prior.n_inputs, prior.n_actions):
+            raise ValueError(
+                f"R maps {residual.n_inputs} inputs to {residual.n_actions} actions, P {prior.n_inputs} to "
+                f"{prior.n_actions}"
+            )
+        self.residual, self.prior = residual, prior
+
+    @property
+    def n_inputs(self) -> int:
+        return self.residual.n_inputs
+
+    @property
+    def n_actions(self) -> int:
+        return self.residual.n_actions
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.prior(obs) + self.residual(obs)
+
+
+QFunction = QNetwork | SupportedQNetwork | ResidualQNetwork  # what acts (BCQ's may restrict a residual)
 
 
 def action_gaps(q: torch.Tensor) -> torch.Tensor:
@@ -123,7 +225,7 @@ class BehaviourCloning:
         self.optimizer = reference_optimizer(self.net, settings)
         self.threshold = settings.bcq_threshold
 
-    def restrict(self, q: QNetwork) -> SupportedQNetwork:
+    def restrict(self, q: QNetwork | ResidualQNetwork) -> SupportedQNetwork:
         """``q`` restricted to the actions G supports (the policy; it follows both nets' weights)."""
         return SupportedQNetwork(q, self.net, self.threshold)
 

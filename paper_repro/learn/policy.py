@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from paper_repro import rules
-from paper_repro.learn.networks import QFunction, QNetwork, SupportedQNetwork
+from paper_repro.learn.networks import PairPrior, QFunction, QNetwork, ResidualQNetwork, SupportedQNetwork
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
 
@@ -193,7 +193,10 @@ class QPolicy:
 
 
 def save_model(path: Path, nets: list[QFunction], experiment: dict[str, Any], seed: int) -> None:
-    """``model.pt``: the online networks' weights and the experiment they were trained with."""
+    """``model.pt``: the online networks' weights and the experiment they were trained with; a residual
+    Q_multi's also the architecture of its prior (``prior``; the frozen Q_single's weights are among the
+    network's)."""
+    priors = [m for m in nets[0].modules() if isinstance(m, PairPrior)]
     torch.save(
         {
             "format": MODEL_FORMAT,
@@ -202,6 +205,7 @@ def save_model(path: Path, nets: list[QFunction], experiment: dict[str, Any], se
             "n_inputs": nets[0].n_inputs,
             "n_actions": nets[0].n_actions,
             "networks": [{k: v.detach().cpu() for k, v in net.state_dict().items()} for net in nets],
+            **({"prior": priors[0].arch()} if priors else {}),
         },
         path,
     )
@@ -230,8 +234,15 @@ def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
         raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
     nets, experiment = [], stored["experiment"]
     shape = (stored["n_inputs"], stored["n_actions"], tuple(experiment["hidden"]))
+    residual = experiment.get("residual_prior", "none") != "none"
+    if residual != ("prior" in stored):
+        held = "holds" if "prior" in stored else "lacks"
+        kind = experiment.get("residual_prior")
+        raise ValueError(f"{path}: the experiment's residual_prior is {kind!r} and the file {held} a prior")
     for weights in stored["networks"]:
         net = QNetwork(*shape, experiment.get("dueling", False))
+        if residual:  # P + R, P rebuilt from its stored architecture and loaded with the weights
+            net = ResidualQNetwork(net, PairPrior.from_arch(stored["prior"]))
         if experiment.get("bcq_threshold", 0.0) > 0.0:  # discrete BCQ: Q among the actions G supports
             net = SupportedQNetwork(net, QNetwork(*shape), experiment["bcq_threshold"])
         net.load_state_dict(weights)

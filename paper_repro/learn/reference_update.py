@@ -24,6 +24,14 @@ joint action for most states and eq. 4's max runs over 35 joint actions it has n
   (``learn.networks.BehaviourCloning``) restricts the target's max (the double-DQN argmax) to the actions
   a' with G(a' | s') / max_b G(b | s') > tau.
 
+And a residual Q_multi (``learn.networks.ResidualQNetwork``): with a ``prior`` P, every Q above is
+P(s, .) + R(s, .), the online and target networks being R's, and the loss gains
+lambda_R * mean_batch,a R(s, a; theta)^2 (``residual_l2``), which pulls R towards zero. And
+kickstarting (Schmitt et al. 2018): with a ``teacher`` T (the pair's Q_single(s1, a1) + Q_single(s2, a2),
+``learn.networks.PairPrior`` of kind ``sum``), the loss gains
+lambda_K * scale * mean_batch KL(softmax(T(s, .) / tau) || softmax(Q(s, .) / tau)), the product of the two
+robots' softmaxes being the softmax of the sum; ``scale`` anneals it (psi).
+
 :func:`reference_update` is the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
 ``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``): every variant lands here first.
 :class:`ReferenceLearner` trains with it (``update: reference``); ``learn.fast_update.FastLearner`` is
@@ -53,21 +61,31 @@ def reference_update(
     batch: Batch,
     settings: UpdateSettings,
     behaviour: BehaviourCloning | None = None,
+    prior: nn.Module | None = None,
+    teacher: nn.Module | None = None,
+    kickstart_scale: float = 1.0,
 ) -> dict[str, float]:
     """One plain DQN step of eq. 4 (CleanRL style); returns the same statistics as ``pop_stats``.
 
     ``batch`` is ``(obs, actions, rewards, next_obs, terminated[, demonstration])``; terminal rows do not
     bootstrap. ``behaviour``: discrete BCQ's G (``settings.bcq_threshold > 0``), stepped after Q.
+    ``prior``: the frozen P of a residual Q_multi (``online`` and ``target`` are then R's). ``teacher``:
+    kickstarting's T (``settings.kickstart_weight > 0``), its term weighted by ``kickstart_scale`` too.
     """
     if (behaviour is not None) != (settings.bcq_threshold > 0.0):
         raise ValueError("reference_update needs a BehaviourCloning exactly when bcq_threshold > 0")
+    if prior is None and settings.residual_l2 > 0.0:
+        raise ValueError("reference_update: residual_l2 needs the prior of a residual Q_multi")
+    if (teacher is not None) != (settings.kickstart_weight > 0.0):
+        raise ValueError("reference_update needs a teacher exactly when kickstart_weight > 0")
     obs, actions, rewards, next_obs, terminated, *rest = batch
     demonstration = (rest[0] if rest else torch.zeros_like(terminated)).float()
+    p, p_next = (0.0, 0.0) if prior is None else (prior(obs), prior(next_obs))
     with torch.no_grad():
-        q_next_target = target(next_obs)
+        q_next_target = target(next_obs) + p_next
         allowed = None if behaviour is None else behaviour.allowed(next_obs)
         if settings.double_dqn:
-            q_next_online = online(next_obs)
+            q_next_online = online(next_obs) + p_next
             if allowed is not None:
                 q_next_online = q_next_online.masked_fill(~allowed, -math.inf)
             best = q_next_online.argmax(dim=1, keepdim=True)
@@ -78,10 +96,11 @@ def reference_update(
             q_next = q_next_target.max(dim=1).values
         td_target = rewards + settings.gamma**settings.n_step * (1.0 - terminated.float()) * q_next
         if settings.advantage_alpha > 0.0:
-            q_target = target(obs)
+            q_target = target(obs) + p
             gap_sa = q_target.max(dim=1).values - q_target.gather(1, actions.unsqueeze(1)).squeeze(1)
             td_target = td_target - settings.advantage_alpha * gap_sa
-    q = online(obs)
+    residual = online(obs)
+    q = residual + p
     q_sa = q.gather(1, actions.unsqueeze(1)).squeeze(1)
     if settings.loss == "mse":
         loss = F.mse_loss(q_sa, td_target)
@@ -92,8 +111,15 @@ def reference_update(
     margins = settings.demo_margin * (1.0 - F.one_hot(actions, q.shape[1]).float())
     above_demonstration = (q + margins).max(dim=1).values - q_sa
     margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
+    pull_to_zero = settings.residual_l2 * residual.square().mean()
+    kickstart = 0.0
+    if teacher is not None:
+        tau = settings.kickstart_temperature
+        pair = F.softmax(teacher(obs) / tau, dim=1)
+        divergence = F.kl_div(F.log_softmax(q / tau, dim=1), pair, reduction="batchmean")
+        kickstart = settings.kickstart_weight * kickstart_scale * divergence
     optimizer.zero_grad()
-    (loss + conservative + margin_loss).backward()
+    (loss + conservative + margin_loss + pull_to_zero + kickstart).backward()
     max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
     grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
     optimizer.step()
@@ -128,8 +154,9 @@ class ReferenceLearner(Learner):
     def update(self, *batch: torch.Tensor) -> None:
         """One :func:`reference_update` on (obs, actions, rewards, next_obs, terminated[, demonstration])."""
         stats = reference_update(
-            self.online, self.target, self.optimizer, batch, self.settings, self.behaviour
-        )
+            self.online, self.target, self.optimizer, batch, self.settings, self.behaviour, self.prior,
+            self.teacher, self.kickstart_scale,
+        )  # fmt: skip
         for key in UPDATE_STATS:
             self._stat_sum[key] += stats[key]
         self._n_updates += 1

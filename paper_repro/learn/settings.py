@@ -60,6 +60,17 @@ class LearnerSettings:
     """tau of discrete BCQ (Fujimoto et al. 2019: 0.3; beyond the paper, 0: off), in [0, 1): the target's
     max runs only over the actions that a behaviour-cloning network of the memory gives at least tau
     times the probability of the likeliest one."""
+    residual_l2: float = 0.0
+    """Weight of an L2 term mean_batch,a R(s, a)^2 that pulls a residual Q_multi's R towards zero, so that
+    Q_multi = P + R leaves the frozen pair P only where the data says so (beyond the paper, 0: off; needs
+    ``residual_prior``)."""
+    kickstart_weight: float = 0.0
+    """lambda of kickstarting (Schmitt et al. 2018; beyond the paper, 0: off): the loss gains lambda psi
+    mean_batch KL(pi_pair(s) || softmax(Q_multi(s, .) / tau)) on every replayed state, pi_pair =
+    softmax(Q_single(s1, .) / tau) x softmax(Q_single(s2, .) / tau) over all 36 joint actions, annealed
+    by psi (Algorithm 2: 1 to 0 over M; policy reuse)."""
+    kickstart_temperature: float = 0.01
+    """tau of kickstarting's two softmaxes, in units of Q (0.01: about one action gap of Q_single)."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:
@@ -86,6 +97,12 @@ class LearnerSettings:
             raise ValueError(f"bcq_threshold must be in [0, 1), got {self.bcq_threshold!r}")
         if not 0.0 <= self.advantage_alpha < 1.0:
             raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
+        if not self.residual_l2 >= 0.0:
+            raise ValueError(f"residual_l2 must be >= 0, got {self.residual_l2!r}")
+        if not self.kickstart_weight >= 0.0:
+            raise ValueError(f"kickstart_weight must be >= 0, got {self.kickstart_weight!r}")
+        if not self.kickstart_temperature > 0.0:
+            raise ValueError(f"kickstart_temperature must be > 0, got {self.kickstart_temperature!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
