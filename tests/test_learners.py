@@ -170,6 +170,15 @@ def pair_prior(kind: str = "advantages", seed: int = 50) -> PairPrior:
     return PairPrior(QNetwork(12, 6, (8,)), num_robots=2, frames=3, frame_size=6, kind=kind)
 
 
+def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tuple:
+    """``batch`` with demonstrations (half the rows, where it has none) and the robots' Q_single values of
+    s and s' that the replay memory keeps for a prior or a teacher."""
+    obs, actions, rewards, next_obs, terminated, *demonstration = batch
+    flags = demonstration[0] if demonstration else torch.rand(len(obs), generator=gen) < 0.5
+    values = pair.robot_values(obs), pair.robot_values(next_obs)
+    return obs, actions, rewards, next_obs, terminated, flags, *values
+
+
 @pytest.mark.parametrize(
     ("residual_l2", "double_dqn", "advantage_alpha", "dueling", "margin_weight"),
     list(itertools.product([0.0, 0.5], [False, True], [0.0, 0.5], [False, True], [0.0, 0.5])),
@@ -193,13 +202,16 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
     for step in range(5):
         if step == 2:
             fast.sync_target(), reference.sync_target()
-        batch = (*make_batch(gen), torch.rand(BATCH, generator=gen) < 0.5)
+        batch = with_robot_values(make_batch(gen), prior, gen)
         fast.update(*batch), reference.update(*batch)
         fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
         for key in UPDATE_STATS:
             assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
         assert_nets_close(fast.online, reference.online)
     assert fast.online.layers[-1].weight.abs().max() > 0  # R has left zero
+    for learner in (fast, reference):
+        with pytest.raises(ValueError, match="robot_values"):
+            learner.update(*batch[:6])
 
 
 def test_pair_prior_by_hand() -> None:
@@ -217,6 +229,8 @@ def test_pair_prior_by_hand() -> None:
         prior = PairPrior(q_single, num_robots=2, frames=3, frame_size=6, kind=kind)
         p = prior(obs)
         torch.testing.assert_close(p[0], wanted)
+        torch.testing.assert_close(prior.robot_values(obs)[0], torch.cat([q1, q2]))
+        assert torch.equal(prior.combine(prior.robot_values(obs)), p)
         assert p[0, 1 * 6 + 3] == pytest.approx(wanted[9]) and int(p.argmax()) == 1 * 6 + 3
         assert not p.requires_grad
     with pytest.raises(ValueError, match="kind"):
@@ -241,7 +255,8 @@ def test_a_residual_learner_starts_at_its_prior() -> None:
             assert torch.equal(policy(obs), prior(obs))
             assert torch.equal(learner.target(obs), torch.zeros(256, 36))
         assert torch.equal(learner.q_values(obs).argmax(dim=1), pair)
-        learner.update(*make_batch(torch.Generator().manual_seed(54)))
+        gen = torch.Generator().manual_seed(54)
+        learner.update(*with_robot_values(make_batch(gen), prior, gen))
         with torch.no_grad():
             assert torch.equal(policy(obs), prior(obs) + learner.online(obs))
             assert not torch.equal(policy(obs), prior(obs))
@@ -257,7 +272,7 @@ def test_the_l2_term_keeps_the_residual_near_zero() -> None:
     """Trained on the same batches, R moves less from zero with the L2 term than without it."""
     prior = pair_prior()
     gen = torch.Generator().manual_seed(55)
-    batches = [make_batch(gen) for _ in range(30)]
+    batches = [with_robot_values(make_batch(gen), prior, gen) for _ in range(30)]
     obs = torch.cat([b[0] for b in batches])
     sizes = []
     for residual_l2 in (0.0, 20.0):
@@ -278,9 +293,9 @@ def test_fast_update_equals_reference_with_kickstarting(residual: bool, dueling:
     values of its annealing."""
     settings = eq4(kickstart_weight=0.05, kickstart_temperature=0.5, double_dqn=True, grad_clip=5.0)
     teacher = pair_prior("sum", seed=57)
-    # another Q_single than the teacher's: with the same one, softmax(P / tau) is the teacher's at R = 0,
-    # and the term's gradient is round-off (which Adam's first steps magnify differently in the two paths)
-    prior = pair_prior("advantages", seed=64) if residual else None
+    # the prior of the mean: with the sum or the advantages softmax(P / tau) is the teacher's at R = 0, and
+    # the term's gradient round-off (which Adam's first steps magnify differently in the two paths)
+    prior = PairPrior(teacher.q_single, 2, 3, 6, "mean") if residual else None
     learners = []
     for kind in (FastLearner, ReferenceLearner):
         torch.manual_seed(58)
@@ -290,7 +305,7 @@ def test_fast_update_equals_reference_with_kickstarting(residual: bool, dueling:
     fast, reference = learners
     gen = torch.Generator().manual_seed(59)
     for _ in range(4):
-        batch = make_batch(gen)
+        batch = with_robot_values(make_batch(gen), teacher, gen)
         fast.update(*batch), reference.update(*batch)
         fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
         for key in UPDATE_STATS:
@@ -307,6 +322,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
     gen = torch.Generator().manual_seed(61)
     obs, actions, _, next_obs, _ = make_batch(gen, batch=32)
     rewards, terminated = torch.zeros(32), torch.ones(32, dtype=torch.bool)
+    batch = with_robot_values((obs, actions, rewards, next_obs, terminated), teacher, gen)
     torch.manual_seed(62)
     learner = FastLearner(N_IN, N_ACT, settings=settings, teacher=teacher)
     with torch.no_grad():
@@ -319,7 +335,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
 
     before = divergence()
     for _ in range(300):
-        learner.update(obs, actions, rewards, next_obs, terminated)
+        learner.update(*batch)
     assert divergence() < before / 10
     assert torch.equal(learner.q_values(obs).argmax(dim=1), pair.argmax(dim=1))
     nets = []
@@ -332,7 +348,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
             teacher=teacher_or_none,
         )
         plain.kickstart_scale = scale
-        plain.update(obs, actions, rewards, next_obs, terminated)
+        plain.update(*batch)
         nets.append(plain.online)
     assert_nets_close(*nets)
     with pytest.raises(ValueError, match="kickstart_weight > 0 needs a teacher"):

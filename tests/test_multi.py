@@ -220,6 +220,12 @@ def test_a_residual_q_multi_starts_as_the_pair_of_q_single(single_run, tmp_path)
         np.testing.assert_array_equal(greedy(policy, training.frames.joint(), "cpu"), by_pair)
         training.step()  # epsilon and psi of the first episodes: random and Q_single's actions
     assert training.updates == 0  # no episode of 20 steps has ended: R is still zero
+    obs, *_, next_obs, _, _, values, next_values = training.replays[0].contents()
+    assert len(obs) > 30  # the memory keeps Q_single of both robots for each row's s and s'
+    for x, v in ((obs, values), (next_obs, next_values)):
+        np.testing.assert_allclose(
+            v, policy.prior.robot_values(torch.from_numpy(x)).numpy(), rtol=1e-6, atol=1e-7
+        )
     save_model(tmp_path / "model.pt", training.acting_networks, experiment.to_dict(), 0)
     (loaded,), _ = load_model(tmp_path / "model.pt")
     assert isinstance(loaded, ResidualQNetwork)

@@ -147,3 +147,30 @@ def test_shape_errors() -> None:
     memory.add(obs, actions, rewards, next_obs, terminated)
     with pytest.raises(ValueError, match="batch_size"):
         memory.sample(0, np.random.default_rng(0))
+
+
+def test_robot_values_travel_with_their_rows(tmp_path) -> None:
+    """With robot_values_dim > 0 every row keeps the robots' Q_single values of s and s' (a residual
+    Q_multi, kickstarting): sampled with their row, through the ring and a checkpoint; required exactly
+    then, and a checkpoint of another width is refused."""
+    memory = ReplayMemory(50, DIM, robot_values_dim=12)
+    for start in (0, 30):  # the second add wraps the ring
+        obs, *rest = transitions(start, 30)
+        values = np.repeat(obs[:, :1], 12, axis=1) * 10
+        memory.add(obs, *rest, values, values + 1)
+    obs, *_, values, next_values = memory.sample(64, np.random.default_rng(0))
+    np.testing.assert_array_equal(values.numpy(), 10 * obs[:, :1].repeat(1, 12).numpy())
+    np.testing.assert_array_equal(next_values.numpy(), values.numpy() + 1)
+    manifest = memory.save(tmp_path, "replay0")
+    restored = ReplayMemory(50, DIM, robot_values_dim=12)
+    restored.load(tmp_path, manifest)
+    for a, b in zip(restored.contents(), memory.contents(), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="robot_values_dim"):
+        ReplayMemory(50, DIM).load(tmp_path, manifest)
+    with pytest.raises(ValueError, match="robot_values and next_robot_values are needed"):
+        memory.add(*transitions(0, 2))
+    with pytest.raises(ValueError, match="robot_values must have shape"):
+        memory.add(*transitions(0, 2), np.zeros((2, 6)), np.zeros((2, 6)))
+    with pytest.raises(ValueError, match="robot_values and next_robot_values are needed"):
+        ReplayMemory(50, DIM).add(*transitions(0, 2), np.zeros((2, 12)), np.zeros((2, 12)))

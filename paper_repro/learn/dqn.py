@@ -138,8 +138,12 @@ class DQNTraining:
             for _ in range(n_learners)
         ]
         self._acting = [learner.policy_network() for learner in self.learners]
+        # a residual Q_multi or kickstarting: each row keeps Q_single(s_k, .) of both robots for s and s'
+        self.pair = prior or teacher
+        values = 0 if self.pair is None else self.pair.robot_values_size
         self.replays = [
-            ReplayMemory(e.replay_capacity, n_inputs, device=self.device) for _ in range(n_learners)
+            ReplayMemory(e.replay_capacity, n_inputs, device=self.device, robot_values_dim=values)
+            for _ in range(n_learners)
         ]
         # n-step returns (beyond the paper): each memory receives its transitions through a window of n
         self.n_step_returns = (
@@ -292,7 +296,7 @@ class DQNTraining:
         """Line 13 (22): the transitions of the active envs into each learner's memory (a success is
         terminal, a truncation bootstraps), each with the action its learner takes (the joint action
         a1 * 6 + a2, or the robot's own for IQL) and whether Q_single chose it; through the n-step
-        windows when n > 1."""
+        windows when n > 1; with the robots' Q_single values of s and s' when the memory keeps them."""
         s_next = self._inputs()
         stored = (
             [actions[:, k] for k in range(len(self.learners))]
@@ -301,10 +305,20 @@ class DQNTraining:
         )
         for k, (replay, s, a, s1) in enumerate(zip(self.replays, s_t, stored, s_next, strict=True)):
             if self.n_step_returns is None:
-                replay.add(*(x[active] for x in (s, a, reward, s1, terminated, demonstration)))
+                rows = tuple(x[active] for x in (s, a, reward, s1, terminated, demonstration))
             else:
                 windows = self.n_step_returns[k]
-                replay.add(*windows.push(s, a, reward, s1, terminated, truncated, active, demonstration))
+                rows = windows.push(s, a, reward, s1, terminated, truncated, active, demonstration)
+            replay.add(*rows, *self._robot_values(rows[0], rows[3]))
+
+    def _robot_values(self, s: np.ndarray, s_next: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Q_single(s_k, .) of every robot for the rows' s and s' (``PairPrior.robot_values``), or nothing
+        when the memory does not keep them."""
+        if self.pair is None:
+            return ()
+        both = torch.from_numpy(np.concatenate([s, s_next])).to(self.device)
+        values = self.pair.robot_values(both).cpu().numpy()
+        return values[: len(s)], values[len(s) :]
 
     def _episode_row(self, env: int, epsilon: float, psi: float, success: bool) -> dict:
         """The row of ``episodes.csv`` of the episode that just ended in ``env``."""

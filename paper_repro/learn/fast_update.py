@@ -200,15 +200,23 @@ class FastLearner(Learner):
         next_obs: torch.Tensor,
         terminated: torch.Tensor,
         demonstration: torch.Tensor | None = None,
+        robot_values: torch.Tensor | None = None,
+        next_robot_values: torch.Tensor | None = None,
     ) -> None:
         """One gradient step of eq. 4 on a batch of tensors on the learner's device.
 
         obs, next_obs float32 (B, n_inputs); actions int64 (B,); rewards float32 (B,); terminated bool or
         float32 (B,) (nonzero: terminal, no bootstrap); demonstration bool or float32 (B,) (nonzero:
-        Q_single chose the action; ``None``: no row). The loss is the batch mean of the squared TD error
-        (or of its Huber loss) plus the terms of the settings; same result as ``reference_update``.
+        Q_single chose the action; ``None``: no row); robot_values, next_robot_values float32 (B, R * 6):
+        Q_single of each robot on s and s', which a prior or a teacher needs. The loss is the batch mean
+        of the squared TD error (or of its Huber loss) plus the terms of the settings; same result as
+        ``reference_update``.
         """
         b = self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
+        if (self.prior is not None or self.teacher is not None) and (
+            robot_values is None or next_robot_values is None
+        ):
+            raise ValueError("a prior or a teacher needs the batch's robot_values and next_robot_values")
         if b != self._batch_size:
             self._alloc(b)
         if demonstration is None:
@@ -217,8 +225,9 @@ class FastLearner(Learner):
             self._demo.copy_(demonstration)
         a = actions.view(b, 1)
         if self.teacher is not None:  # kickstarting's pi_pair(s): softmax of Q_1(a1) + Q_2(a2) over tau
-            torch.softmax(self.teacher(obs) / self.settings.kickstart_temperature, dim=1, out=self._pair)
-        x = self._forward_pass(obs, next_obs)
+            logits = self.teacher.combine(robot_values)
+            torch.softmax(logits / self.settings.kickstart_temperature, dim=1, out=self._pair)
+        x = self._forward_pass(obs, next_obs, robot_values, next_robot_values)
         y = self._td_target(rewards, next_obs, terminated, a)
         self._loss(y, a)
         sparse = self._loss_gradient(a)
@@ -248,7 +257,10 @@ class FastLearner(Learner):
             raise ValueError(f"demonstration must be ({b},), got {demonstration.shape}")
         return b
 
-    def _forward_pass(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+    def _forward_pass(
+        self, obs: torch.Tensor, next_obs: torch.Tensor, robot_values: torch.Tensor | None,
+        next_robot_values: torch.Tensor | None,
+    ) -> torch.Tensor:  # fmt: skip
         """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
         learning on [s'; s]); a residual Q_multi adds the prior P to each (R's Q-values become P + R;
         ``_r`` keeps R(s, .) for the L2 term). Returns the online net's input."""
@@ -261,7 +273,7 @@ class FastLearner(Learner):
             self._a_mean_target,
         )  # fmt: skip
         if self.prior is not None:
-            p, p_next = self.prior(obs), self.prior(next_obs)
+            p, p_next = self.prior.combine(robot_values), self.prior.combine(next_robot_values)
             q, q_target = self._act[-1], self._act_target[-1]
             self._r.copy_(q[:b])
             q[:b].add_(p)

@@ -106,7 +106,9 @@ class Learner:
         return BehaviourCloning(self.n_inputs, self.n_actions, self.hidden, self.settings, self.device)
 
     def update(self, *batch: torch.Tensor) -> None:
-        """One gradient step on (obs, actions, rewards, next_obs, terminated[, demonstration])."""
+        """One gradient step on (obs, actions, rewards, next_obs, terminated[, demonstration[,
+        robot_values, next_robot_values]]) (``ReplayMemory.sample``; the robots' Q_single values are
+        needed with a prior or a teacher)."""
         raise NotImplementedError
 
     def sync_target(self) -> None:

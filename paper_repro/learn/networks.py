@@ -150,12 +150,30 @@ class PairPrior(nn.Module):
         q_single = QNetwork(n_inputs, n_actions, tuple(hidden), dueling)
         return cls(q_single, arch["num_robots"], arch["frames"], arch["frame_size"], arch["kind"])
 
+    @property
+    def robot_values_size(self) -> int:
+        """Numbers of :meth:`robot_values` per state: Q_single(s_k, .) of every robot."""
+        return self.num_robots * self.q_single.n_actions
+
     @torch.no_grad()
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """P(S, .), shape ``(B, n_actions)``, column a1 * 6 + a2 (``policy.encode_joint_actions``)."""
+    def robot_values(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q_k = Q_single(s_k, .) of each robot on its own latest frames of ``obs``, ``(B, R * 6)`` (robot
+        1's first): what the replay memory keeps beside each state, so that an update combines them
+        (:meth:`combine`) instead of running Q_single on every sampled state."""
         b = obs.shape[0]
         own = obs.view(b, self.num_robots, self.frames, self.frame_size)[:, :, -self.single_frames :]
-        q = self.q_single(own.reshape(b * self.num_robots, -1)).view(b, self.num_robots, -1)
+        flat = own.reshape(b * self.num_robots, self.single_frames * self.frame_size)
+        return self.q_single(flat).view(b, self.robot_values_size)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """P(S, .), shape ``(B, n_actions)``, column a1 * 6 + a2 (``policy.encode_joint_actions``)."""
+        return self.combine(self.robot_values(obs))
+
+    @torch.no_grad()
+    def combine(self, robot_values: torch.Tensor) -> torch.Tensor:
+        """P(S, .) from the robots' Q_single values ``(B, R * 6)`` of :meth:`robot_values`."""
+        b = robot_values.shape[0]
+        q = robot_values.view(b, self.num_robots, self.q_single.n_actions)
         if self.kind == "advantages":
             values = q.max(dim=2, keepdim=True).values
             q, offset = q - values, values.mean(dim=1)  # the advantages, the robots' mean value

@@ -67,20 +67,17 @@ def reference_update(
 ) -> dict[str, float]:
     """One plain DQN step of eq. 4 (CleanRL style); returns the same statistics as ``pop_stats``.
 
-    ``batch`` is ``(obs, actions, rewards, next_obs, terminated[, demonstration])``; terminal rows do not
-    bootstrap. ``behaviour``: discrete BCQ's G (``settings.bcq_threshold > 0``), stepped after Q.
-    ``prior``: the frozen P of a residual Q_multi (``online`` and ``target`` are then R's). ``teacher``:
-    kickstarting's T (``settings.kickstart_weight > 0``), its term weighted by ``kickstart_scale`` too.
+    ``batch`` is ``(obs, actions, rewards, next_obs, terminated[, demonstration[, robot_values,
+    next_robot_values]])``; terminal rows do not bootstrap. ``behaviour``: discrete BCQ's G
+    (``settings.bcq_threshold > 0``), stepped after Q. ``prior``: the frozen P of a residual Q_multi
+    (``online`` and ``target`` are then R's); ``teacher``: kickstarting's T (``settings.kickstart_weight >
+    0``), its term weighted by ``kickstart_scale`` too; both combine the batch's Q_single values of each
+    robot for s and s' (``PairPrior.robot_values``).
     """
-    if (behaviour is not None) != (settings.bcq_threshold > 0.0):
-        raise ValueError("reference_update needs a BehaviourCloning exactly when bcq_threshold > 0")
-    if prior is None and settings.residual_l2 > 0.0:
-        raise ValueError("reference_update: residual_l2 needs the prior of a residual Q_multi")
-    if (teacher is not None) != (settings.kickstart_weight > 0.0):
-        raise ValueError("reference_update needs a teacher exactly when kickstart_weight > 0")
     obs, actions, rewards, next_obs, terminated, *rest = batch
+    _check_inputs(settings, behaviour, prior, teacher, len(rest) >= 3)
     demonstration = (rest[0] if rest else torch.zeros_like(terminated)).float()
-    p, p_next = (0.0, 0.0) if prior is None else (prior(obs), prior(next_obs))
+    p, p_next = (0.0, 0.0) if prior is None else (prior.combine(rest[1]), prior.combine(rest[2]))
     with torch.no_grad():
         q_next_target = target(next_obs) + p_next
         allowed = None if behaviour is None else behaviour.allowed(next_obs)
@@ -112,14 +109,9 @@ def reference_update(
     above_demonstration = (q + margins).max(dim=1).values - q_sa
     margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
     pull_to_zero = settings.residual_l2 * residual.square().mean()
-    kickstart = 0.0
-    if teacher is not None:
-        tau = settings.kickstart_temperature
-        pair = F.softmax(teacher(obs) / tau, dim=1)
-        divergence = F.kl_div(F.log_softmax(q / tau, dim=1), pair, reduction="batchmean")
-        kickstart = settings.kickstart_weight * kickstart_scale * divergence
+    kickstart = 0.0 if teacher is None else _kickstart_term(q, teacher.combine(rest[1]), settings)
     optimizer.zero_grad()
-    (loss + conservative + margin_loss + pull_to_zero + kickstart).backward()
+    (loss + conservative + margin_loss + pull_to_zero + kickstart_scale * kickstart).backward()
     max_norm = settings.grad_clip if settings.grad_clip is not None else math.inf
     grad_norm = torch.nn.utils.clip_grad_norm_(online.parameters(), max_norm)  # returns the pre-clip norm
     optimizer.step()
@@ -132,6 +124,30 @@ def reference_update(
         "grad_norm": grad_norm.item(),
         "action_gap": action_gaps(q.detach()).mean().item(),
     }
+
+
+def _check_inputs(
+    settings: UpdateSettings, behaviour: BehaviourCloning | None, prior: nn.Module | None,
+    teacher: nn.Module | None, has_robot_values: bool,
+) -> None:  # fmt: skip
+    """The networks :func:`reference_update` needs for ``settings``, and the batch's robot values for a
+    prior or a teacher."""
+    if (behaviour is not None) != (settings.bcq_threshold > 0.0):
+        raise ValueError("reference_update needs a BehaviourCloning exactly when bcq_threshold > 0")
+    if prior is None and settings.residual_l2 > 0.0:
+        raise ValueError("reference_update: residual_l2 needs the prior of a residual Q_multi")
+    if (teacher is not None) != (settings.kickstart_weight > 0.0):
+        raise ValueError("reference_update needs a teacher exactly when kickstart_weight > 0")
+    if (prior is not None or teacher is not None) and not has_robot_values:
+        raise ValueError("reference_update: a prior or a teacher needs the batch's robot_values")
+
+
+def _kickstart_term(q: torch.Tensor, teacher_logits: torch.Tensor, settings: UpdateSettings) -> torch.Tensor:
+    """lambda_K * mean_batch KL(softmax(T / tau) || softmax(Q / tau)) (before the annealing's scale)."""
+    tau = settings.kickstart_temperature
+    pair = F.softmax(teacher_logits / tau, dim=1)
+    divergence = F.kl_div(F.log_softmax(q / tau, dim=1), pair, reduction="batchmean")
+    return settings.kickstart_weight * divergence
 
 
 class ReferenceLearner(Learner):
@@ -152,7 +168,8 @@ class ReferenceLearner(Learner):
         self._stat_sum = dict.fromkeys(UPDATE_STATS, 0.0)
 
     def update(self, *batch: torch.Tensor) -> None:
-        """One :func:`reference_update` on (obs, actions, rewards, next_obs, terminated[, demonstration])."""
+        """One :func:`reference_update` on (obs, actions, rewards, next_obs, terminated[, demonstration[,
+        robot_values, next_robot_values]])."""
         stats = reference_update(
             self.online, self.target, self.optimizer, batch, self.settings, self.behaviour, self.prior,
             self.teacher, self.kickstart_scale,

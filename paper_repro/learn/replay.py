@@ -3,7 +3,10 @@
 Each transition is one row of a float32 matrix ``[s | s' | r | a | terminated | demonstration]``
 (2 obs_dim + 4 floats; the action index is stored as a float, exact below 2^24), so that sampling a row
 is one random memory access. ``demonstration`` marks the transitions whose action Q_single chose (policy
-reuse, Algorithm 2 lines 12-14): the remedies of the two-robot runs treat them as demonstrations.
+reuse, Algorithm 2 lines 12-14): the remedies of the two-robot runs treat them as demonstrations. With
+``robot_values_dim`` > 0 each row also keeps Q_single(s_k, .) of every robot for s and for s'
+(``[... | q(s) | q(s')]``, ``learn.networks.PairPrior.robot_values``): a residual Q_multi and
+kickstarting combine them in every update instead of running Q_single on 2 x 512 states.
 
 The matrix starts at one chunk (65536 rows) and grows by whole chunks, at least by a quarter of its size
 each time (``ndarray.resize``: glibc moves large blocks with mremap, so growing seldom copies), up to
@@ -29,17 +32,25 @@ class ReplayMemory:
     """Transitions (s, a, r, s', terminated, demonstration) for uniform minibatch sampling (DQN
     experience replay)."""
 
-    def __init__(self, capacity: int, obs_dim: int, device: str | torch.device = "cpu") -> None:
+    def __init__(
+        self, capacity: int, obs_dim: int, device: str | torch.device = "cpu", robot_values_dim: int = 0
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         if obs_dim < 1:
             raise ValueError(f"obs_dim must be >= 1, got {obs_dim}")
+        if robot_values_dim < 0:
+            raise ValueError(f"robot_values_dim must be >= 0, got {robot_values_dim}")
         self.capacity, self.obs_dim, self.device = int(capacity), int(obs_dim), torch.device(device)
+        self.robot_values_dim = v = int(robot_values_dim)
         d = self.obs_dim
         self._cols = {"obs": slice(0, d), "next_obs": slice(d, 2 * d), "rewards": 2 * d, "actions": 2 * d + 1}
         self._cols["terminated"] = 2 * d + 2
         self._cols["demonstration"] = 2 * d + 3
-        self._rows = np.zeros((0, 2 * d + 4), np.float32)
+        if v:
+            self._cols["robot_values"] = slice(2 * d + 4, 2 * d + 4 + v)
+            self._cols["next_robot_values"] = slice(2 * d + 4 + v, 2 * d + 4 + 2 * v)
+        self._rows = np.zeros((0, 2 * d + 4 + 2 * v), np.float32)
         self._size = 0  # rows stored
         self._pos = 0  # next row to write (the oldest row once full)
         self._saved: list[str] = []  # the chunk files of the last save (or load), by chunk index
@@ -70,20 +81,34 @@ class ReplayMemory:
         next_obs: np.ndarray,
         terminated: np.ndarray,
         demonstration: np.ndarray | None = None,
+        robot_values: np.ndarray | None = None,
+        next_robot_values: np.ndarray | None = None,
     ) -> None:
         """Store N transitions: obs, next_obs (N, obs_dim); actions (ints), rewards, terminated,
-        demonstration (N,) (``None``: none is a demonstration)."""
+        demonstration (N,) (``None``: none is a demonstration); robot_values, next_robot_values
+        (N, robot_values_dim) exactly when the memory keeps them."""
         batch = {"obs": obs, "actions": actions, "rewards": rewards, "next_obs": next_obs}
         batch = {k: np.asarray(v) for k, v in batch.items()} | {"terminated": np.asarray(terminated, bool)}
         if demonstration is None:
             demonstration = np.zeros(len(batch["terminated"]), bool)
         batch["demonstration"] = np.asarray(demonstration, bool)
+        if (robot_values is None or next_robot_values is None) != (self.robot_values_dim == 0):
+            raise ValueError(
+                f"robot_values and next_robot_values are needed exactly when robot_values_dim > 0 (it is "
+                f"{self.robot_values_dim})"
+            )
+        if self.robot_values_dim:
+            batch["robot_values"], batch["next_robot_values"] = map(
+                np.asarray, (robot_values, next_robot_values)
+            )
+        widths = {"obs": self.obs_dim, "next_obs": self.obs_dim}
+        widths |= dict.fromkeys(("robot_values", "next_robot_values"), self.robot_values_dim)
         obs_shape = batch["obs"].shape
         n = obs_shape[0] if len(obs_shape) == 2 else -1
         for name, arr in batch.items():
-            shape = (n, self.obs_dim) if name in ("obs", "next_obs") else (n,)
+            shape = (n, widths[name]) if name in widths else (n,)
             if arr.shape != shape or n < 0:
-                want = f"(N, {self.obs_dim})" if len(shape) == 2 else "(N,)"
+                want = f"(N, {widths[name]})" if len(shape) == 2 else "(N,)"
                 raise ValueError(f"{name} must have shape {want} with the same N for all, got {arr.shape}")
         a = batch["actions"]
         if n and (not np.issubdtype(a.dtype, np.integer) or a.min() < 0 or a.max() >= MAX_ACTION):
@@ -109,7 +134,8 @@ class ReplayMemory:
     def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
         """``batch_size`` rows uniformly with replacement (the only randomness: ``rng``), as tensors on
         the device: obs float32 (B, obs_dim), actions int64 (B,), rewards float32 (B,), next_obs
-        float32 (B, obs_dim), terminated bool (B,), demonstration bool (B,)."""
+        float32 (B, obs_dim), terminated bool (B,), demonstration bool (B,) (and robot_values,
+        next_robot_values float32 (B, robot_values_dim) when the memory keeps them)."""
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         if self._size == 0:
@@ -121,9 +147,14 @@ class ReplayMemory:
         return out  # type: ignore[return-value]
 
     def _split(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(obs, actions, rewards, next_obs, terminated, demonstration) of packed rows, as new contiguous
-        arrays."""
+        """(obs, actions, rewards, next_obs, terminated, demonstration[, robot_values,
+        next_robot_values]) of packed rows, as new contiguous arrays."""
         c = self._cols
+        values = (
+            (rows[:, c["robot_values"]].copy(), rows[:, c["next_robot_values"]].copy())
+            if self.robot_values_dim
+            else ()
+        )
         return (
             rows[:, c["obs"]].copy(),
             rows[:, c["actions"]].astype(np.int64),
@@ -131,11 +162,12 @@ class ReplayMemory:
             rows[:, c["next_obs"]].copy(),
             rows[:, c["terminated"]] != 0,
             rows[:, c["demonstration"]] != 0,
+            *values,
         )
 
     def contents(self) -> tuple[np.ndarray, ...]:
         """Every stored transition, in storage order: (obs, actions, rewards, next_obs, terminated,
-        demonstration)."""
+        demonstration[, robot_values, next_robot_values])."""
         return self._split(self._rows[: self._size])
 
     def save(self, directory: Path, name: str) -> dict:
@@ -152,17 +184,19 @@ class ReplayMemory:
                 np.save(directory / files[i], self._rows[i * CHUNK : min((i + 1) * CHUNK, self._size)])
         self._saved, self._dirty = files, set()
         return {
-            "capacity": self.capacity, "obs_dim": self.obs_dim, "size": self._size, "pos": self._pos,
-            "saves": self._saves, "chunks": files,
+            "capacity": self.capacity, "obs_dim": self.obs_dim, "robot_values_dim": self.robot_values_dim,
+            "size": self._size, "pos": self._pos, "saves": self._saves, "chunks": files,
         }  # fmt: skip
 
     def load(self, directory: Path, manifest: dict) -> None:
-        """Restore what :meth:`save` wrote (same capacity and obs_dim); a missing or damaged chunk file is
-        a ``ValueError`` naming it."""
-        if manifest["capacity"] != self.capacity or manifest["obs_dim"] != self.obs_dim:
+        """Restore what :meth:`save` wrote (same capacity, obs_dim and robot_values_dim; a manifest without
+        the last is from before it existed: 0); a missing or damaged chunk file is a ``ValueError`` naming
+        it."""
+        saved = (manifest["capacity"], manifest["obs_dim"], manifest.get("robot_values_dim", 0))
+        if saved != (self.capacity, self.obs_dim, self.robot_values_dim):
             raise ValueError(
-                f"the saved replay memory has capacity {manifest['capacity']}, obs_dim "
-                f"{manifest['obs_dim']}; this memory has capacity {self.capacity}, obs_dim {self.obs_dim}"
+                f"the saved replay memory has capacity, obs_dim, robot_values_dim {saved}; this memory has "
+                f"{(self.capacity, self.obs_dim, self.robot_values_dim)}"
             )
         size, pos, files = int(manifest["size"]), int(manifest["pos"]), list(manifest["chunks"])
         if not (
