@@ -51,7 +51,7 @@ experiments:
   # the greedy policy starts as the pair's and leaves it only where the data says so (docs/findings.md).
   multi_region_reuse_residual:
     inherit: multi_region_reuse
-    residual_prior: advantages  # the robots' mean value plus each robot's own advantages
+    residual_prior: advantages  # each robot's own advantages; R learns the pair's value from zero
   multi_region_reuse_residual_l2:
     inherit: multi_region_reuse_residual
     residual_l2: 1.0
@@ -75,6 +75,9 @@ experiments:
   multi_region_reuse_residual_last_action_add_isotropic:
     inherit: multi_region_reuse_last_action_add_isotropic
     residual_prior: advantages
+  multi_region_reuse_residual_mean_advantages_last_action_add_isotropic:
+    inherit: multi_region_reuse_residual_last_action_add_isotropic
+    residual_prior: mean_advantages  # the robots' mean value plus each robot's own advantages
   multi_region_reuse_residual_l2_last_action_add_isotropic:
     inherit: multi_region_reuse_residual_last_action_add_isotropic
     residual_l2: 1.0

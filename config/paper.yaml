@@ -19,7 +19,7 @@ defaults:
   # Beyond the paper
   dueling: false             # a value and an advantage output (Wang et al. 2016)
   q_single_init_steps: 0     # regression steps fitting Q_multi to Q_single(s1, a1) + Q_single(s2, a2)
-  residual_prior: none       # Q_multi is one network (Fig. 3); sum | mean | advantages: P + R
+  residual_prior: none       # Q_multi is one network (Fig. 3); sum | mean | (mean_)advantages: P + R
   update: fast               # the hand-written gradient step; reference: autograd (tested equal)
   replay_warmup: 0
   learner: dqn

@@ -98,8 +98,8 @@ class Experiment(LearnerSettings):
     residual_prior: str
     """Policy reuse (beyond the paper): ``none``, Q_multi is one network (Fig. 3); otherwise a residual
     Q_multi = P + R, P the frozen Q_single on each robot's own frames combined by this key (``sum``,
-    ``mean`` or ``advantages``: ``learn.networks.PairPrior``) and R a network whose output layer starts
-    at zero, so that its greedy policy starts as the pair's."""
+    ``mean``, ``mean_advantages`` or ``advantages``: ``learn.networks.PairPrior``) and R a network whose
+    output layer starts at zero, so that its greedy policy starts as the pair's."""
     update: str
     """Which implementation of the gradient step runs: ``fast`` (``learn.fast_update.FastLearner``,
     hand-written, 2.5-3x faster) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd and

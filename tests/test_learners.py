@@ -224,8 +224,14 @@ def test_pair_prior_by_hand() -> None:
     q2 = torch.tensor([0.6, 0.1, 0.0, 0.7, 0.2, 0.3])
     obs = torch.cat([torch.zeros(12), q1, torch.zeros(12), q2])[None]  # robot 1's 3 frames, robot 2's
     sums = (q1[:, None] + q2[None, :]).flatten()
-    advantages = ((q1 - 0.5)[:, None] + (q2 - 0.7)[None, :]).flatten() + 0.6  # + the mean of 0.5, 0.7
-    for kind, wanted in (("sum", sums), ("mean", sums / 2), ("advantages", advantages)):
+    advantages = ((q1 - 0.5)[:, None] + (q2 - 0.7)[None, :]).flatten()  # max 0.5 and 0.7
+    kinds = (
+        ("sum", sums),
+        ("mean", sums / 2),
+        ("mean_advantages", advantages + 0.6),
+        ("advantages", advantages),
+    )
+    for kind, wanted in kinds:
         prior = PairPrior(q_single, num_robots=2, frames=3, frame_size=6, kind=kind)
         p = prior(obs)
         torch.testing.assert_close(p[0], wanted)

@@ -98,7 +98,7 @@ class SupportedQNetwork(nn.Module):
         return self.q(obs).masked_fill(~supported_actions(self.g, obs, self.threshold), -math.inf)
 
 
-PRIORS = ("sum", "mean", "advantages")  # P's scale (the experiment key residual_prior, but for none)
+PRIORS = ("sum", "mean", "mean_advantages", "advantages")  # P's scale (residual_prior, but for none)
 
 
 class PairPrior(nn.Module):
@@ -108,8 +108,11 @@ class PairPrior(nn.Module):
     * ``sum``: Q_1(a1) + Q_2(a2). Each Q_single estimates a whole one-robot return, so the success reward
       is counted once per robot;
     * ``mean``: (Q_1(a1) + Q_2(a2)) / 2: one return, but each robot's action gaps halved;
-    * ``advantages``: mean_k V_k + A_1(a1) + A_2(a2), V_k = max_a Q_k(a) and A_k = Q_k - V_k: one return
-      and each robot's own gaps (what R adds is the value the pair learns beyond it).
+    * ``mean_advantages``: mean_k V_k + A_1(a1) + A_2(a2), V_k = max_a Q_k(a) and A_k = Q_k - V_k: the
+      mean's value and each robot's own gaps;
+    * ``advantages``: A_1(a1) + A_2(a2): each robot's own gaps and no value, which R learns from zero (a
+      learnt value plus the robots' advantages; on the pair's own episodes its value is near zero:
+      docs/findings.md).
 
     Every kind is greedy where the pair is (argmax_a1 Q_1, argmax_a2 Q_2). No parameter trains."""
 
@@ -174,11 +177,12 @@ class PairPrior(nn.Module):
         """P(S, .) from the robots' Q_single values ``(B, R * 6)`` of :meth:`robot_values`."""
         b = robot_values.shape[0]
         q = robot_values.view(b, self.num_robots, self.q_single.n_actions)
-        if self.kind == "advantages":
+        offset = torch.zeros(b, 1, dtype=q.dtype, device=q.device)
+        if self.kind in ("mean_advantages", "advantages"):
             values = q.max(dim=2, keepdim=True).values
-            q, offset = q - values, values.mean(dim=1)  # the advantages, the robots' mean value
-        else:
-            offset = torch.zeros(b, 1, dtype=q.dtype, device=q.device)
+            q = q - values  # each robot's advantages
+            if self.kind == "mean_advantages":
+                offset = values.mean(dim=1)  # and the robots' mean value
         joint = q[:, 0]
         for k in range(1, self.num_robots):  # the outer sum, the first robot's action most significant
             joint = (joint[:, :, None] + q[:, k][:, None, :]).flatten(1)
