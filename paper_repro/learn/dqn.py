@@ -124,22 +124,13 @@ class DQNTraining:
         learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
         prior = self._pair_prior(q_single, e.residual_prior, "residual_prior")
         teacher = self._pair_prior(q_single, "sum" if e.kickstart_weight > 0 else "none", "kickstart_weight")
+        options = {"device": self.device, "dueling": e.dueling, "prior": prior, "teacher": teacher}
         self.learners = [
-            learner_class(
-                n_inputs,
-                n_actions,
-                e.hidden,
-                settings,
-                device=self.device,
-                dueling=e.dueling,
-                prior=prior,
-                teacher=teacher,
-            )  # fmt: skip
-            for _ in range(n_learners)
+            learner_class(n_inputs, n_actions, e.hidden, settings, **options) for _ in range(n_learners)
         ]
         self._acting = [learner.policy_network() for learner in self.learners]
         # a residual Q_multi or kickstarting: each row keeps Q_single(s_k, .) of both robots for s and s'
-        self.pair = prior or teacher
+        self.pair = prior if prior is not None else teacher
         values = 0 if self.pair is None else self.pair.robot_values_size
         self.replays = [
             ReplayMemory(e.replay_capacity, n_inputs, device=self.device, robot_values_dim=values)
