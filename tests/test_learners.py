@@ -170,6 +170,15 @@ def pair_prior(kind: str = "advantages", seed: int = 50) -> PairPrior:
     return PairPrior(QNetwork(12, 6, (8,)), num_robots=2, frames=3, frame_size=6, kind=kind)
 
 
+def assert_same_update(fast: FastLearner, reference: ReferenceLearner, batch: tuple) -> None:
+    """One update of each learner on ``batch``: the same statistics and online weights (float32)."""
+    fast.update(*batch), reference.update(*batch)
+    fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
+    for key in UPDATE_STATS:
+        assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
+    assert_nets_close(fast.online, reference.online)
+
+
 def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tuple:
     """``batch`` with demonstrations (half the rows, where it has none) and the robots' Q_single values of
     s and s' that the replay memory keeps for a prior or a teacher."""
@@ -203,11 +212,7 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
         if step == 2:
             fast.sync_target(), reference.sync_target()
         batch = with_robot_values(make_batch(gen), prior, gen)
-        fast.update(*batch), reference.update(*batch)
-        fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
-        for key in UPDATE_STATS:
-            assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
-        assert_nets_close(fast.online, reference.online)
+        assert_same_update(fast, reference, batch)
     assert fast.online.layers[-1].weight.abs().max() > 0  # R has left zero
     for learner in (fast, reference):
         with pytest.raises(ValueError, match="robot_values"):
@@ -311,12 +316,7 @@ def test_fast_update_equals_reference_with_kickstarting(residual: bool, dueling:
     fast, reference = learners
     gen = torch.Generator().manual_seed(59)
     for _ in range(4):
-        batch = with_robot_values(make_batch(gen), teacher, gen)
-        fast.update(*batch), reference.update(*batch)
-        fast_stats, reference_stats = fast.pop_stats(), reference.pop_stats()
-        for key in UPDATE_STATS:
-            assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
-        assert_nets_close(fast.online, reference.online)
+        assert_same_update(fast, reference, with_robot_values(make_batch(gen), teacher, gen))
 
 
 def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
