@@ -81,6 +81,20 @@ experiments:
   multi_region_reuse_residual_l2_last_action_add_isotropic:
     inherit: multi_region_reuse_residual_last_action_add_isotropic
     residual_l2: 1.0
+  # The same on issue 25's three layers of 256 (0.885 greedy alone, the pair 0.617 in the mean, seeds 0-2).
+  multi_region_reuse_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_last_action_add_isotropic
+    q_single_source: single_region_last_action_add_deep_isotropic
+  multi_region_reuse_residual_l2_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_last_action_add_deep_isotropic
+    residual_prior: advantages
+    residual_l2: 1.0
+  multi_region_reuse_kickstart_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_last_action_add_deep_isotropic
+    kickstart_weight: 0.01
+  multi_region_reuse_jump_start_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_last_action_add_deep_isotropic
+    reuse_choice: jump_start
   # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:

@@ -165,6 +165,23 @@ def _block(name: str, doc: str = "results.md") -> str:
     return match.group(1).strip()
 
 
+def _run_cells(run: Path) -> list[str]:
+    """A screening run's final network greedy and at epsilon 0.05, its best validated network greedy, its
+    validations (episodes 400, 800, ...) and its wall time."""
+    rates = [_json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")]
+    best = _json(run / "eval_best_noise0.json")["success_rate"]
+    evals = [line.split(",")[2] for line in (run / "evals.csv").read_text().splitlines()[1:]]
+    total = _json(run / "timing.json")["total"]
+    validation = " ".join(f"{float(v):.2f}" for v in evals)
+    return [f"{rates[0]:.3f}", f"{rates[1]:.3f}", f"{best:.3f}", validation, f"{total:.0f}"]
+
+
+def _pair_cells(greedy: Path) -> list[str]:
+    """The untrained pair's greedy and epsilon-0.05 test results (``..._eps0.05.json`` beside ``greedy``)."""
+    eps = greedy.with_name(greedy.stem + "_eps0.05.json")
+    return [f"{_json(path)['success_rate']:.3f}" for path in (greedy, eps)] + ["n/a"] * 3
+
+
 def screening_block() -> str:
     """Every two-robot screening run (data/reference/screening/): its test results and wall time."""
     lines = [
@@ -173,27 +190,43 @@ def screening_block() -> str:
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for run in sorted((REFERENCE / "screening").glob("*/seed*/model.pt")):
-        run = run.parent
-        rates = [
-            _json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")
-        ]
-        best = _json(run / "eval_best_noise0.json")["success_rate"]
-        evals = [line.split(",")[2] for line in (run / "evals.csv").read_text().splitlines()[1:]]
-        total = _json(run / "timing.json")["total"]
-        seed = run.name.removeprefix("seed")
-        validation = " ".join(f"{float(v):.2f}" for v in evals)
-        lines.append(
-            f"| {run.parent.name} | {seed} | {rates[0]:.3f} | {rates[1]:.3f} | {best:.3f} | {validation} "
-            f"| {total:.0f} |"
-        )
+        seed = run.parent.name.removeprefix("seed")
+        lines.append("| " + " | ".join([run.parent.parent.name, seed, *_run_cells(run.parent)]) + " |")
     for greedy in sorted((REFERENCE / "screening" / "q_single_each").glob("seed*_noise0.json")):
-        eps = greedy.with_name(greedy.stem + "_eps0.05.json")
-        rates = [_json(path)["success_rate"] for path in (greedy, eps)]
         seed = greedy.name.removeprefix("seed").split("_")[0]
-        lines.append(
-            f"| q_single_each (no training) | {seed} | {rates[0]:.3f} | {rates[1]:.3f} | n/a | n/a | n/a |"
-        )
+        lines.append("| " + " | ".join(["q_single_each (no training)", seed, *_pair_cells(greedy)]) + " |")
     return "\n".join(lines)
+
+
+def screening_reuse_block() -> str:
+    """Every finished run of issue 26's screening (data/reference/screening_reuse/) beside the untrained
+    pair of its Q_single: test results, how many test starts each wins that the other loses, wall time."""
+    screening = REFERENCE / "screening_reuse"
+    lines = [
+        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
+        "| validation (episodes 400, 800, ..., 4000) | wall time, s | won / lost against the pair, greedy |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for run in sorted(screening.glob("*/seed*/model.pt")):
+        run, seed = run.parent, run.parent.name.removeprefix("seed")
+        q_single = _json(run / "config.json")["experiment"]["q_single_source"]
+        pair = screening / "q_single_each" / f"{q_single}_{run.name}"
+        ours, theirs = (_successes(path) for path in (run / "eval_noise0.csv", pair / "noise0.csv"))
+        won = sum(a and not b for a, b in zip(ours, theirs, strict=True))
+        lost = sum(b and not a for a, b in zip(ours, theirs, strict=True))
+        lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |")
+    for greedy in sorted(screening.glob("q_single_each/*/noise0.json")):
+        single, seed = greedy.parent.name.rsplit("_seed", 1)
+        cells = [f"q_single_each of {single} (no training)", seed, *_pair_cells(greedy), "n/a"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _successes(csv: Path) -> list[bool]:
+    """Each test start's success, in episode order, from an evaluation's per-episode CSV."""
+    rows = [line.split(",") for line in csv.read_text().splitlines()]
+    column = rows[0].index("success")
+    return [row[column] in ("1", "True") for row in rows[1:]]
 
 
 def crosscheck_block() -> str:
@@ -228,7 +261,7 @@ BLOCKS = {
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
     ),
-    "findings.md": ("screening",),
+    "findings.md": ("screening", "screening_reuse"),
 }  # fmt: skip
 
 
@@ -243,6 +276,7 @@ def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
         "wall_time": lambda: wall_time_block(TABLE3),
         "wall_time_two_robots": lambda: wall_time_block(TWO_ROBOTS),
         "screening": screening_block,
+        "screening_reuse": screening_reuse_block,
         "crosscheck": crosscheck_block,
         "workflow_run": workflow_run_block,
     }[name]
