@@ -6,6 +6,7 @@ import re
 from datetime import datetime
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from paper_repro.report import tables
@@ -211,22 +212,18 @@ def screening_reuse_block() -> str:
         run, seed = run.parent, run.parent.name.removeprefix("seed")
         q_single = _json(run / "config.json")["experiment"]["q_single_source"]
         pair = screening / "q_single_each" / f"{q_single}_{run.name}"
-        ours, theirs = (_successes(path) for path in (run / "eval_noise0.csv", pair / "noise0.csv"))
-        won = sum(a and not b for a, b in zip(ours, theirs, strict=True))
-        lost = sum(b and not a for a, b in zip(ours, theirs, strict=True))
+        ours, theirs = (
+            pd.read_csv(path)["success"].astype(bool)
+            for path in (run / "eval_noise0.csv", pair / "noise0.csv")
+        )
+        assert len(ours) == len(theirs), f"{run} and {pair} evaluate different test starts"
+        won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
         lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |")
     for greedy in sorted(screening.glob("q_single_each/*/noise0.json")):
         single, seed = greedy.parent.name.rsplit("_seed", 1)
         cells = [f"q_single_each of {single} (no training)", seed, *_pair_cells(greedy), "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _successes(csv: Path) -> list[bool]:
-    """Each test start's success, in episode order, from an evaluation's per-episode CSV."""
-    rows = [line.split(",") for line in csv.read_text().splitlines()]
-    column = rows[0].index("success")
-    return [row[column] in ("1", "True") for row in rows[1:]]
 
 
 def crosscheck_block() -> str:
