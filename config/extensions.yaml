@@ -89,12 +89,18 @@ experiments:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     residual_prior: advantages
     residual_l2: 1.0
+  multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_residual_l2_last_action_add_deep_isotropic
+    residual_l2_centred: true  # the pull on R's ranking of the actions only, its state value free
   multi_region_reuse_kickstart_last_action_add_deep_isotropic:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     kickstart_weight: 0.01
   multi_region_reuse_jump_start_last_action_add_deep_isotropic:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     reuse_choice: jump_start
+  multi_region_reuse_margin_last_action_add_deep_isotropic:
+    inherit: multi_region_reuse_last_action_add_deep_isotropic
+    demo_margin_weight: 1.0
   # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:

@@ -189,17 +189,26 @@ def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tu
 
 
 @pytest.mark.parametrize(
-    ("residual_l2", "double_dqn", "advantage_alpha", "dueling", "margin_weight"),
-    list(itertools.product([0.0, 0.5], [False, True], [0.0, 0.5], [False, True], [0.0, 0.5])),
+    ("pull", "double_dqn", "advantage_alpha", "dueling", "margin_weight"),
+    list(
+        itertools.product(
+            [(0.0, False), (0.5, False), (0.5, True)], [False, True], [0.0, 0.5], [False, True], [0.0, 0.5]
+        )
+    ),
 )
 def test_fast_update_equals_reference_with_a_residual_q_multi(
-    residual_l2: float, double_dqn: bool, advantage_alpha: float, dueling: bool, margin_weight: float
+    pull: tuple[float, bool], double_dqn: bool, advantage_alpha: float, dueling: bool, margin_weight: float
 ) -> None:
     """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax, advantage
-    learning, the margin), the L2 term on R; both learners start from R = 0 and stay equal."""
+    learning, the margin), the L2 term on R (``pull``: its weight and whether it is centred); both learners
+    start from R = 0 and stay equal. Adam's epsilon is 1e-6: R's output layer starts at zero, so in the
+    second step some first-layer gradients are float noise (1e-9 against 1e-5), and Adam's division by
+    their own RMS would turn the two paths' rounding into visible differences."""
+    residual_l2, centred = pull
     settings = eq4(
-        residual_l2=residual_l2, double_dqn=double_dqn, advantage_alpha=advantage_alpha,
-        demo_margin_weight=margin_weight, demo_margin=0.4, grad_clip=5.0,
+        residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn,
+        advantage_alpha=advantage_alpha, demo_margin_weight=margin_weight, demo_margin=0.4, grad_clip=5.0,
+        adam_eps=1e-6,
     )  # fmt: skip
     prior = pair_prior()
     learners = []
@@ -294,6 +303,37 @@ def test_the_l2_term_keeps_the_residual_near_zero() -> None:
         with torch.no_grad():
             sizes.append(learner.online(obs).square().mean().item())
     assert sizes[1] < sizes[0] / 3
+
+
+def test_the_centred_l2_term_pulls_only_how_r_ranks_the_actions() -> None:
+    """Terminal rows paying 1, one action per state: the plain L2 term holds R's mean over the joint
+    actions near zero (R rises on the taken action only), the centred one leaves it free and holds R flat
+    across the actions instead; both fit Q(s, a) = 1 on the taken action within the term's pull."""
+    prior = pair_prior()
+    gen = torch.Generator().manual_seed(57)
+    obs = torch.randn(BATCH, N_IN, generator=gen)
+    actions = torch.randint(0, N_ACT, (BATCH,), generator=gen)
+    batch = with_robot_values(
+        (obs, actions, torch.ones(BATCH), obs, torch.ones(BATCH, dtype=torch.bool)), prior, gen
+    )
+    means, spreads = {}, {}
+    for centred in (False, True):
+        torch.manual_seed(58)
+        settings = eq4(lr=3e-3, residual_l2=1.0, residual_l2_centred=centred)
+        learner = FastLearner(N_IN, N_ACT, settings=settings, prior=prior)
+        for _ in range(300):
+            learner.update(*batch)
+        with torch.no_grad():
+            r = learner.online(obs)
+            q_sa = (r + prior(obs)).gather(1, actions[:, None])
+        means[centred] = r.mean().item()
+        spreads[centred] = (r - r.mean(dim=1, keepdim=True)).square().mean().item()
+        assert q_sa.mean().item() == pytest.approx(
+            1.0 / (1.0 + 2.0 / N_ACT) if not centred else 1.0, abs=0.01
+        )
+    assert abs(means[False]) < means[True] / 10 and spreads[True] < spreads[False] / 10
+    with pytest.raises(ValueError, match="residual_l2_centred needs residual_l2 > 0"):
+        eq4(residual_l2_centred=True)
 
 
 @pytest.mark.parametrize(

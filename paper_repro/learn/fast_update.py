@@ -59,8 +59,8 @@ class FastLearner(Learner):
         {
             "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "conservative_alpha",
             "advantage_alpha", "n_step", "conservative_data", "demo_margin_weight", "demo_margin",
-            "bcq_threshold", "residual_l2", "kickstart_weight", "kickstart_temperature", "adam_betas",
-            "adam_eps",
+            "bcq_threshold", "residual_l2", "residual_l2_centred", "kickstart_weight",
+            "kickstart_temperature", "adam_betas", "adam_eps",
         }
     )  # fmt: skip
     STATE_KEYS = ("online", "target", "exp_avg", "exp_avg_sq", "step", "stat_sum")
@@ -156,6 +156,7 @@ class FastLearner(Learner):
         self._q_masked = torch.empty(b, self.n_actions, **f32)
         self._dv = torch.empty(b, 1, **f32)
         self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
+        self._r_mean = torch.empty(b, 1, **f32)  # mean_a R(s, a), for the centred L2 term
         self._pair, self._student = (
             torch.empty(b, self.n_actions, **f32),
             torch.empty(b, self.n_actions, **f32),
@@ -339,7 +340,8 @@ class FastLearner(Learner):
         times softmax(Q(s, .)) - onehot(a) to every row it covers; the large-margin loss lambda / b
         (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)]; a
         dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). A residual
-        Q_multi's L2 term adds 2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant);
+        Q_multi's L2 term adds 2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant;
+        centred: R(s, .) - mean_a R(s, a), the deviations summing to zero over a);
         kickstarting lambda_K scale / (b tau) (softmax(Q(s, .) / tau) - pi_pair(s)). Returns whether it is
         nonzero only in column a (the sparse backward)."""
         s, q, b = self.settings, self._q, self._batch_size
@@ -363,6 +365,9 @@ class FastLearner(Learner):
             weight = self._demo_col * (s.demo_margin_weight / b)
             g_q.scatter_add_(1, self._best_margin, weight).scatter_add_(1, a, weight.neg_())
         if pull_to_zero:
+            if s.residual_l2_centred:
+                torch.mean(self._r, dim=1, keepdim=True, out=self._r_mean)
+                self._r.sub_(self._r_mean)
             g_q.add_(self._r, alpha=2.0 * s.residual_l2 / (b * self.n_actions))
         if kickstart:
             tau = s.kickstart_temperature

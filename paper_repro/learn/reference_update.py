@@ -26,7 +26,9 @@ joint action for most states and eq. 4's max runs over 35 joint actions it has n
 
 And a residual Q_multi (``learn.networks.ResidualQNetwork``): with a ``prior`` P, every Q above is
 P(s, .) + R(s, .), the online and target networks being R's, and the loss gains
-lambda_R * mean_batch,a R(s, a; theta)^2 (``residual_l2``), which pulls R towards zero. And
+lambda_R * mean_batch,a R(s, a; theta)^2 (``residual_l2``), which pulls R towards zero (with
+``residual_l2_centred``: R(s, a) - mean_b R(s, b), so that only R's reordering of the actions is pulled,
+not its state value). And
 kickstarting (Schmitt et al. 2018): with a ``teacher`` T (the pair's Q_single(s1, a1) + Q_single(s2, a2),
 ``learn.networks.PairPrior`` of kind ``sum``), the loss gains
 lambda_K * scale * mean_batch KL(softmax(T(s, .) / tau) || softmax(Q(s, .) / tau)), the product of the two
@@ -108,7 +110,8 @@ def reference_update(
     margins = settings.demo_margin * (1.0 - F.one_hot(actions, q.shape[1]).float())
     above_demonstration = (q + margins).max(dim=1).values - q_sa
     margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
-    pull_to_zero = settings.residual_l2 * residual.square().mean()
+    pulled = residual - residual.mean(dim=1, keepdim=True) if settings.residual_l2_centred else residual
+    pull_to_zero = settings.residual_l2 * pulled.square().mean()
     kickstart = 0.0 if teacher is None else _kickstart_term(q, teacher.combine(rest[1]), settings)
     optimizer.zero_grad()
     (loss + conservative + margin_loss + pull_to_zero + kickstart_scale * kickstart).backward()

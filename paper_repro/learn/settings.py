@@ -64,6 +64,11 @@ class LearnerSettings:
     """Weight of an L2 term mean_batch,a R(s, a)^2 that pulls a residual Q_multi's R towards zero, so that
     Q_multi = P + R leaves the frozen pair P only where the data says so (beyond the paper, 0: off; needs
     ``residual_prior``)."""
+    residual_l2_centred: bool = False
+    """Whether the L2 term pulls R(s, a) - mean_b R(s, b) instead of R(s, a): only how R reorders the joint
+    actions, leaving free the state value that a prior without one (``residual_prior: advantages``) needs
+    R to learn, which the plain term shrinks (an R flat in a settles at 1 / (1 + 2 lambda) of what the TD
+    target asks, y - P(s, a); docs/findings.md). Needs ``residual_l2`` > 0."""
     kickstart_weight: float = 0.0
     """lambda of kickstarting (Schmitt et al. 2018; beyond the paper, 0: off): the loss gains lambda psi
     mean_batch KL(pi_pair(s) || softmax(Q_multi(s, .) / tau)) on every replayed state, pi_pair =
@@ -99,6 +104,8 @@ class LearnerSettings:
             raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
         if not self.residual_l2 >= 0.0:
             raise ValueError(f"residual_l2 must be >= 0, got {self.residual_l2!r}")
+        if self.residual_l2_centred and not self.residual_l2 > 0.0:
+            raise ValueError("residual_l2_centred needs residual_l2 > 0 (the L2 term it centres)")
         if not self.kickstart_weight >= 0.0:
             raise ValueError(f"kickstart_weight must be >= 0, got {self.kickstart_weight!r}")
         if not self.kickstart_temperature > 0.0:
