@@ -171,9 +171,9 @@ def _run_cells(run: Path) -> list[str]:
     validations (episodes 400, 800, ...) and its wall time."""
     rates = [_json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")]
     best = _json(run / "eval_best_noise0.json")["success_rate"]
-    evals = [line.split(",")[2] for line in (run / "evals.csv").read_text().splitlines()[1:]]
+    evals = pd.read_csv(run / "evals.csv")["whole_success"]
     total = _json(run / "timing.json")["total"]
-    validation = " ".join(f"{float(v):.2f}" for v in evals)
+    validation = " ".join(f"{v:.2f}" for v in evals)
     return [f"{rates[0]:.3f}", f"{rates[1]:.3f}", f"{best:.3f}", validation, f"{total:.0f}"]
 
 
