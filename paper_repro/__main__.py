@@ -100,7 +100,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     conditions, outs = _conditions(args)
     summaries = evaluate_conditions(
         args.run, conditions, episodes=args.episodes, outs=outs, pallet_mass=args.pallet_mass,
-        num_robots=args.robots, name=args.name, floor_friction=args.floor_friction,
+        num_robots=args.robots, name=args.name, floor_friction=args.floor_friction, nthread=args.threads,
     )  # fmt: skip
     print(json.dumps(summaries if args.condition else summaries[0], indent=2))
     return 0
@@ -117,8 +117,9 @@ def _record(args: argparse.Namespace) -> int:
     from paper_repro.run.record import record_run
 
     paths = record_run(
-        args.run, args.episodes, args.out_dir, total=args.total, noise=args.noise, epsilon=args.epsilon
-    )
+        args.run, args.episodes, args.out_dir, total=args.total, noise=args.noise, epsilon=args.epsilon,
+        nthread=args.threads,
+    )  # fmt: skip
     for path in paths:
         print(path)
     return 0
@@ -130,7 +131,7 @@ def _report(args: argparse.Namespace) -> int:
     paths = report.build(
         args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
         config=args.config, benchmarks=args.benchmarks, source=args.source, record_dir=args.record_dir,
-        record_episodes=args.record,
+        record_episodes=args.record, nthread=args.threads,
     )  # fmt: skip
     for path in paths:
         print(path)
@@ -206,7 +207,7 @@ def _add_train(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--num-envs", type=int, help="override E")
     train.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any experiment key")
     train.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
-    train.add_argument("--threads", type=int, default=None, help="simulator threads (default: all cores)")
+    _add_sim_threads(train)
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.add_argument(
         "--reuse-from", help="policy reuse (Algorithm 2): the single_region run whose Q_single to use"
@@ -216,6 +217,14 @@ def _add_train(commands: argparse._SubParsersAction) -> None:
         help="keep checkpoint/ (the replay memory) once the run is finished (default: deleted)",
     )  # fmt: skip
     train.set_defaults(handler=_train)
+
+
+def _add_sim_threads(parser: argparse.ArgumentParser, prefix: str = "") -> None:
+    """``--threads``: the simulator's threads (``BatchedTransport(nthread=...)``; the workflow passes the
+    threads its rule declares)."""
+    parser.add_argument(
+        "--threads", type=int, default=None, help=f"{prefix}simulator threads (default: all cores)"
+    )
 
 
 def _add_evaluate(commands: argparse._SubParsersAction) -> None:
@@ -245,6 +254,7 @@ def _add_evaluate(commands: argparse._SubParsersAction) -> None:
         "(and EPSILON, default: the experiment's eval_epsilon) into OUT.json; all of them are played on one "
         "simulator, each file as the one-condition evaluation writes it",
     )  # fmt: skip
+    _add_sim_threads(evaluate)
     evaluate.set_defaults(handler=_evaluate)
 
 
@@ -267,6 +277,7 @@ def _add_record(commands: argparse._SubParsersAction) -> None:
     )
     record.add_argument("--noise", type=float, default=0.0, help="eq. 8 sigma on v and w (evaluate --noise)")
     record.add_argument("--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon")
+    _add_sim_threads(record)
     record.set_defaults(handler=_record)
 
 
@@ -290,6 +301,7 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     report.add_argument(
         "--source", choices=["train", "reference"], default="train", help="markdown: where the runs came from"
     )
+    _add_sim_threads(report, "fig7: ")
     report.set_defaults(handler=_report)
 
 

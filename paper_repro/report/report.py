@@ -200,16 +200,18 @@ def _fig7(
     out: str | Path,
     record_dir: str | Path | None,
     record_episodes: list[int] | None,
+    nthread: int | None = None,
 ) -> list[Path]:
     """Figure 7 from the episodes of ``run``'s evaluation, and, into ``record_dir``, the recordings of
-    ``record_episodes`` (default: ``episodes``) from the same trace (``record_run``'s file names)."""
+    ``record_episodes`` (default: ``episodes``) from the same trace (``record_run``'s file names);
+    ``nthread``: the simulator's threads (default: all cores)."""
     if run is None:
         raise ValueError("report fig7 needs --run")
     if record_dir is None and record_episodes is not None:
         raise ValueError("report fig7: --record needs --record-dir")
     recorded = [] if record_dir is None else list(episodes if record_episodes is None else record_episodes)
     wanted = list(dict.fromkeys([*episodes, *recorded]))
-    traces = dict(zip(wanted, trace_episodes(run, wanted, total=total), strict=True))
+    traces = dict(zip(wanted, trace_episodes(run, wanted, total=total, nthread=nthread), strict=True))
     paths = list(figures.fig7_sample_paths([traces[k] for k in episodes], out))
     return paths + [record(traces[k], Path(record_dir, f"{traces[k].name}.rrd")) for k in recorded]
 
@@ -226,10 +228,11 @@ def build(
     source: str = "train",
     record_dir: str | Path | None = None,
     record_episodes: list[int] | None = None,
+    nthread: int | None = None,
 ) -> list[Path]:
     """One output of the workflow's report rules (``python -m paper_repro report WHAT``). ``fig7`` with
     ``record_dir`` also writes the rerun recordings of ``record_episodes`` (default: the episodes drawn)
-    there, traced in the same simulation."""
+    there, traced in the same simulation, on ``nthread`` simulator threads (default: all cores)."""
     if what in ("table3", "table4"):
         build_table = tables.table3 if what == "table3" else tables.table4
         return list(tables.write_table(build_table(_evals_by_evaluation(inputs)), out))
@@ -244,7 +247,7 @@ def build(
         plot = figures.fig_success_rates if what == "fig-success" else figures.fig_noise
         return list(plot(pd.read_csv(inputs[0]), out))
     if what == "fig7":
-        return _fig7(run, episodes or [0, 1, 2, 3], total, out, record_dir, record_episodes)
+        return _fig7(run, episodes or [0, 1, 2, 3], total, out, record_dir, record_episodes, nthread)
     if what == "markdown":
         if config is None:
             raise ValueError("report markdown needs --config")

@@ -27,7 +27,7 @@ rule evaluate:
         runtime=evaluate_runtime(GREEDY_AND_EPSILONS),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
-        "{params.conditions} > {log} 2>&1"
+        "--threads {threads} {params.conditions} > {log} 2>&1"
 
 
 use rule evaluate as evaluate_noise_sweep with:
@@ -64,7 +64,8 @@ rule evaluate_single_on_heavy:
         runtime=evaluate_runtime([(0, None)]),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} "
-        "--pallet-mass {HEAVY_PALLET} --name {SINGLE_ON_HEAVY} --out {output.summary} > {log} 2>&1"
+        "--threads {threads} --pallet-mass {HEAVY_PALLET} --name {SINGLE_ON_HEAVY} --out {output.summary} "
+        "> {log} 2>&1"
 
 
 rule evaluate_q_single_each:
@@ -89,4 +90,5 @@ rule evaluate_q_single_each:
         runtime=evaluate_runtime(NOISE_SWEEP),
     shell:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --robots 2 "
-        "--pallet-mass {HEAVY_PALLET} --name {Q_SINGLE_EACH} {params.conditions} > {log} 2>&1"
+        "--threads {threads} --pallet-mass {HEAVY_PALLET} --name {Q_SINGLE_EACH} {params.conditions} "
+        "> {log} 2>&1"

@@ -18,9 +18,10 @@ rule record:
         "logs/record/{experiment}_seed{seed}.log",
     benchmark:
         "benchmarks/record/{experiment}_seed{seed}.tsv"
+    threads: 1
     resources:
         mem_mb=1000,
         runtime=15,
     shell:
         "python -m paper_repro record --run {input.model} --episodes {params.episodes} "
-        "--total {EVAL_EPISODES} --out-dir data/recordings > {log} 2>&1"
+        "--threads {threads} --total {EVAL_EPISODES} --out-dir data/recordings > {log} 2>&1"

@@ -73,13 +73,14 @@ rule fig7_sample_paths:
         "logs/report/fig7.log",
     benchmark:
         "benchmarks/report/fig7.tsv"
+    threads: 1
     resources:
         mem_mb=1000,
         runtime=15,
     shell:
         "python -m paper_repro report fig7 --run {input.model} --episodes {params.episodes} "
-        "--total {EVAL_EPISODES} --out figures/fig7_sample_paths --record-dir data/recordings "
-        "--record {params.recorded} > {log} 2>&1"
+        "--threads {threads} --total {EVAL_EPISODES} --out figures/fig7_sample_paths "
+        "--record-dir data/recordings --record {params.recorded} > {log} 2>&1"
 
 
 rule report:
