@@ -179,6 +179,16 @@ experiments:
   single_region_last_action_add_wide512_isotropic:
     inherit: single_region_last_action_add_wide_isotropic
     hidden: [512, 512]
+  # More data (docs/findings.md's lead: stage 4, the whole arena, is 500 of the 2000 episodes): Algorithm 1's
+  # M doubled, so each of the four stages runs 1000 episodes at the same gradient steps per episode.
+  single_region_last_action_add_deep_isotropic_m4000:
+    inherit: single_region_last_action_add_deep_isotropic
+    episodes: 4000
+  # A larger gap where a robot is pinned (docs/findings.md, "What the 3 x 256 network believes where it is
+  # stuck"): eq. 7's wall penalties ten times as large, -0.1 (pallet) and -0.05 (robot).
+  single_region_last_action_add_deep_isotropic_wall10:
+    inherit: single_region_last_action_add_deep_isotropic
+    wall_penalty_scale: 10.0
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

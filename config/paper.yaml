@@ -32,6 +32,7 @@ defaults:
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
   wall_penalty: replace
+  wall_penalty_scale: 1.0    # eq. 7's -0.01 (pallet) and -0.005 (robot) as printed
   state: paper               # eq. 5 (last_action, walls, last_action_walls: beyond the paper)
   start_frames: repeat       # a new episode's frame stack repeats its first frame
   floor_friction: axes       # per-joint friction on the pallet's world-axis slides (isotropic: Coulomb's)

@@ -110,6 +110,9 @@ class Experiment(LearnerSettings):
     """Eq. 8 sigma on v and w during training (0 in the paper)."""
     wall_penalty: str
     """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
+    wall_penalty_scale: float
+    """The factor on eq. 7's two wall penalties, -0.01 (pallet) and -0.005 (robot): 1 as printed; beyond
+    the paper, more widens the gap between a pinned robot's way out and pressing on."""
     state: str
     """What each robot's frame holds (``rules.frame``): ``paper``, eq. 5's 6 numbers; beyond the paper,
     ``last_action``: and the robot's previous action one-hot (6; zeros in an episode's first frame, as R2D2

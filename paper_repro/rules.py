@@ -44,6 +44,11 @@ WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
 # the penalty, so the distance terms telescope over an episode and no such loop pays.
 WALL_PENALTY_MODES = ("replace", "add")
 DEFAULT_WALL_PENALTY = "replace"
+# Beyond the paper: eq. 7's two wall penalties times this factor (1: as printed). A robot pinned against a
+# wall keeps its state whatever it presses with, so an exact Q* ranks the way out above pressing on by
+# (1 - gamma) V - r: the penalty widens exactly that gap (docs/findings.md, "What the 3 x 256 network
+# believes where it is stuck").
+DEFAULT_WALL_PENALTY_SCALE = 1.0
 
 # A corner closer than this to a wall face counts as touching it: MuJoCo's soft contacts rest at
 # sub-millimetre penetration, so a body pressed against a wall is always caught.
@@ -300,12 +305,14 @@ def reward(
     pallet_touched_wall: np.ndarray,
     robot_touched_wall: np.ndarray,
     wall_penalty: str = DEFAULT_WALL_PENALTY,
+    wall_penalty_scale: float = DEFAULT_WALL_PENALTY_SCALE,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 7 over one control step: returns ``(reward (...), success (...))``.
 
     ``pallet_touched_wall (...)`` and ``robot_touched_wall (..., R)`` say whether the body touched a wall
     at any physics substep of the step. For two robots the approach term averages over the robots.
-    ``wall_penalty``: see ``WALL_PENALTY_MODES`` (a pallet contact outranks a robot contact in both).
+    ``wall_penalty``: see ``WALL_PENALTY_MODES`` (a pallet contact outranks a robot contact in both);
+    ``wall_penalty_scale``: the factor on both penalties (``DEFAULT_WALL_PENALTY_SCALE``).
     """
     approach = (
         robot_pallet_distance(prev_robot_poses, prev_pallet_pose)
@@ -314,15 +321,14 @@ def reward(
     transport = pallet_goal_distance(prev_pallet_pose) - pallet_goal_distance(pallet_pose)
     done = success(pallet_pose)
     shaping = WEIGHT_APPROACH * approach + WEIGHT_TRANSPORT * transport
-    penalty = np.where(
-        pallet_touched_wall,
-        REWARD_PALLET_WALL,
-        np.where(np.asarray(robot_touched_wall).any(axis=-1), REWARD_ROBOT_WALL, 0.0),
+    robot_touched = np.asarray(robot_touched_wall).any(axis=-1)
+    penalty = check_non_negative("wall_penalty_scale", wall_penalty_scale) * np.where(
+        pallet_touched_wall, REWARD_PALLET_WALL, np.where(robot_touched, REWARD_ROBOT_WALL, 0.0)
     )
     if check_wall_penalty(wall_penalty) == "add":
         r = shaping + penalty
     else:
-        r = np.where(penalty != 0.0, penalty, shaping)
+        r = np.where(np.asarray(pallet_touched_wall) | robot_touched, penalty, shaping)
     r = np.where(done, REWARD_SUCCESS, r)
     return r, done
 

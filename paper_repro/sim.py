@@ -229,8 +229,9 @@ class BatchedTransport:
         # Eq. 7 over the whole control step.
         robots, pallet = self.poses()
         reward, terminated = rules.reward(
-            prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.settings.wall_penalty
-        )
+            prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.settings.wall_penalty,
+            self.settings.wall_penalty_scale,
+        )  # fmt: skip
         reward = np.where(moving, reward, 0.0)
         terminated &= moving
         self._steps[idx] += 1

@@ -27,11 +27,12 @@ def test_observation_batches_over_envs_and_robots():
     np.testing.assert_allclose(obs[0, 1, 3:], [2.0, 1.0, 0.0], atol=1e-12)  # goal straight ahead
 
 
-def _reward(prev_r, prev_p, r, p, pallet_wall=False, robot_wall=None, wall_penalty="replace"):
+def _reward(prev_r, prev_p, r, p, pallet_wall=False, robot_wall=None, wall_penalty="replace", scale=1.0):
     robot_wall = np.zeros(len(r), dtype=bool) if robot_wall is None else np.asarray(robot_wall)
     out, done = rules.reward(
-        np.array(prev_r), np.array(prev_p), np.array(r), np.array(p), pallet_wall, robot_wall, wall_penalty
-    )
+        np.array(prev_r), np.array(prev_p), np.array(r), np.array(p), pallet_wall, robot_wall, wall_penalty,
+        scale,
+    )  # fmt: skip
     return float(out), bool(done)
 
 
@@ -81,6 +82,28 @@ def test_reward_eq7_wall_penalty_replaces_or_adds_to_the_distance_terms():
     assert _reward(prev_robot, prev_pallet, robot, [4.8, 0.1, 0.0], True, wall_penalty="add") == (1.0, True)
     with pytest.raises(ValueError, match="wall_penalty must be one of"):
         _reward(prev_robot, prev_pallet, robot, pallet, wall_penalty="sum")
+
+
+@pytest.mark.parametrize("wall_penalty", ["replace", "add"])
+def test_the_wall_penalty_scale_multiplies_both_penalties_and_nothing_else(wall_penalty):
+    # The pallet slides 0.2 m away from the goal along a wall, the robot follows it (0 approach).
+    prev_robot, prev_pallet = [[0.0, 0.0, 0.0]], [2.0, 0.0, 0.0]
+    robot, pallet = [[-0.2, 0.0, 0.0]], [1.8, 0.0, 0.0]
+    shaping = -0.5 * 0.2 if wall_penalty == "add" else 0.0  # "replace": the contact earns the penalty alone
+
+    def reward(scale, **contacts):  # one control step of the slide above
+        step = (prev_robot, prev_pallet, robot, pallet)
+        return _reward(*step, **contacts, wall_penalty=wall_penalty, scale=scale)
+
+    for scale in (0.0, 1.0, 10.0):
+        assert reward(scale, pallet_wall=True)[0] == pytest.approx(shaping - 0.01 * scale)
+        assert reward(scale, robot_wall=[True])[0] == pytest.approx(shaping - 0.005 * scale)
+        assert reward(scale, pallet_wall=True, robot_wall=[True])[0] == pytest.approx(shaping - 0.01 * scale)
+        assert reward(scale)[0] == pytest.approx(-0.5 * 0.2)  # no contact: eq. 7's distance terms
+        at_goal = _reward(prev_robot, prev_pallet, robot, [4.8, 0.1, 0.0], True, [True], wall_penalty, scale)
+        assert at_goal == (1.0, True)
+    with pytest.raises(ValueError, match="wall_penalty_scale"):
+        reward(-1.0, pallet_wall=True)
 
 
 def test_reward_eq7_as_printed_pays_a_loop_along_a_wall_and_add_does_not():

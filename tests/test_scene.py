@@ -110,6 +110,7 @@ def test_action_noise_changes_the_motion():
         ({"stage": 5}, "stage must be an integer in 1..4"),
         ({"control_period": 0.015}, "control_period must be a positive multiple"),
         ({"max_steps": 0}, "max_steps must be a positive integer"),
+        ({"wall_penalty_scale": -1.0}, "wall_penalty_scale must be"),
     ],
 )
 def test_bad_arguments_raise_value_errors_naming_them(kwargs, message):

@@ -14,24 +14,26 @@ PUSH_INTO_WALL = {
 }
 
 
-# (wall_penalty, state, floor_friction): every wall penalty with eq. 5, every state with the printed
-# penalty, and the isotropic floor friction
+# (wall_penalty, wall_penalty_scale, state, floor_friction): every wall penalty with eq. 5 (the added one
+# scaled), every state with the printed penalty, and the isotropic floor friction
 SCENE_VARIANTS = (
-    [(w, "paper", "axes") for w in rules.WALL_PENALTY_MODES]
-    + [("replace", s, "axes") for s in rules.STATES if s != "paper"]
-    + [("replace", "paper", "isotropic")]
+    [("replace", 1.0, "paper", "axes"), ("add", 10.0, "paper", "axes")]
+    + [("replace", 1.0, s, "axes") for s in rules.STATES if s != "paper"]
+    + [("replace", 1.0, "paper", "isotropic")]
 )
 
 
-@pytest.mark.parametrize(("wall_penalty", "state", "floor_friction"), SCENE_VARIANTS)
+@pytest.mark.parametrize(("wall_penalty", "wall_penalty_scale", "state", "floor_friction"), SCENE_VARIANTS)
 @pytest.mark.parametrize("case", PUSH_INTO_WALL)
-def test_batched_equals_composer_over_300_steps_with_contacts(case, wall_penalty, state, floor_friction):
+def test_batched_equals_composer_over_300_steps_with_contacts(
+    case, wall_penalty, wall_penalty_scale, state, floor_friction
+):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
     settings = SceneSettings(
-        num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty, state=state,
-        floor_friction=floor_friction,
+        num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty,
+        wall_penalty_scale=wall_penalty_scale, state=state, floor_friction=floor_friction,
     )  # fmt: skip
     env = scene.load(settings)
     env.reset()

@@ -34,7 +34,7 @@ def check_control_period(control_period: float, physics_timestep: float = PHYSIC
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSettings:
-    """The scene's eight parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
+    """The scene's nine parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
     calibrated control period. Every value is checked here, once; a bad one is a ``ValueError`` that
     names it."""
 
@@ -50,6 +50,8 @@ class SceneSettings:
     """T: control steps before an episode is truncated (Table 2: 1000)."""
     wall_penalty: str = rules.DEFAULT_WALL_PENALTY
     """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
+    wall_penalty_scale: float = rules.DEFAULT_WALL_PENALTY_SCALE
+    """The factor on eq. 7's wall penalties (1: as printed; ``rules.DEFAULT_WALL_PENALTY_SCALE``)."""
     state: str = rules.DEFAULT_STATE
     """What each robot's frame holds (``rules.STATES``, ``rules.frame``): ``paper`` (eq. 5),
     ``last_action`` (and the previous action one-hot), ``walls`` (and the distances to the four walls),
@@ -70,6 +72,7 @@ class SceneSettings:
         ):
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
         rules.check_wall_penalty(self.wall_penalty)
+        rules.check_non_negative("wall_penalty_scale", self.wall_penalty_scale)
         rules.check_state(self.state)
         check_floor_friction(self.floor_friction)
 

@@ -178,6 +178,7 @@ class TransportTask(composer.Task):
             self._pallet_wall,
             self._robot_wall,
             self.settings.wall_penalty,
+            self.settings.wall_penalty_scale,
         )
         self._reward, self._success = float(reward), bool(success)
         self._steps += 1
