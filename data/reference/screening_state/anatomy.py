@@ -37,6 +37,15 @@ def _failed_traces(run: str, pair: bool) -> list[tuple[int, np.ndarray, np.ndarr
     return [(t.episode, t.robot_poses, t.pallet_pose) for t in traces if not t.success]
 
 
+def still_last_100(robot: np.ndarray) -> bool:
+    """Whether one robot's control-step poses ``(T + 1, 3)`` stay within 1 cm of its final position and
+    0.01 rad of its final yaw over the last 100 control steps."""
+    last = robot[-101:]
+    moved = np.linalg.norm(last[:, :2] - last[-1, :2], axis=1).max()
+    turned = np.abs(np.angle(np.exp(1j * (last[:, 2] - last[-1, 2])))).max()
+    return bool(moved < 0.01 and turned < 0.01)
+
+
 def _episode_row(episode: int, robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dict:
     pallet_wall, robot_wall = rules.wall_contacts(robot_poses, pallet_pose)
     row = {"episode": episode, "pallet_wall_end": bool(pallet_wall[-1])}
@@ -44,12 +53,9 @@ def _episode_row(episode: int, robot_poses: np.ndarray, pallet_pose: np.ndarray)
     row["robots"] = []
     for i in range(robot_poses.shape[1]):
         robot = robot_poses[:, i]
-        last = robot[-101:]
-        moved = np.linalg.norm(last[:, :2] - last[-1, :2], axis=1).max()
-        turned = np.abs(np.angle(np.exp(1j * (last[:, 2] - last[-1, 2])))).max()
         row["robots"].append(
             {
-                "still_last_100": bool(moved < 0.01 and turned < 0.01),
+                "still_last_100": still_last_100(robot),
                 "robot_wall_end": bool(robot_wall[-1, i]),
                 "robot_wall_steps": int(robot_wall[1:, i].sum()),
                 "robot_travel": float(np.linalg.norm(np.diff(robot[:, :2], axis=0), axis=1).sum()),

@@ -21,6 +21,7 @@ import json
 import sys
 
 import numpy as np
+from anatomy import still_last_100  # this directory's anatomy.py: the same "still" test
 
 from paper_repro import rules
 from paper_repro.run.evaluate import TEST_SEED, evaluate_policy, evaluation_setup
@@ -32,7 +33,7 @@ STILL_STEPS = 100
 def stuck_q(run: str) -> dict:
     setup = evaluation_setup(run, EPISODES)
     policy = setup.policy
-    q_of = [[] for _ in range(EPISODES)]
+    q_last = np.zeros((EPISODES, rules.NUM_ACTIONS), np.float32)  # Q(s, .) of the last state acted on
     reward_of = [[] for _ in range(EPISODES)]
     poses_of = [[setup.starts[0][k, 0].copy()] for k in range(EPISODES)]
     pallet_of = [setup.starts[1][k].copy() for k in range(EPISODES)]
@@ -40,7 +41,7 @@ def stuck_q(run: str) -> dict:
     def on_step(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
         q = policy.q_values()[:, 0]
         for k in np.flatnonzero(running):
-            q_of[k].append(q[k].copy())
+            q_last[k] = q[k]
             reward_of[k].append(float(reward[k]))
             poses_of[k].append(info["robot_poses"][k, 0].copy())
             pallet_of[k] = info["pallet_pose"][k].copy()
@@ -51,17 +52,14 @@ def stuck_q(run: str) -> dict:
     for k, row in enumerate(rows):
         if row["success"]:
             continue
-        last = np.array(poses_of[k][-STILL_STEPS - 1 :])
-        moved = np.linalg.norm(last[:, :2] - last[-1, :2], axis=1).max()
-        turned = np.abs(np.angle(np.exp(1j * (last[:, 2] - last[-1, 2])))).max()
-        if not (moved < 0.01 and turned < 0.01):
+        if not still_last_100(np.array(poses_of[k])):
             continue
-        q = q_of[k][-1]
+        q = q_last[k]
         order = np.argsort(q)[::-1]
         reward_per_step = float(np.mean(reward_of[k][-STILL_STEPS:]))
         value = reward_per_step / (1.0 - gamma)
         way_out = rules.ACTION_NAMES.index("backward" if rules.ACTION_V[order[0]] > 0 else "forward")
-        _, robot_wall = rules.wall_contacts(last[-1:, None], pallet_of[k][None])
+        _, robot_wall = rules.wall_contacts(poses_of[k][-1][None, None], pallet_of[k][None])
         stuck.append(
             {
                 "episode": k,
