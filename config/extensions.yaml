@@ -18,11 +18,18 @@ experiments:
       grad_clip: null
       lr: 0.001
       select_best: false
+      state: paper           # eq. 5
+      wall_penalty: replace  # eq. 7 as printed
     frames: 1
+    episodes: 2000           # Table 2's M (single)
     eval_max_steps: 750      # the same 150 s as 300 steps at 0.5 s
   single_region_paper_as_written:
     inherit: single_none_paper_as_written
     curriculum: region
+  # Beyond the paper: the calibrated default with eq. 5's state as written (Table 3's state row).
+  single_region_paper_state:
+    inherit: single_region
+    state: paper
 
   # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (docs/findings.md).
   multi_region_reuse_conservative:
@@ -55,6 +62,9 @@ experiments:
   multi_region_reuse_residual_l2:
     inherit: multi_region_reuse_residual
     residual_l2: 1.0
+  multi_region_reuse_residual_centred_l2:
+    inherit: multi_region_reuse_residual_l2
+    residual_l2_centred: true  # the pull on R's ranking of the actions only, its state value free
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.
@@ -194,9 +204,11 @@ experiments:
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
 workflow:
   config_file: config/extensions.yaml
+  reference_dir: data/reference  # the committed runs of this config (source=reference)
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
   eval_epsilons: [0.05]      # Tables 3 and 4 beside greedy: the evaluation epsilon of the paper's ref. 22
+  table3_beyond: [single_region_paper_state]  # the state's own effect: eq. 5 in the calibrated default
   table4_remedies: [multi_region_reuse_margin]  # beyond the paper: chosen by the screening of
                              # docs/findings.md (final networks, seeds 0-1: the margin's 0.145 / 0.190
                              # greedy against CQL on demonstrations' 0.145 / 0.155)

@@ -31,11 +31,15 @@ defaults:
   hidden: [64, 64]
   control_period: 0.5        # s; 0.2 s (the ROBOTIS 5 Hz) learned nothing in T = 1000 steps
   action_noise: 0.0
-  wall_penalty: replace
+  wall_penalty: add          # eq. 7's distance terms plus the wall penalty (replace: as printed, which
+                             # makes walls good places to be; docs/modelling.md)
   wall_penalty_scale: 1.0    # eq. 7's -0.01 (pallet) and -0.005 (robot) as printed
-  state: paper               # eq. 5 (last_action, walls, last_action_walls: beyond the paper)
+  state: last_action         # eq. 5 and the robot's previous action one-hot in each frame (R2D2): with
+                             # eq. 5 alone a pinned robot cannot tell "stuck" from "just started"
+                             # (paper: eq. 5 as written; walls, last_action_walls: screened)
   start_frames: repeat       # a new episode's frame stack repeats its first frame
-  floor_friction: axes       # per-joint friction on the pallet's world-axis slides (isotropic: Coulomb's)
+  floor_friction: isotropic  # Coulomb's circle on the pallet's floor contact (axes: MuJoCo's per-joint
+                             # friction on its world-axis slides, a square, in the runs before issue 25)
   num_envs: 16
   # instrumentation
   eval_every: 200            # 10 validation points over M; with eval_max_steps, under 5% of a run
@@ -51,9 +55,10 @@ experiments:
     num_robots: 1
     pallet_mass: 0.1
     curriculum: none
-    episodes: 2000           # M
+    episodes: 4000           # M: Table 2's 2000 leaves the 3 x 256 network at 0.865-0.915 greedy (seeds 0-2)
     iterations: 100          # L
     frames: 3                # eq. 5 of the last 3 steps, as Q_multi (Fig. 3): a stuck robot sees it is stuck
+    hidden: [256, 256, 256]  # Q_single: 64 x 64 stays pinned against walls (0.61-0.71 greedy, docs/findings.md)
   single_region:
     inherit: single_none
     curriculum: region

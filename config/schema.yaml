@@ -24,12 +24,14 @@ properties:
   workflow:
     type: object
     additionalProperties: false
-    required: [config_file, seeds, eval_episodes, eval_epsilons, table4_remedies, table4_as_written, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    required: [config_file, reference_dir, seeds, eval_episodes, eval_epsilons, table3_beyond, table4_remedies, table4_as_written, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
     properties:
       config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
+      reference_dir: {type: string, minLength: 1, description: "the committed runs that source=reference rebuilds from (data/reference: the calibrated default's)"}
       seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
       eval_episodes: {type: integer, minimum: 1, description: fixed test starts per evaluation (200)}
       eval_epsilons: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, uniqueItems: true, description: "Tables 3 and 4 (not Table 5) are also evaluated epsilon-greedy with each (ref. 22: 0.05)"}
+      table3_beyond: {type: array, items: {type: string}, uniqueItems: true, description: "one-robot experiments beyond the paper, rows of Table 3 for every seed (the calibrated default with eq. 5's state)"}
       table4_remedies: {type: array, items: {type: string}, uniqueItems: true, description: "experiments of region growing + reuse with a remedy (beyond the paper), rows of Tables 4 and 5 for every seed"}
       table4_as_written: {type: array, items: {type: string}, uniqueItems: true, description: "two-robot *_paper_as_written experiments reported beside Table 4 (seeds: as_written_seeds)"}
       as_written_seeds: {type: array, items: {type: integer, minimum: 0}, uniqueItems: true, description: "the seeds of table4_as_written"}

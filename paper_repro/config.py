@@ -64,7 +64,7 @@ class Experiment(LearnerSettings):
     """Per-robot exploration of the Q_single branch: each robot's Q_single action is replaced by a random
     one with this probability (0: Algorithm 2, lines 12-15, as printed: greedy)."""
     episodes: int
-    """M: training episodes (Table 2: 2000 single, 4000 multi)."""
+    """M: training episodes (Table 2: 2000 single, 4000 multi; the calibrated one-robot experiments 4000)."""
     max_steps: int
     """T: control steps before an episode is truncated (Table 2: 1000)."""
     iterations: int
@@ -78,7 +78,8 @@ class Experiment(LearnerSettings):
     frames: int
     """Consecutive eq. 5 frames of each robot in the Q-network input (Fig. 3: 3 for two robots)."""
     hidden: tuple[int, ...]
-    """Hidden layer sizes of the Q-network MLP ("three FC layers", Fig. 3)."""
+    """Hidden layer sizes of the Q-network MLP ("three FC layers", Fig. 3; the calibrated one-robot
+    experiments: three of 256)."""
     batch_size: int
     """Mini-batch size (Table 2: 512)."""
     replay_capacity: int
@@ -123,8 +124,8 @@ class Experiment(LearnerSettings):
     paper: "just started" then differs from "stuck")."""
     floor_friction: str
     """How the floor holds the pallet (``scene/pallet.py``): ``axes``, MuJoCo's friction on each planar
-    joint (every stored run; a square, not a circle: two robots cannot push the heavy pallet along a world
-    diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
+    joint (the runs before issue 25; a square, not a circle: two robots cannot push the heavy pallet along a
+    world diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
     eval_every: int
     """Finished episodes between greedy evaluations logged to ``evals.csv``."""
     eval_episodes: int

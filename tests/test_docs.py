@@ -1,5 +1,7 @@
 """Numbers quoted in docs/results.md are the committed runs' numbers: each generated block is rebuilt from
-data/reference/ and must match the file (on a mismatch the message holds the block to paste)."""
+data/reference/ and must match the file (on a mismatch the message holds the block to paste). The workflow
+run of the calibrated default before issue 25 is committed in data/reference/before_issue25/ (its tables,
+README's results); the runs of today's default, in data/reference/, as they are made."""
 
 import json
 import re
@@ -14,7 +16,9 @@ from paper_repro.report.stats import mean_ci
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
+BEFORE_25 = REFERENCE / "before_issue25"  # the workflow run of the calibrated default before issue 25
 TABLE3 = ["single_none", "single_region", "single_none_paper_as_written", "single_region_paper_as_written"]
+TABLE3_NOW = [*TABLE3[:2], "single_region_paper_state", *TABLE3[2:]]  # today's default: eq. 5's state too
 TABLE4 = [
     "multi_iql",
     "multi_dqn",
@@ -27,13 +31,13 @@ TABLE4_AS_WRITTEN = [f"{e}_paper_as_written" for e in TABLE4[:5]]  # seed 0 only
 TWO_ROBOTS = TABLE4 + TABLE4_AS_WRITTEN
 TABLE5 = ["multi_region_reuse", "multi_region_reuse_margin"]
 SIGMAS = ("0", "0.5", "1", "2", "3", "4", "5")  # Table 5's eq. 8 noise levels, as the file names write them
-Q_SINGLE_EACH = REFERENCE / "q_single_each"  # the workflow's evaluations of Q_single on each robot
+Q_SINGLE_EACH = BEFORE_25 / "q_single_each"  # the workflow's evaluations of Q_single on each robot
 
 
-def seeds(experiment: str) -> list[int]:
+def seeds(experiment: str, reference: Path = BEFORE_25) -> list[int]:
     """The committed seeds of an experiment (what the workflow's reference mode uses)."""
     return sorted(
-        int(p.parent.name.removeprefix("seed")) for p in (REFERENCE / experiment).glob("seed*/model.pt")
+        int(p.parent.name.removeprefix("seed")) for p in (reference / experiment).glob("seed*/model.pt")
     )
 
 
@@ -41,19 +45,24 @@ def _json(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def _run_evals(experiment: str, policy: str) -> list[Path]:
+def _run_evals(experiment: str, policy: str, reference: Path = BEFORE_25) -> list[Path]:
     """An experiment's committed evaluations (one per seed) under one evaluation policy."""
-    return [REFERENCE / experiment / f"seed{s}" / f"eval_{policy}.json" for s in seeds(experiment)]
+    return [reference / experiment / f"seed{s}" / f"eval_{policy}.json" for s in seeds(experiment, reference)]
 
 
-def _greedy_and_eps(experiments: list[str]) -> dict[str, list[Path]]:
-    """The greedy and epsilon-0.05 evaluations of each experiment, as tables.table3/table4 take them."""
-    return {e: _run_evals(e, "noise0") + _run_evals(e, "noise0_eps0.05") for e in experiments}
+def _greedy_and_eps(experiments: list[str], reference: Path = BEFORE_25) -> dict[str, list[Path]]:
+    """The greedy and epsilon-0.05 evaluations of each experiment with a committed run, as
+    tables.table3/table4 take them."""
+    return {
+        e: _run_evals(e, "noise0", reference) + _run_evals(e, "noise0_eps0.05", reference)
+        for e in experiments
+        if seeds(e, reference)
+    }
 
 
-def table3_block(tmp_path: Path) -> str:
+def table3_block(tmp_path: Path, experiments: list[str] = TABLE3, reference: Path = BEFORE_25) -> str:
     """figures/table3.md as the workflow writes it in reference mode (greedy and epsilon 0.05)."""
-    evals = _greedy_and_eps(TABLE3)
+    evals = _greedy_and_eps(experiments, reference)
     _, md = tables.write_table(tables.table3(evals), tmp_path / "table3")
     return md.read_text().strip()
 
@@ -79,7 +88,7 @@ def table5_block(tmp_path: Path) -> str:
     return md.read_text().strip()
 
 
-def final_vs_best_block(experiments: list[str]) -> str:
+def final_vs_best_block(experiments: list[str], reference: Path = BEFORE_25) -> str:
     """Per run: the final network (model.pt) and the best validated one (model_best.pt) on the test starts."""
     lines = [
         "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validation (episode) "
@@ -87,8 +96,8 @@ def final_vs_best_block(experiments: list[str]) -> str:
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for e in experiments:
-        for s in seeds(e):
-            run = REFERENCE / e / f"seed{s}"
+        for s in seeds(e, reference):
+            run = reference / e / f"seed{s}"
             final, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
             best = _json(run / "eval_best_noise0.json")
             evals = [line.split(",") for line in (run / "evals.csv").read_text().splitlines()[1:]]
@@ -102,15 +111,15 @@ def final_vs_best_block(experiments: list[str]) -> str:
     return "\n".join(lines)
 
 
-def wall_time_block(experiments: list[str]) -> str:
+def wall_time_block(experiments: list[str], reference: Path = BEFORE_25) -> str:
     """Per run: wall time and its split (timing.json)."""
     lines = [
         "| experiment | seed | wall time, s | simulation | gradient steps | validation | other |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for e in experiments:
-        for s in seeds(e):
-            t = _json(REFERENCE / e / f"seed{s}" / "timing.json")
+        for s in seeds(e, reference):
+            t = _json(reference / e / f"seed{s}" / "timing.json")
             total = t["total"]
             other = total - t["simulation"] - t["updates"] - t["evaluation"]
             shares = [100 * v / total for v in (t["simulation"], t["updates"], t["evaluation"], other)]
@@ -119,9 +128,10 @@ def wall_time_block(experiments: list[str]) -> str:
 
 
 def workflow_run_block() -> str:
-    """The workflow run that made the committed files (data/reference/workflow_run/): its spans between
-    interruptions (sessions.log), each rule's time from its benchmark files, the peak disk use (disk.log)."""
-    run = REFERENCE / "workflow_run"
+    """The workflow run that made the committed files (data/reference/before_issue25/workflow_run/): its
+    spans between interruptions (sessions.log), each rule's time from its benchmark files, the peak disk use
+    (disk.log)."""
+    run = BEFORE_25 / "workflow_run"
     lines = ["| span | cores | wall time, min | how it ended |", "| --- | --- | --- | --- |"]
     total, start = 0.0, None
     for line in (run / "sessions.log").read_text().splitlines():
@@ -230,7 +240,7 @@ def crosscheck_block() -> str:
     """Stable-Baselines3's DQN (data/reference/crosscheck/) beside ours, seed 0: test results, learning
     curve (training success per 250 episodes), wall time."""
     runs = {
-        "ours (`single_region`)": REFERENCE / "single_region" / "seed0",
+        "ours (`single_region`)": BEFORE_25 / "single_region" / "seed0",
         "Stable-Baselines3 DQN": REFERENCE / "crosscheck" / "single_region_sb3" / "seed0",
     }
     bins = range(0, 2000, 250)
@@ -255,6 +265,7 @@ def crosscheck_block() -> str:
 
 BLOCKS = {
     "results.md": (
+        "table3_now", "final_vs_best_now", "wall_time_now",
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
     ),
@@ -265,6 +276,9 @@ BLOCKS = {
 @pytest.mark.parametrize("doc, name", [(doc, name) for doc, names in BLOCKS.items() for name in names])
 def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
     build = {
+        "table3_now": lambda: table3_block(tmp_path, TABLE3_NOW, REFERENCE),
+        "final_vs_best_now": lambda: final_vs_best_block(TABLE3_NOW, REFERENCE),
+        "wall_time_now": lambda: wall_time_block(TABLE3_NOW, REFERENCE),
         "table3": lambda: table3_block(tmp_path),
         "table4": lambda: table4_block(tmp_path),
         "table5": lambda: table5_block(tmp_path),
@@ -297,7 +311,8 @@ def _run_rates(experiment: str, policy: str = "noise0") -> list[float]:
 
 
 def readme_numbers() -> list[str]:
-    """The cells of the README's "Results at a glance" table, from the committed files."""
+    """The cells of the README's "Results at a glance" table (the default before issue 25), from the
+    committed files."""
     cells = [_mean_cell(_run_rates(e)) for e in ("single_none", "single_region")]
     for policy, name in (("noise0_eps0.05", ""), ("noise0", "_paper_as_written")):
         means = [_run_rates(f"{e}{name}", policy) for e in ("single_none", "single_region")]
@@ -318,6 +333,10 @@ def test_readme_results_are_the_committed_runs():
     text = (ROOT / "README.md").read_text()
     missing = [cell for cell in readme_numbers() if f"| {cell} |" not in text]
     assert not missing, f"README.md's results table should hold these cells: {missing}"
+    # today's default so far: one robot with region growing, and its Q_single on each of two robots
+    pair = [REFERENCE / "q_single_each" / f"seed{s}_noise0.json" for s in seeds("single_region", REFERENCE)]
+    now = [_mean_cell(_rates(_run_evals("single_region", "noise0", REFERENCE))), _mean_cell(_rates(pair))]
+    assert [cell for cell in now if f"**{cell}**" not in text.replace("\n", " ")] == [], now
 
 
 def test_findings_quote_the_committed_screening_runs():

@@ -145,7 +145,9 @@ def test_stable_baselines3_dqn_runs_on_the_task(tmp_path):
     ) == [1, 1, 2, 2, 3, 3, 4, 4]
     assert summary["episodes"] == 2 and (tmp_path / "sb3" / "eval_noise0.json").exists()
     (net,), stored = load_model(tmp_path / "sb3" / "model.pt")
-    assert stored["experiment"]["name"] == "single_region_sb3" and net.n_inputs == 18
+    assert stored["experiment"]["name"] == "single_region_sb3"
+    assert net.n_inputs == 3 * rules.frame_size(experiment.state)
+    assert [layer.out_features for layer in net.layers[:-1]] == list(experiment.hidden)
 
 
 def test_sb3_q_network_reads_back_as_ours():
@@ -157,7 +159,8 @@ def test_sb3_q_network_reads_back_as_ours():
 
     experiment = load_experiment("config/extensions.yaml", "single_region", {"num_envs": 2, "max_steps": 10})
     env = StagedVecEnv(experiment, seed=0)
-    model = DQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": [64, 64]}, device="cpu")
+    net_arch = list(experiment.hidden)
+    model = DQN("MlpPolicy", env, buffer_size=100, policy_kwargs={"net_arch": net_arch}, device="cpu")
     obs = torch.as_tensor(env.reset())
     with torch.no_grad():
         torch.testing.assert_close(to_q_network(model, experiment)(obs), model.q_net(obs))

@@ -13,6 +13,7 @@ from paper_repro.config import load_experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.networks import ResidualQNetwork, SupportedQNetwork, supported_actions
 from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model, save_model
+from paper_repro.rules import frame_size
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import load_q_single, stored_path, train
 
@@ -22,6 +23,9 @@ TINY = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eva
 def _tiny(name, **changes):
     changes = {**TINY, "episodes": 6, "eval_every": 6, **changes}
     return load_experiment("config/extensions.yaml", name, changes)
+
+
+FRAME = frame_size(_tiny("multi_dqn").state)  # one robot's frame in the calibrated default
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +42,7 @@ def test_reuse_run_logs_psi_falling_from_one_to_zero(single_run, tmp_path):
     episodes = pd.read_csv(run / "episodes.csv").sort_values("episode")
     np.testing.assert_allclose(episodes["psi"], np.linspace(1.0, 0.0, 6))
     (net,), stored = load_model(run)
-    assert (net.layers[0].in_features, net.layers[-1].out_features) == (36, 36)
+    assert (net.layers[0].in_features, net.layers[-1].out_features) == (2 * 3 * FRAME, 36)
     assert stored["experiment"]["policy_reuse"]
     summary = evaluate_run(run, episodes=4)
     assert summary["episodes"] == 4
@@ -154,7 +158,7 @@ def test_demonstrations_are_the_transitions_whose_joint_action_q_single_chose(si
         training.step()
     obs, actions, *_, demonstration = training.replays[0].contents()
     assert 0.2 < demonstration.mean() < 1.0  # psi falls from 1 over the 16 episodes
-    own = obs.reshape(len(obs), 2, experiment.frames, 6)[:, :, -frames:].reshape(2 * len(obs), -1)
+    own = obs.reshape(len(obs), 2, experiment.frames, FRAME)[:, :, -frames:].reshape(2 * len(obs), -1)
     by_single = encode_joint_actions(greedy(q_single, own, "cpu").reshape(len(obs), 2))
     assert (actions[demonstration] == by_single[demonstration]).all()
     plain = DQNTraining(_tiny("multi_dqn", num_envs=8, n_step=1), seed=0)
@@ -173,7 +177,7 @@ def test_init_from_q_single_fits_the_sum_of_both_robots_q_single(single_run):
     for _ in range(10):
         training.step()
     obs = torch.from_numpy(training.replays[0].contents()[0])
-    own = obs.view(len(obs), 2, experiment.frames, 6)[:, :, -frames:]
+    own = obs.view(len(obs), 2, experiment.frames, FRAME)[:, :, -frames:]
     with torch.no_grad():
         q1, q2 = q_single(own[:, 0].flatten(1)), q_single(own[:, 1].flatten(1))
     wanted = torch.stack([q1[:, a1] + q2[:, a2] for a1 in range(6) for a2 in range(6)], dim=1)
@@ -306,17 +310,17 @@ def test_iql_keeps_one_network_per_robot(tmp_path):
     run = train(_tiny("multi_iql"), 0, tmp_path / "iql", device="cpu", quiet=True, nthread=1)
     nets, stored = load_model(run)
     assert len(nets) == 2 and stored["experiment"]["learner"] == "iql"
-    assert all((n.layers[0].in_features, n.layers[-1].out_features) == (18, 6) for n in nets)
+    assert all((n.layers[0].in_features, n.layers[-1].out_features) == (3 * FRAME, 6) for n in nets)
     assert not torch.equal(nets[0].layers[0].weight, nets[1].layers[0].weight)
     policy = paper_repro.load_policy(run)
-    obs = np.random.default_rng(0).normal(size=(3, 2, 6))
+    obs = np.random.default_rng(0).normal(size=(3, 2, FRAME))
     actions = policy(obs)
     assert actions.shape == (3, 2)
     # Each robot's action is its own network's greedy choice on its own frames.
-    own = np.repeat(obs[:, :, None, :], 3, axis=2).reshape(3, 2, 18)
+    own = np.repeat(obs[:, :, None, :], 3, axis=2).reshape(3, 2, 3 * FRAME)
     for k in range(2):
         np.testing.assert_array_equal(actions[:, k], greedy(nets[k], own[:, k], "cpu"))
-    joint = own.reshape(3, 36).astype(np.float32)  # what a Q_multi of 3 frames reads
+    joint = own.reshape(3, 6 * FRAME).astype(np.float32)  # what a Q_multi of 3 frames reads
     np.testing.assert_array_equal(policy.joint_frames(), joint)
     again = train(_tiny("multi_iql"), 0, tmp_path / "iql2", device="cpu", quiet=True, nthread=1)
     assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes()
@@ -332,7 +336,7 @@ def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(singl
     assert (experiment.num_robots, experiment.pallet_mass) == (1, 0.1)  # what Q_single was trained on
     assert starts[0].shape == (4, 2, 3)
     (q_single,), _ = load_model(single_run)
-    obs = np.random.default_rng(0).normal(size=(4, 2, 6)).astype(np.float32)
+    obs = np.random.default_rng(0).normal(size=(4, 2, FRAME)).astype(np.float32)
     frames = np.repeat(obs[:, :, None, :], experiment.frames, axis=2)  # a new episode repeats its frame
     expected = np.stack([greedy(q_single, frames[:, k].reshape(4, -1), "cpu") for k in range(2)], axis=1)
     np.testing.assert_array_equal(policy(obs), expected)
@@ -342,7 +346,7 @@ def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(singl
     keys = ("evaluation", "experiment", "num_robots", "pallet_mass", "floor_friction")
     assert {k: summary[k] for k in keys} == {
         "evaluation": "q_single_each", "experiment": "single_region", "num_robots": 2, "pallet_mass": 0.3,
-        "floor_friction": "axes",
+        "floor_friction": experiment.floor_friction,
     }  # fmt: skip
     assert (tmp_path / "e.csv").exists()
 
@@ -356,8 +360,8 @@ def test_evaluation_overrides_name_what_is_wrong(single_run, tmp_path):
         evaluation_setup(single_run, 4, num_robots=3)
     with pytest.raises(ValueError, match="floor_friction must be one of"):
         evaluation_setup(single_run, 4, floor_friction="square")
-    isotropic = evaluation_setup(single_run, 4, floor_friction="isotropic")
-    assert (isotropic.scene.floor_friction, isotropic.experiment.floor_friction) == ("isotropic", "axes")
+    axes = evaluation_setup(single_run, 4, floor_friction="axes")  # trained on the calibrated isotropic floor
+    assert (axes.scene.floor_friction, axes.experiment.floor_friction) == ("axes", "isotropic")
     multi = train(_tiny("multi_dqn", episodes=2), 0, tmp_path / "m", device="cpu", quiet=True, nthread=1)
     with pytest.raises(ValueError, match="num_robots=1: .* is a 2-robot run"):
         evaluation_setup(multi, 4, num_robots=1)

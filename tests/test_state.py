@@ -158,7 +158,7 @@ def test_q_single_on_each_robot_reads_each_robots_own_previous_action(last_actio
 
 
 def test_policy_reuse_refuses_a_q_single_of_another_state(last_action_run):
-    multi = load_experiment("config/extensions.yaml", "multi_reuse", TINY)
+    multi = load_experiment("config/extensions.yaml", "multi_reuse", TINY | {"state": "paper"})
     with pytest.raises(ValueError, match="state 'last_action', this experiment multi_reuse has state 'paper"):
         load_q_single(last_action_run, multi)
     same_state = multi.replace(state="last_action")
@@ -201,14 +201,16 @@ def test_env_observation_spaces_follow_the_state(state):
 
 # --- state: paper is today's eq. 5, number for number --------------------------------------------------
 def test_a_stored_eq5_run_reproduces_its_committed_test_episodes():
-    """The committed single_region seed 0 network (eq. 5, trained before the key existed) on the first
-    test starts: every episode as its committed eval_noise0.csv has it (the CSV holds 17 digits)."""
+    """The committed single_region seed 0 network of the default before issue 25 (eq. 5, trained before the
+    key existed) on the first test starts: every episode as its committed eval_noise0.csv has it (the CSV
+    holds 17 digits)."""
     import csv
     from pathlib import Path
 
     from paper_repro.run.evaluate import evaluate_policy
 
-    run = Path(__file__).resolve().parent.parent / "data" / "reference" / "single_region" / "seed0"
+    root = Path(__file__).resolve().parent.parent
+    run = root / "data" / "reference" / "before_issue25" / "single_region" / "seed0"
     setup = evaluation_setup(run, 200)
     assert setup.scene.state == "paper" and setup.policy.start_frames == "repeat"
     n = 6

@@ -16,6 +16,7 @@ import paper_repro
 from paper_repro.__main__ import main
 from paper_repro.config import ConfigError, load_experiment
 from paper_repro.learn.policy import load_model
+from paper_repro.rules import frame_size
 from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_conditions, evaluate_run, q_statistics
 from paper_repro.run.train import (
     CHECKPOINT_FORMAT,
@@ -36,6 +37,7 @@ SMALL = {
     "eval_episodes": 3,
     "checkpoint_every": 4,
 }
+FRAME = frame_size(load_experiment("config/extensions.yaml", "single_region").state)  # calibrated default
 CLI_SETS = ("batch_size=32", "eval_every=4", "eval_episodes=2", "checkpoint_every=2")
 CLI_SMALL = ["--episodes", "16", "--max-steps", "40", "--iterations", "20", "--num-envs", "2"] + [
     arg for key in CLI_SETS for arg in ("--set", key)
@@ -102,13 +104,13 @@ def test_a_run_writes_the_data_contract(run_dir):
 
 def test_load_policy_maps_observations_to_actions(run_dir):
     policy = paper_repro.load_policy(run_dir)
-    obs = np.random.default_rng(0).normal(size=(5, 1, 6))
+    obs = np.random.default_rng(0).normal(size=(5, 1, FRAME))
     actions = policy(obs)
     assert actions.shape == (5, 1) and actions.dtype.kind == "i" and ((actions >= 0) & (actions < 6)).all()
     policy.reset(np.array([True, False, False, False, False]))
     np.testing.assert_array_equal(policy(obs), actions)  # one frame: history changes nothing
     with pytest.raises(ValueError, match="obs must have shape"):
-        policy(np.zeros((5, 2, 6)))
+        policy(np.zeros((5, 2, FRAME)))
     with pytest.raises(FileNotFoundError, match="no trained model"):
         paper_repro.load_policy(run_dir / "nowhere")
 
@@ -275,9 +277,9 @@ def test_two_robot_runs_use_three_frames_and_36_joint_actions(tmp_path):
     experiment = _small("single_region", num_robots=2, pallet_mass=0.3, frames=3, episodes=4, eval_every=4)
     run = train(experiment, seed=0, out_dir=tmp_path / "multi", device="cpu", quiet=True, nthread=1)
     (net,), _ = load_model(run)
-    assert (net.layers[0].in_features, net.layers[-1].out_features) == (36, 36)
+    assert (net.layers[0].in_features, net.layers[-1].out_features) == (2 * 3 * FRAME, 36)
     policy = paper_repro.load_policy(run)
-    assert policy(np.zeros((3, 2, 6))).shape == (3, 2)
+    assert policy(np.zeros((3, 2, FRAME))).shape == (3, 2)
 
 
 def test_train_cli_rejects_bad_input_with_one_line(tmp_path):

@@ -13,10 +13,10 @@ import pytest
 from paper_repro.report import paper_values as pv
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table 4 with 1 remedy) and the 5
-    "train": 35,  # two-robot as-written ones x seed 0; one evaluation job per network: greedy and at
-    "evaluate": 29,  # epsilon 0.05 (Tables 3 and 4), and for Table 5's 2 x 3 networks also the 6 noisy
-    "evaluate_noise_sweep": 6,  # levels
+PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2 as written, Table 4 with
+    "train": 38,  # 1 remedy) and the 5 two-robot as-written ones x seed 0; one evaluation job per network:
+    "evaluate": 32,  # greedy and at epsilon 0.05 (Tables 3 and 4), and for Table 5's 2 x 3 networks the 6
+    "evaluate_noise_sweep": 6,  # noisy levels
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 3,  # Q_single on each robot, per seed: Table 5's 7 noise levels + epsilon
     "record": 7,  # one job per method (its 2 episodes) but region + reuse, whose Figure 7 job records its 4
@@ -26,6 +26,9 @@ PAPER_JOBS = {  # 10 experiments x 3 seeds (Table 3 with the 2 as written, Table
     "report": 1,
     "all": 1,
 }
+# The runs of the calibrated default before issue 25 (config/before_issue25.yaml): every one committed.
+BEFORE_25 = "data/reference/before_issue25"
+BEFORE_25_CONFIG = ("--configfile", "config/before_issue25.yaml", "--config", "source=reference")
 CONDITIONS = {
     "evaluate": 2,
     "evaluate_noise_sweep": 8,
@@ -73,12 +76,12 @@ def _evaluations(jobs: list[dict]) -> dict[tuple[str, str], dict]:
 
 
 def _committed(path: str) -> Path:
-    """Where data/reference holds an evaluation the workflow writes to data/eval/: a run's in its run
-    directory, the Q_single baselines' in data/reference/{evaluation}/ under the same name."""
+    """Where BEFORE_25 holds an evaluation the workflow writes to data/eval/: a run's in its run directory,
+    the Q_single baselines' in BEFORE_25/{evaluation}/ under the same name."""
     evaluation, seed, policy = re.match(r"data/eval/(\w+)/seed(\d+)_(\S+)\.json$", path).groups()
     if evaluation in (pv.Q_SINGLE_EACH, pv.SINGLE_ON_HEAVY):
-        return Path(f"data/reference/{evaluation}/seed{seed}_{policy}.json")
-    return Path(f"data/reference/{evaluation}/seed{seed}/eval_{policy}.json")
+        return Path(f"{BEFORE_25}/{evaluation}/seed{seed}_{policy}.json")
+    return Path(f"{BEFORE_25}/{evaluation}/seed{seed}/eval_{policy}.json")
 
 
 @pytest.fixture(scope="module")
@@ -118,35 +121,35 @@ def test_a_bad_config_value_fails_before_any_job_naming_the_key(tmp_path):
 
 def test_reference_source_reads_the_committed_evaluations_and_evaluates_only_what_they_lack(tmp_path):
     work = _workdir(tmp_path)
-    reference = work / "data" / "reference"
-    shutil.copytree(ROOT / "data" / "reference", reference)
-    result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
+    reference = work / BEFORE_25
+    shutil.copytree(ROOT / BEFORE_25, reference)
+    result = _snakemake(work, "-n", "--cores", "2", *BEFORE_25_CONFIG)
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "data/runs/" not in result.stdout
     # Every evaluation the tables and REPORT.md read is committed: none is made again.
     assert not any(rule.startswith("evaluate") for rule in planned) and "data/eval/" not in result.stdout
     # A remedy without a committed run yet is left out (the paper's experiments must all be there).
-    remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / "data/reference" / e / "seed0").exists()]
+    remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / BEFORE_25 / e / "seed0").exists()]
     assert planned["record"] == PAPER_JOBS["record"] - 1 + len(remedies) and planned["report"] == 1
     # Without some committed evaluations: one job per network that lacks any, from its committed model.pt.
     (reference / pv.Q_SINGLE_EACH / "seed1_noise2.json").unlink()
     shutil.rmtree(reference / pv.SINGLE_ON_HEAVY)
     (reference / "multi_dqn" / "seed2" / "eval_noise0_eps0.05.json").unlink()
-    result = _snakemake(work, "-n", "--cores", "2", "--config", "source=reference")
+    result = _snakemake(work, "-n", "--cores", "2", *BEFORE_25_CONFIG)
     assert result.returncode == 0, result.stdout + result.stderr
     evaluations = _evaluations(_jobs(result.stdout))
     assert sorted(evaluations) == [
         ("multi_dqn", "2"), (pv.Q_SINGLE_EACH, "1"), *((pv.SINGLE_ON_HEAVY, s) for s in "012"),
     ]  # fmt: skip
-    assert evaluations["multi_dqn", "2"]["input"] == ["data/reference/multi_dqn/seed2/model.pt"]
-    assert evaluations[pv.Q_SINGLE_EACH, "1"]["input"] == ["data/reference/single_region/seed1/model.pt"]
+    assert evaluations["multi_dqn", "2"]["input"] == [f"{BEFORE_25}/multi_dqn/seed2/model.pt"]
+    assert evaluations[pv.Q_SINGLE_EACH, "1"]["input"] == [f"{BEFORE_25}/single_region/seed1/model.pt"]
     for job in evaluations.values():  # each makes a file that data/reference lacks
         outputs = [path for path in job["output"] if path.endswith(".json")]
         assert not all((work / _committed(path)).exists() for path in outputs)
     table4 = next(job for job in _jobs(result.stdout) if job["output"][0] == "figures/table4.csv")
     assert "data/eval/multi_dqn/seed2_noise0_eps0.05.json" in table4["input"]
-    assert "data/reference/multi_dqn/seed2/eval_noise0.json" in table4["input"]
+    assert f"{BEFORE_25}/multi_dqn/seed2/eval_noise0.json" in table4["input"]
 
 
 def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path):

@@ -27,7 +27,9 @@ TABLE3: dict[str, dict[str, float]] = {
     },
 }
 TABLE3_SUCCESSES: dict[str, int] = {"single_none": 181, "single_region": 192}  # Table 3
-# Eq. 4 and Table 2 exactly (config/extensions.yaml): the paper's numbers are those of its own method.
+# Eq. 4 and Table 2 exactly, and the calibrated default with eq. 5's state (config/extensions.yaml): the
+# paper's numbers are those of its own method.
+TABLE3["single_region_paper_state"] = TABLE3["single_region"]
 TABLE3["single_none_paper_as_written"] = TABLE3["single_none"]
 TABLE3["single_region_paper_as_written"] = TABLE3["single_region"]
 
@@ -93,6 +95,7 @@ TABLE5_ROWS = (TABLE5_EXPERIMENT, *REMEDIES, Q_SINGLE_EACH)
 LABELS: dict[str, str] = {
     "single_none": "No curriculum",  # Table 3, Fig. 5
     "single_region": "Region-growing curriculum",  # Table 3, Fig. 5
+    "single_region_paper_state": "Region-growing curriculum, eq. 5's state (ours)",
     "single_none_paper_as_written": "No curriculum, eq. 4 and Table 2 as written (ours)",
     "single_region_paper_as_written": "Region-growing curriculum, eq. 4 and Table 2 as written (ours)",
     "multi_iql": "IQL [41]",  # Table 4

@@ -2,7 +2,8 @@
 
 Like the robots it moves through slide x, slide y and hinge yaw joints. Floor friction is mu * m * g
 against sliding and mu * m * g times a radius against turning, in one of two models (``FLOOR_FRICTIONS``):
-- ``axes`` (every stored run): friction on those joints (MuJoCo ``frictionloss``), each slide on its own,
+- ``axes`` (the scene's default and the runs before issue 25): friction on those joints (MuJoCo
+  ``frictionloss``), each slide on its own,
   the radius r_mean = 0.387 m, the mean distance of the footprint's points from its centre.
   The sliding friction is a square, not a circle: a push at angle phi to the world's x axis moves the
   pallet only if its larger component beats mu * m * g, and it moves along that axis alone. Two robots
@@ -48,7 +49,7 @@ from paper_repro.scene.planar import add_planar_joints
 from paper_repro.scene.turtlebot import DRIVE_FORCE
 
 FLOOR_FRICTIONS = ("axes", "isotropic")
-DEFAULT_FLOOR_FRICTION = "axes"  # every stored run
+DEFAULT_FLOOR_FRICTION = "axes"  # the scene's; config/paper.yaml's calibrated default is isotropic
 FOOT_RADIUS = 0.01  # m
 FOOT_SHARE = 1e-3  # isotropic: the box's share of the mass; the foot bears the rest (0.999 of the friction)
 

@@ -22,10 +22,12 @@ FIG7_EPISODES = config["workflow"]["fig7_episodes"]
 THREADS = config["workflow"]["threads_per_run"]
 SOURCE = config.get("source", "train")
 REFERENCE = SOURCE == "reference"
+REFERENCE_DIR = config["workflow"]["reference_dir"]  # the committed runs of this config
 TRAIN_PRIORITY = 10  # above every other rule's (0): a ready training never waits behind evaluations
 
 FIG5 = ["single_none", "single_region"]
-TABLE3 = [*FIG5, "single_none_paper_as_written", "single_region_paper_as_written"]
+TABLE3_BEYOND = config["workflow"]["table3_beyond"]  # beyond the paper: rows of Table 3, every seed
+TABLE3 = [*FIG5, *TABLE3_BEYOND, "single_none_paper_as_written", "single_region_paper_as_written"]
 EVAL_EPSILONS = config["workflow"]["eval_epsilons"]  # Tables 3 and 4 also epsilon-greedy (ref. 22: 0.05)
 TABLE4_PAPER = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
 REMEDIES = config["workflow"]["table4_remedies"]  # beyond the paper: Tables 4 and 5, every seed
@@ -54,7 +56,7 @@ def trained_run_dir(experiment, seed) -> str:
 
 def run_dir(experiment, seed) -> str:
     """A run's directory: trained here, or the committed reference copy."""
-    return f"data/reference/{experiment}/seed{seed}" if REFERENCE else trained_run_dir(experiment, seed)
+    return f"{REFERENCE_DIR}/{experiment}/seed{seed}" if REFERENCE else trained_run_dir(experiment, seed)
 
 
 def policy_label(sigma, epsilon=None) -> str:
@@ -67,7 +69,7 @@ def eval_json(experiment, seed, sigma, epsilon=None) -> str:
     """An evaluation of a run; in reference mode the committed one, or, where the committed run has none
     (a noise level or epsilon added to the config later), one the evaluate rule makes from its model.pt."""
     policy = policy_label(sigma, epsilon)
-    committed = f"data/reference/{experiment}/seed{seed}/eval_{policy}.json"
+    committed = f"{REFERENCE_DIR}/{experiment}/seed{seed}/eval_{policy}.json"
     if REFERENCE and Path(committed).exists():
         return committed
     return f"data/eval/{experiment}/seed{seed}_{policy}.json"
@@ -130,10 +132,10 @@ def q_single_model(wildcards) -> str:
 
 def q_single_eval_json(name, seed, sigma, epsilon=None) -> str:
     """An evaluation of a seed's Q_single beyond its own experiment (name: SINGLE_ON_HEAVY or
-    Q_SINGLE_EACH); in reference mode the committed one (data/reference/{name}/, named as in data/eval),
-    or one made from the committed model.pt where data/reference has none."""
+    Q_SINGLE_EACH); in reference mode the committed one (REFERENCE_DIR/{name}/, named as in data/eval),
+    or one made from the committed model.pt where REFERENCE_DIR has none."""
     policy = policy_label(sigma, epsilon)
-    committed = f"data/reference/{name}/seed{seed}_{policy}.json"
+    committed = f"{REFERENCE_DIR}/{name}/seed{seed}_{policy}.json"
     if REFERENCE and Path(committed).exists():
         return committed
     return f"data/eval/{name}/seed{seed}_{policy}.json"
@@ -177,14 +179,15 @@ def train_runtime(wildcards) -> int:
 def seeds_of(experiment) -> list:
     """The seeds of an experiment: all configured ones when training; in reference mode those with a
     committed run (a paper-scale multi-robot run is long, so fewer seeds may be committed), none for an
-    experiment beyond the paper (a remedy, an as-written variant) that has no committed run yet. The
+    experiment beyond the paper (a Table 3 row beyond it, a remedy, an as-written variant) that has no
+    committed run yet. The
     two-robot as-written experiments run the as_written_seeds only."""
     configured = config["workflow"]["as_written_seeds"] if experiment in TABLE4_AS_WRITTEN else SEEDS
     if not REFERENCE:
         return configured
     seeds = [s for s in configured if Path(run_dir(experiment, s), "model.pt").exists()]
-    if not seeds and experiment not in REMEDIES + TABLE4_AS_WRITTEN:
-        raise ValueError(f"source=reference: data/reference/{experiment} holds no run of seeds {configured}")
+    if not seeds and experiment not in TABLE3_BEYOND + REMEDIES + TABLE4_AS_WRITTEN:
+        raise ValueError(f"source=reference: {REFERENCE_DIR}/{experiment} holds no run of seeds {configured}")
     return seeds
 
 
