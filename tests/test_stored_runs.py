@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from paper_repro.config import Experiment
+from paper_repro.config import Experiment, load_config, resolve
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
@@ -40,3 +40,33 @@ def test_no_stored_file_holds_an_absolute_path() -> None:
             if ABSOLUTE.search(line):
                 found.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()[:120]}")
     assert found == [], "absolute paths (store them relative to the project root):\n" + "\n".join(found)
+
+
+# Runs made under defaults older than config/before_issue25.yaml (Table 2's gamma 0.999 with one-step
+# returns, or DQfD's margin 0.8 before it became 0.05): their config.json is the only record of them.
+OLDER_DEFAULTS = {
+    "heavy_pallet_scene/single_region/seed0",
+    "heavy_pallet_scene/single_region_gamma0.95/seed0",
+    "multi_region_conservative/seed0",
+    "multi_region_reuse_conservative/seed0",
+    "multi_region_reuse_conservative/seed1",
+    "multi_reuse_conservative/seed0",
+    "screening/multi_region_reuse/seed0",
+    "screening/multi_region_reuse/seed1",
+}
+
+
+def test_every_stored_run_resolves_as_it_ran() -> None:
+    """Each committed run's experiment, by its name, resolves to what its config.json records: under
+    today's config/extensions.yaml, or for a run made before issue 25 moved the calibrated default under
+    config/before_issue25.yaml (so either retrains it)."""
+    configs = [load_config(ROOT / "config" / name) for name in ("extensions.yaml", "before_issue25.yaml")]
+    mismatched, resolved = [], 0
+    for path in sorted(REFERENCE.rglob("config.json")):
+        stored = json.loads(path.read_text())["experiment"]
+        run = str(path.parent.relative_to(REFERENCE))
+        if any(resolve(c, stored["name"]).to_dict() == stored for c in configs):
+            resolved += 1
+        elif run not in OLDER_DEFAULTS:
+            mismatched.append(run)
+    assert mismatched == [] and resolved > 80
