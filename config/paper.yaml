@@ -55,10 +55,10 @@ experiments:
     num_robots: 1
     pallet_mass: 0.1
     curriculum: none
-    episodes: 4000           # M: Table 2's 2000 leaves the 3 x 256 network at 0.865-0.915 greedy (seeds 0-2)
+    episodes: 4000           # M (Table 2: 2000, where 3 x 256 stays at 0.865-0.915 greedy; docs/findings.md)
     iterations: 100          # L
     frames: 3                # eq. 5 of the last 3 steps, as Q_multi (Fig. 3): a stuck robot sees it is stuck
-    hidden: [256, 256, 256]  # Q_single: 64 x 64 stays pinned against walls (0.61-0.71 greedy, docs/findings.md)
+    hidden: [256, 256, 256]  # Q_single (64 x 64 with this state: 0.760-0.860 greedy; docs/findings.md)
   single_region:
     inherit: single_none
     curriculum: region

@@ -169,19 +169,22 @@ def train_mem_mb(wildcards) -> int:
 
 
 def train_runtime(wildcards) -> int:
-    """Minutes, about 3x what the paper-scale runs took on one core here (one robot: 11-13 min for 2000
-    episodes x 100 updates; two robots: 20-37 min for 4000 x 200, up to 60 min with four runs sharing the
-    2 cores), scaled by the gradient steps."""
+    """Minutes, about 3x what the paper-scale runs take on one core here: M x L gradient steps of about
+    1.24 ms + 83 ns per multiply-add of the network on one sample, fitted to a 64 x 64 Q_single's 360 s for
+    2000 x 100 steps (1.8 ms a step) and a 3 x 256 one's about 5000 s for 4000 x 100 (13 ms; 7443-8108 s
+    with three runs on the 2 cores); the two-robot runs' 20-37 min for 4000 x 200 (Q_multi 64 x 64) fit."""
     e = EXPERIMENTS[wildcards.experiment]
-    return 5 + int(30 * e.episodes / 2000 * e.iterations / 100)
+    sizes = (e.num_robots * e.frames * frame_size(e.state), *e.hidden, 6**e.num_robots)
+    multiply_adds = sum(a * b for a, b in zip(sizes, sizes[1:]))
+    step_ms = 1.24 + 8.3e-5 * multiply_adds
+    return 5 + int(3 * e.episodes * e.iterations * step_ms / 60_000)
 
 
 def seeds_of(experiment) -> list:
     """The seeds of an experiment: all configured ones when training; in reference mode those with a
     committed run (a paper-scale multi-robot run is long, so fewer seeds may be committed), none for an
     experiment beyond the paper (a Table 3 row beyond it, a remedy, an as-written variant) that has no
-    committed run yet. The
-    two-robot as-written experiments run the as_written_seeds only."""
+    committed run yet. The two-robot as-written experiments run the as_written_seeds only."""
     configured = config["workflow"]["as_written_seeds"] if experiment in TABLE4_AS_WRITTEN else SEEDS
     if not REFERENCE:
         return configured
