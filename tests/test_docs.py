@@ -221,19 +221,29 @@ def screening_reuse_block() -> str:
     for run in sorted(screening.glob("*/seed*/model.pt")):
         run, seed = run.parent, run.parent.name.removeprefix("seed")
         q_single = _json(run / "config.json")["experiment"]["q_single_source"]
-        pair = screening / "q_single_each" / f"{q_single}_{run.name}"
-        ours, theirs = (
-            pd.read_csv(path)["success"].astype(bool)
-            for path in (run / "eval_noise0.csv", pair / "noise0.csv")
-        )
+        pair = _pair_of(q_single, run.name).with_suffix(".csv")
+        ours, theirs = (pd.read_csv(path)["success"].astype(bool) for path in (run / "eval_noise0.csv", pair))
         assert len(ours) == len(theirs), f"{run} and {pair} evaluate different test starts"
         won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
         lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |")
-    for greedy in sorted(screening.glob("q_single_each/*/noise0.json")):
-        single, seed = greedy.parent.name.rsplit("_seed", 1)
+    screened = sorted(screening.glob("q_single_each/*/noise0.json"))
+    pairs = [(*greedy.parent.name.rsplit("_seed", 1), greedy) for greedy in screened]
+    for seed in seeds("single_region", REFERENCE):  # the calibrated default's, once evaluated at epsilon 0.05
+        greedy = _pair_of("single_region", f"seed{seed}")
+        if greedy.with_name(greedy.stem + "_eps0.05.json").exists():
+            pairs.append(("single_region", str(seed), greedy))
+    for single, seed, greedy in pairs:
         cells = [f"q_single_each of {single} (no training)", seed, *_pair_cells(greedy), "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _pair_of(q_single: str, run: str) -> Path:
+    """The greedy test evaluation (.json; .csv beside it) of a Q_single's untrained pair: the calibrated
+    default's (single_region) where the workflow keeps it, a screened network's in screening_reuse/."""
+    if q_single == "single_region":
+        return REFERENCE / "q_single_each" / f"{run}_noise0.json"
+    return REFERENCE / "screening_reuse" / "q_single_each" / f"{q_single}_{run}" / "noise0.json"
 
 
 def crosscheck_block() -> str:
