@@ -160,10 +160,16 @@ def reuse_argument(wildcards) -> str:
     return ""
 
 
+def network_inputs(e) -> int:
+    """The Q-network's input length: each robot's frames (IQL keeps each robot's half in its own network
+    and memory: the same total)."""
+    return e.num_robots * e.frames * frame_size(e.state)
+
+
 def train_mem_mb(wildcards) -> int:
     """Replay memory grows with what is stored: M x T transitions of (2 x inputs + 3) floats at most."""
     e = EXPERIMENTS[wildcards.experiment]
-    inputs = e.num_robots * e.frames * frame_size(e.state)  # IQL keeps each robot's half in its own memory: the same total
+    inputs = network_inputs(e)
     rows = min(e.replay_capacity, e.episodes * e.max_steps)
     return 1500 + rows * (2 * inputs + 3) * 4 * 2 // 2**20  # x2: a checkpoint copy while it is written
 
@@ -174,7 +180,7 @@ def train_runtime(wildcards) -> int:
     2000 x 100 steps (1.8 ms a step) and a 3 x 256 one's about 5000 s for 4000 x 100 (13 ms; 7443-8108 s
     with three runs on the 2 cores); the two-robot runs' 20-37 min for 4000 x 200 (Q_multi 64 x 64) fit."""
     e = EXPERIMENTS[wildcards.experiment]
-    sizes = (e.num_robots * e.frames * frame_size(e.state), *e.hidden, 6**e.num_robots)
+    sizes = (network_inputs(e), *e.hidden, 6**e.num_robots)
     multiply_adds = sum(a * b for a, b in zip(sizes, sizes[1:]))
     step_ms = 1.24 + 8.3e-5 * multiply_adds
     return 5 + int(3 * e.episodes * e.iterations * step_ms / 60_000)
