@@ -16,3 +16,4 @@ workflow:
   config_file: config/before_issue25.yaml
   reference_dir: data/reference/before_issue25
   table3_beyond: []
+  table4_remedies: [multi_region_reuse_margin]  # the remedy its run chose

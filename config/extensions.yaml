@@ -209,9 +209,10 @@ workflow:
   eval_episodes: 200         # the fixed test starts of Tables 3-5
   eval_epsilons: [0.05]      # Tables 3 and 4 beside greedy: the evaluation epsilon of the paper's ref. 22
   table3_beyond: [single_region_paper_state]  # the state's own effect: eq. 5 in the calibrated default
-  table4_remedies: [multi_region_reuse_margin]  # beyond the paper: chosen by the screening of
-                             # docs/findings.md (final networks, seeds 0-1: the margin's 0.145 / 0.190
-                             # greedy against CQL on demonstrations' 0.145 / 0.155)
+  table4_remedies: [multi_region_reuse_residual_centred_l2]  # beyond the paper: chosen by the screening
+                             # of docs/findings.md (final networks, seeds 0-1: 0.725 / 0.735 greedy on
+                             # the M = 2000 3 x 256 Q_single, the pair 0.645 / 0.645; every other remedy
+                             # at or below the pair)
   table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
                       multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
   as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
