@@ -218,11 +218,11 @@ def test_smoke_tables_figures_and_report(smoke):
         assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     table4 = pd.read_csv(figures / "table4.csv")
     assert list(dict.fromkeys(table4["experiment"]))[-3:] == [
-        "multi_region_reuse_margin", "q_single_each", "multi_region_reuse_paper_as_written",
+        "multi_region_reuse_residual_centred_l2", "q_single_each", "multi_region_reuse_paper_as_written",
     ]  # fmt: skip  # the paper's five, then the remedy, the baseline, the as-written variant
     assert all(eps == [0.0, 0.05] for eps in table4.groupby("experiment")["epsilon"].apply(list))
     table5 = set(pd.read_csv(figures / "table5.csv")["experiment"])
-    assert table5 == {"multi_region_reuse", "multi_region_reuse_margin", "q_single_each"}
+    assert table5 == {"multi_region_reuse", "multi_region_reuse_residual_centred_l2", "q_single_each"}
     report = (figures / "REPORT.md").read_text()
     assert "One robot, heavy pallet" in report and "| at most 2%" in report
     assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report
