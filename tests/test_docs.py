@@ -173,6 +173,7 @@ def _block(name: str, doc: str = "results.md") -> str:
     text = (ROOT / "docs" / doc).read_text()
     match = re.search(rf"<!-- generated: {name} -->\n(.*?)\n<!-- end: {name} -->", text, re.S)
     assert match, f"docs/{doc} has no generated block {name!r}"
+    assert text.count(f"<!-- generated: {name} -->") == 1, f"docs/{doc} holds block {name!r} more than once"
     return match.group(1).strip()
 
 
