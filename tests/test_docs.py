@@ -344,9 +344,11 @@ def test_readme_results_are_the_committed_runs():
     text = (ROOT / "README.md").read_text()
     missing = [cell for cell in readme_numbers() if f"| {cell} |" not in text]
     assert not missing, f"README.md's results table should hold these cells: {missing}"
-    # today's default so far: one robot with region growing, and its Q_single on each of two robots
+    # today's default so far: Table 3's three calibrated rows (TABLE3_NOW[:3]), and region growing's
+    # Q_single on each of two robots
     pair = [_pair_of("single_region", f"seed{s}") for s in seeds("single_region", REFERENCE)]
-    now = [_mean_cell(_rates(_run_evals("single_region", "noise0", REFERENCE))), _mean_cell(_rates(pair))]
+    now = [_mean_cell(_rates(_run_evals(e, "noise0", REFERENCE))) for e in TABLE3_NOW[:3]]
+    now.append(_mean_cell(_rates(pair)))
     assert [cell for cell in now if f"**{cell}**" not in text.replace("\n", " ")] == [], now
 
 
