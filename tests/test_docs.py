@@ -30,8 +30,10 @@ TABLE4 = [
 TABLE4_AS_WRITTEN = [f"{e}_paper_as_written" for e in TABLE4[:5]]  # seed 0 only
 TWO_ROBOTS = TABLE4 + TABLE4_AS_WRITTEN
 TABLE5 = ["multi_region_reuse", "multi_region_reuse_margin"]
+REMEDY = "multi_region_reuse_residual_centred_l2"  # today's remedy of Tables 4 and 5 (issue 26)
+TABLE4_NOW = [*TABLE4[:5], REMEDY]
+TWO_ROBOTS_NOW = TABLE4_NOW + TABLE4_AS_WRITTEN
 SIGMAS = ("0", "0.5", "1", "2", "3", "4", "5")  # Table 5's eq. 8 noise levels, as the file names write them
-Q_SINGLE_EACH = BEFORE_25 / "q_single_each"  # the workflow's evaluations of Q_single on each robot
 
 
 def seeds(experiment: str, reference: Path = BEFORE_25) -> list[int]:
@@ -67,15 +69,15 @@ def table3_block(tmp_path: Path, experiments: list[str] = TABLE3, reference: Pat
     return md.read_text().strip()
 
 
-def _q_single_each(policy: str) -> list[Path]:
+def _q_single_each(policy: str, reference: Path = BEFORE_25) -> list[Path]:
     """Q_single on each robot (the seeds of its single_region run), one evaluation policy."""
-    return [Q_SINGLE_EACH / f"seed{s}_{policy}.json" for s in seeds("single_region")]
+    return [reference / "q_single_each" / f"seed{s}_{policy}.json" for s in seeds("single_region", reference)]
 
 
-def table4_block(tmp_path: Path) -> str:
-    """figures/table4.md as the workflow writes it (greedy and epsilon 0.05)."""
-    evals = _greedy_and_eps(TWO_ROBOTS)
-    evals["q_single_each"] = _q_single_each("noise0") + _q_single_each("noise0_eps0.05")
+def table4_block(tmp_path: Path, experiments: list[str] = TWO_ROBOTS, reference: Path = BEFORE_25) -> str:
+    """figures/table4.md as the workflow writes it in reference mode (greedy and epsilon 0.05)."""
+    evals = _greedy_and_eps(experiments, reference)
+    evals["q_single_each"] = _q_single_each("noise0", reference) + _q_single_each("noise0_eps0.05", reference)
     _, md = tables.write_table(tables.table4(evals), tmp_path / "table4")
     return md.read_text().strip()
 
@@ -211,15 +213,17 @@ def screening_block() -> str:
 
 
 def screening_reuse_block() -> str:
-    """Every finished run of issue 26's screening (data/reference/screening_reuse/) beside the untrained
-    pair of its Q_single: test results, how many test starts each wins that the other loses, wall time."""
+    """Every finished run of issue 26's screening (data/reference/screening_reuse/, and the chosen
+    remedy's runs where the workflow keeps them) beside the untrained pair of its Q_single: test results,
+    how many test starts each wins that the other loses, wall time."""
     screening = REFERENCE / "screening_reuse"
     lines = [
         "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
         "| validation (episodes 400, 800, ..., 4000) | wall time, s | won / lost against the pair, greedy |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for run in sorted(screening.glob("*/seed*/model.pt")):
+    runs = [*screening.glob("*/seed*/model.pt"), *(REFERENCE / REMEDY).glob("seed*/model.pt")]
+    for run in sorted(runs, key=lambda path: path.parts[-3:]):
         run, seed = run.parent, run.parent.name.removeprefix("seed")
         q_single = _json(run / "config.json")["experiment"]["q_single_source"]
         pair = _pair_of(q_single, run.name).with_suffix(".csv")
@@ -276,7 +280,7 @@ def crosscheck_block() -> str:
 
 BLOCKS = {
     "results.md": (
-        "table3_now", "final_vs_best_now", "wall_time_now",
+        "table3_now", "final_vs_best_now", "wall_time_now", "table4_now", "final_vs_best_two_robots_now",
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
     ),
@@ -288,6 +292,8 @@ BLOCKS = {
 def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
     build = {
         "table3_now": lambda: table3_block(tmp_path, TABLE3_NOW, REFERENCE),
+        "table4_now": lambda: table4_block(tmp_path, TWO_ROBOTS_NOW, REFERENCE),
+        "final_vs_best_two_robots_now": lambda: final_vs_best_block(TWO_ROBOTS_NOW, REFERENCE),
         "final_vs_best_now": lambda: final_vs_best_block(TABLE3_NOW, REFERENCE),
         "wall_time_now": lambda: wall_time_block(TABLE3_NOW, REFERENCE),
         "table3": lambda: table3_block(tmp_path),
