@@ -280,7 +280,8 @@ def crosscheck_block() -> str:
 
 BLOCKS = {
     "results.md": (
-        "table3_now", "final_vs_best_now", "wall_time_now", "table4_now", "final_vs_best_two_robots_now",
+        "table3_now", "final_vs_best_now", "wall_time_now",
+        "table4_now", "final_vs_best_two_robots_now", "wall_time_two_robots_now",
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
     ),
@@ -294,6 +295,7 @@ def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
         "table3_now": lambda: table3_block(tmp_path, TABLE3_NOW, REFERENCE),
         "table4_now": lambda: table4_block(tmp_path, TWO_ROBOTS_NOW, REFERENCE),
         "final_vs_best_two_robots_now": lambda: final_vs_best_block(TWO_ROBOTS_NOW, REFERENCE),
+        "wall_time_two_robots_now": lambda: wall_time_block(TWO_ROBOTS_NOW, REFERENCE),
         "final_vs_best_now": lambda: final_vs_best_block(TABLE3_NOW, REFERENCE),
         "wall_time_now": lambda: wall_time_block(TABLE3_NOW, REFERENCE),
         "table3": lambda: table3_block(tmp_path),
