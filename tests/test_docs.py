@@ -82,10 +82,12 @@ def table4_block(tmp_path: Path, experiments: list[str] = TWO_ROBOTS, reference:
     return md.read_text().strip()
 
 
-def table5_block(tmp_path: Path) -> str:
+def table5_block(tmp_path: Path, experiments: list[str] = TABLE5, reference: Path = BEFORE_25) -> str:
     """figures/table5.md as the workflow writes it (greedy, each sigma of eq. 8)."""
-    evals = {e: {float(sigma): _run_evals(e, f"noise{sigma}") for sigma in SIGMAS} for e in TABLE5}
-    evals["q_single_each"] = {float(sigma): _q_single_each(f"noise{sigma}") for sigma in SIGMAS}
+    evals = {
+        e: {float(sigma): _run_evals(e, f"noise{sigma}", reference) for sigma in SIGMAS} for e in experiments
+    }
+    evals["q_single_each"] = {float(sigma): _q_single_each(f"noise{sigma}", reference) for sigma in SIGMAS}
     _, md = tables.write_table(tables.table5(evals), tmp_path / "table5")
     return md.read_text().strip()
 
