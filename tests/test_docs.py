@@ -131,22 +131,28 @@ def wall_time_block(experiments: list[str], reference: Path = BEFORE_25) -> str:
     return "\n".join(lines)
 
 
-def workflow_run_block() -> str:
-    """The workflow run that made the committed files (data/reference/before_issue25/workflow_run/): its
-    spans between interruptions (sessions.log), each rule's time from its benchmark files, the peak disk use
-    (disk.log)."""
-    run = BEFORE_25 / "workflow_run"
+def workflow_run_block(run: Path = BEFORE_25 / "workflow_run") -> str:
+    """A workflow run's record (before issue 25's, or today's data/reference/workflow_run/): its spans
+    between interruptions (sessions.log: each `start` to the next `end` or `killed`, a last `start` without
+    one in progress; the other lines, such as `unlock` or `renice`, are notes), each rule's time from its
+    benchmark files, the peak disk use (disk.log)."""
     lines = ["| span | cores | wall time, min | how it ended |", "| --- | --- | --- | --- |"]
     total, start = 0.0, None
     for line in (run / "sessions.log").read_text().splitlines():
         stamp, what = line.split(" ", 1)
         t = datetime.fromisoformat(stamp)
         if what.startswith("start"):
-            start, cores = t, what.split("cores=")[1].split()[0]
+            start, cores = t, re.search(r"(?:cores=|--cores )(\d+)", what).group(1)
+            continue
+        if not what.startswith(("end", "killed")):
             continue
         seconds = (t - start).total_seconds()
         total += seconds
-        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - {t:%H:%M:%S} | {cores} | {seconds / 60:.1f} | {what} |")
+        until = f"{t:%H:%M:%S}" if t.date() == start.date() else f"{t:%Y-%m-%d %H:%M:%S}"
+        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - {until} | {cores} | {seconds / 60:.1f} | {what} |")
+        start = None
+    if start is not None:  # a run whose record was committed while it went on
+        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - | {cores} | | in progress |")
     lines += ["", f"Sum of the spans: {total:.0f} s = {total / 3600:.2f} h.", ""]
     lines += ["| rule | jobs | wall time, s (sum) | min - max | CPU time, s (sum) |"]
     lines += ["| --- | --- | --- | --- | --- |"]
@@ -286,6 +292,7 @@ BLOCKS = {
         "table4_now", "final_vs_best_two_robots_now", "wall_time_two_robots_now",
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
+        "workflow_run_now",
     ),
     "findings.md": ("screening", "screening_reuse"),
 }  # fmt: skip
@@ -311,6 +318,7 @@ def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
         "screening_reuse": screening_reuse_block,
         "crosscheck": crosscheck_block,
         "workflow_run": workflow_run_block,
+        "workflow_run_now": lambda: workflow_run_block(REFERENCE / "workflow_run"),
     }[name]
     expected = build()
     assert _block(name, doc) == expected, f"docs/{doc} block {name} is stale; it should read:\n{expected}"
