@@ -33,6 +33,7 @@ TABLE5 = ["multi_region_reuse", "multi_region_reuse_margin"]
 REMEDY = "multi_region_reuse_residual_centred_l2"  # today's remedy of Tables 4 and 5 (issue 26)
 TABLE4_NOW = [*TABLE4[:5], REMEDY]
 TWO_ROBOTS_NOW = TABLE4_NOW + TABLE4_AS_WRITTEN
+TABLE5_NOW = [TABLE5[0], REMEDY]  # today's Table 5: the paper's method and the remedy, beside the pair
 SIGMAS = ("0", "0.5", "1", "2", "3", "4", "5")  # Table 5's eq. 8 noise levels, as the file names write them
 
 
@@ -292,7 +293,7 @@ BLOCKS = {
         "table4_now", "final_vs_best_two_robots_now", "wall_time_two_robots_now",
         "table3", "final_vs_best", "wall_time", "crosscheck",
         "table4", "table5", "final_vs_best_two_robots", "wall_time_two_robots", "workflow_run",
-        "workflow_run_now",
+        "table5_now", "workflow_run_now",
     ),
     "findings.md": ("screening", "screening_reuse"),
 }  # fmt: skip
@@ -305,6 +306,7 @@ def test_generated_blocks_match_the_committed_runs(doc, name, tmp_path):
         "table4_now": lambda: table4_block(tmp_path, TWO_ROBOTS_NOW, REFERENCE),
         "final_vs_best_two_robots_now": lambda: final_vs_best_block(TWO_ROBOTS_NOW, REFERENCE),
         "wall_time_two_robots_now": lambda: wall_time_block(TWO_ROBOTS_NOW, REFERENCE),
+        "table5_now": lambda: table5_block(tmp_path, TABLE5_NOW, REFERENCE),
         "final_vs_best_now": lambda: final_vs_best_block(TABLE3_NOW, REFERENCE),
         "wall_time_now": lambda: wall_time_block(TABLE3_NOW, REFERENCE),
         "table3": lambda: table3_block(tmp_path),
@@ -336,25 +338,29 @@ def _mean_cell(rates: list[float]) -> str:
 
 
 def _run_rates(experiment: str, policy: str = "noise0") -> list[float]:
-    return _rates(_run_evals(experiment, policy))
+    return _rates(_run_evals(experiment, policy, REFERENCE))
+
+
+def _means(rates: list[list[float]]) -> str:
+    """A README cell: each list's mean (one per experiment, over its seeds), joined by " / "."""
+    return " / ".join(f"{sum(r) / len(r):.3f}" for r in rates)
 
 
 def readme_numbers() -> list[str]:
-    """The cells of the README's "Results at a glance" table (the default before issue 25), from the
-    committed files."""
-    cells = [_mean_cell(_run_rates(e)) for e in ("single_none", "single_region")]
-    for policy, name in (("noise0_eps0.05", ""), ("noise0", "_paper_as_written")):
-        means = [_run_rates(f"{e}{name}", policy) for e in ("single_none", "single_region")]
-        cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in means))
-    cells += [_mean_cell(_run_rates(e)) for e in ("multi_region_reuse", "multi_region_reuse_margin")]
-    cells.append(_mean_cell(_rates(_q_single_each("noise0"))))
-    means = [_run_rates(e) for e in ("multi_region", "multi_dqn", "multi_iql", "multi_reuse")]
-    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in means))
+    """The cells of the README's "Results at a glance" table (today's default), from the committed files."""
+    single = TABLE3_NOW[:3]  # no curriculum, region growing, region growing with eq. 5's state
+    two = TABLE5_NOW  # the paper's method and the remedy, beside the pair
+    pair = {p: _rates(_q_single_each(p, REFERENCE)) for p in ("noise0", "noise0_eps0.05")}
+    cells = [_mean_cell(_run_rates(e)) for e in single]
+    cells.append(_means([_run_rates(e, "noise0_eps0.05") for e in single]))
+    cells.append(_means([_run_rates(e) for e in TABLE3[2:]]))
+    cells += [_mean_cell(_run_rates(e)) for e in two] + [_mean_cell(pair["noise0"])]
+    cells.append(_means([_run_rates(e, "noise0_eps0.05") for e in two] + [pair["noise0_eps0.05"]]))
+    cells.append(_means([_run_rates(e) for e in ("multi_region", "multi_dqn", "multi_iql", "multi_reuse")]))
     cells.append(" / ".join(f"{_run_rates(e)[0]:.3f}" for e in TABLE4_AS_WRITTEN))
-    sweep = [_run_rates("multi_region_reuse", f"noise{sigma}") for sigma in SIGMAS]
-    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in sweep))
-    sweep = [_rates(_q_single_each(f"noise{sigma}")) for sigma in SIGMAS]
-    cells.append(" / ".join(f"{sum(r) / len(r):.3f}" for r in sweep))
+    for e in TABLE5_NOW:  # Table 5: the means over seeds at each sigma
+        cells.append(_means([_run_rates(e, f"noise{sigma}") for sigma in SIGMAS]))
+    cells.append(_means([_rates(_q_single_each(f"noise{sigma}", REFERENCE)) for sigma in SIGMAS]))
     return cells
 
 
@@ -362,12 +368,6 @@ def test_readme_results_are_the_committed_runs():
     text = (ROOT / "README.md").read_text()
     missing = [cell for cell in readme_numbers() if f"| {cell} |" not in text]
     assert not missing, f"README.md's results table should hold these cells: {missing}"
-    # today's default so far: Table 3's three calibrated rows (TABLE3_NOW[:3]), and region growing's
-    # Q_single on each of two robots
-    pair = [_pair_of("single_region", f"seed{s}") for s in seeds("single_region", REFERENCE)]
-    now = [_mean_cell(_rates(_run_evals(e, "noise0", REFERENCE))) for e in TABLE3_NOW[:3]]
-    now.append(_mean_cell(_rates(pair)))
-    assert [cell for cell in now if f"**{cell}**" not in text.replace("\n", " ")] == [], now
 
 
 def test_findings_quote_the_committed_screening_runs():
