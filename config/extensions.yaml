@@ -208,13 +208,17 @@ workflow:
   seeds: [0, 1, 2]
   eval_episodes: 200         # the fixed test starts of Tables 3-5
   eval_epsilons: [0.05]      # Tables 3 and 4 beside greedy: the evaluation epsilon of the paper's ref. 22
-  table3_beyond: [single_region_paper_state]  # the state's own effect: eq. 5 in the calibrated default
-  table4_remedies: [multi_region_reuse_residual_centred_l2]  # beyond the paper: chosen by the screening
-                             # of docs/findings.md (final networks, seeds 0-1: 0.725 / 0.735 greedy on
-                             # the M = 2000 3 x 256 Q_single, the pair 0.645 / 0.645; every other remedy
-                             # at or below the pair)
-  table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
-                      multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
+  tables:                    # what each table holds (paper_repro.workflow_tables): the workflow, the
+                             # report, the figures and the docs read it
+    table3: [single_none, single_region]                  # the paper's two columns (Fig. 5)
+    table3_beyond: [single_region_paper_state]           # the state's own effect: eq. 5 in the calibrated default
+    table3_as_written: [single_none_paper_as_written, single_region_paper_as_written]
+    table4: [multi_iql, multi_dqn, multi_region, multi_reuse, multi_region_reuse]  # the paper's order
+    remedies: [multi_region_reuse_residual_centred_l2]   # beyond the paper, Tables 4 and 5: chosen by the
+                             # residual screen (docs/residual_q_multi.md)
+    table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
+                        multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
+    table5: multi_region_reuse  # the paper's noise sweep, its remedies and the baseline beside it
   as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
   noise_sigmas: [0, 0.5, 1, 2, 3, 4, 5]   # Table 5, eq. 8 (0.5: between the paper's 0 and 1)
   record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0

@@ -24,17 +24,27 @@ properties:
   workflow:
     type: object
     additionalProperties: false
-    required: [config_file, reference_dir, seeds, eval_episodes, eval_epsilons, table3_beyond, table4_remedies, table4_as_written, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    required: [config_file, reference_dir, seeds, eval_episodes, eval_epsilons, tables, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
     properties:
       config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
       reference_dir: {type: string, minLength: 1, description: "the committed runs that source=reference rebuilds from (data/reference: the calibrated default's)"}
       seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
       eval_episodes: {type: integer, minimum: 1, description: fixed test starts per evaluation (200)}
       eval_epsilons: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, uniqueItems: true, description: "Tables 3 and 4 (not Table 5) are also evaluated epsilon-greedy with each (ref. 22: 0.05)"}
-      table3_beyond: {type: array, items: {type: string}, uniqueItems: true, description: "one-robot experiments beyond the paper, rows of Table 3 for every seed (the calibrated default with eq. 5's state)"}
-      table4_remedies: {type: array, items: {type: string}, uniqueItems: true, description: "experiments of region growing + reuse with a remedy (beyond the paper), rows of Tables 4 and 5 for every seed"}
-      table4_as_written: {type: array, items: {type: string}, uniqueItems: true, description: "two-robot *_paper_as_written experiments reported beside Table 4 (seeds: as_written_seeds)"}
-      as_written_seeds: {type: array, items: {type: integer, minimum: 0}, uniqueItems: true, description: "the seeds of table4_as_written"}
+      tables:
+        type: object
+        additionalProperties: false
+        required: [table3, table3_beyond, table3_as_written, table4, remedies, table4_as_written, table5]
+        description: what each table holds (paper_repro.workflow_tables)
+        properties:
+          table3: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "Table 3's columns, the paper's (Fig. 5)"}
+          table3_beyond: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "one-robot rows beyond the paper, every seed"}
+          table3_as_written: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "Table 3 with eq. 4 and Table 2 as written, every seed"}
+          table4: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "Table 4's five methods, the paper's order"}
+          remedies: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "region growing + reuse with a remedy (beyond the paper): rows of Tables 4 and 5, every seed"}
+          table4_as_written: {type: array, items: {type: string, minLength: 1}, uniqueItems: true, description: "Table 4's methods as written, beside it (seeds: as_written_seeds)"}
+          table5: {type: string, minLength: 1, description: "the experiment of Table 5's noise sweep"}
+      as_written_seeds: {type: array, items: {type: integer, minimum: 0}, uniqueItems: true, description: "the seeds of tables.table4_as_written"}
       noise_sigmas: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: Table 5}
       record_episodes: {type: array, items: {type: integer, minimum: 0}, description: recorded per method}
       fig7_episodes: {type: array, items: {type: integer, minimum: 0}, minItems: 1, description: Figure 7 panels}

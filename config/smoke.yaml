@@ -14,7 +14,8 @@ workflow:
   config_file: config/smoke.yaml
   seeds: [0]
   eval_episodes: 10
-  table4_as_written: [multi_region_reuse_paper_as_written]  # one: the as-written Q_single path
+  tables:
+    table4_as_written: [multi_region_reuse_paper_as_written]  # one: the as-written Q_single path
   noise_sigmas: [0, 2]
   record_episodes: [0]
   fig7_episodes: [0, 1]

@@ -5,10 +5,13 @@ python -m paper_repro evaluate --run DIR --episodes 200 --noise SIGMA --out FILE
 python -m paper_repro evaluate --run DIR --condition 0 A.json --condition 1 B.json --condition 0:0.05 C.json
 python -m paper_repro record --run DIR --episodes 0 1 --out-dir DIR
 python -m paper_repro report table3|...|fig7|markdown INPUTS --out STEM
+python -m paper_repro report docs [--check]
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
 python -m paper_repro probe-pallet [--json]
+python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
+python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -126,8 +130,12 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    if args.what == "docs":
+        return _report_docs(args)
     from paper_repro.report import report
 
+    if args.out is None:
+        raise ValueError(f"report {args.what} needs --out")
     paths = report.build(
         args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
         config=args.config, benchmarks=args.benchmarks, source=args.source, record_dir=args.record_dir,
@@ -136,6 +144,16 @@ def _report(args: argparse.Namespace) -> int:
     for path in paths:
         print(path)
     return 0
+
+
+def _report_docs(args: argparse.Namespace) -> int:
+    """``report docs [--check]``: every generated block of README.md and docs/ from data/reference."""
+    from paper_repro.report.docs import update_docs
+
+    problems = update_docs(args.root, check=args.check)
+    for problem in problems:
+        print(problem, file=sys.stderr)
+    return 1 if problems else 0
 
 
 def _crosscheck(args: argparse.Namespace) -> int:
@@ -189,6 +207,43 @@ def _probe_pallet(args: argparse.Namespace) -> int:
     for row in rows:
         print(f"{row['probe']:<80} {row['max_m']:7.3f} {row['net_m']:7.3f}")
     return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``: the analysis of ``--run`` into
+    ``--out``; prints the result without its per-episode rows."""
+    from paper_repro.analysis import write_json
+    from paper_repro.analysis.anatomy import anatomy
+    from paper_repro.analysis.pair_geometry import pair_geometry
+    from paper_repro.analysis.prior_scale import prior_scale
+    from paper_repro.analysis.stuck_q import stuck_q
+
+    if Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out} is a directory: give the JSON file to write")
+    analyses = {
+        "anatomy": anatomy,
+        "stuck-q": stuck_q,
+        "prior-scale": prior_scale,
+        "pair-geometry": pair_geometry,
+    }
+    options = {"pair": args.pair} if args.command == "anatomy" else {}
+    result = analyses[args.command](args.run, args.episodes, nthread=args.threads, **options)
+    write_json(args.out, result)
+    print(
+        json.dumps({key: value for key, value in result.items() if key not in ("episodes", "rows")}, indent=2)
+    )
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    """An argument that counts something: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
 
 
 def _add_train(commands: argparse._SubParsersAction) -> None:
@@ -283,12 +338,29 @@ def _add_record(commands: argparse._SubParsersAction) -> None:
 
 def _add_report(commands: argparse._SubParsersAction) -> None:
     report = commands.add_parser("report", help="tables, figures and REPORT.md from runs and evaluations")
-    reports = ["table3", "table4", "table5", "fig5", "fig6", "fig-success", "fig-noise", "fig7", "markdown"]
+    reports = [
+        "table3",
+        "table4",
+        "table5",
+        "fig5",
+        "fig6",
+        "fig-success",
+        "fig-noise",
+        "fig7",
+        "markdown",
+        "docs",
+    ]
     report.add_argument("what", choices=reports)
     report.add_argument(
         "inputs", nargs="*", help="evaluation JSONs, episodes.csv files, tables or report parts"
     )
-    report.add_argument("--out", required=True, help="output stem (tables, figures) or REPORT.md path")
+    report.add_argument("--out", help="output stem (tables, figures) or REPORT.md path (all but docs)")
+    report.add_argument(
+        "--check", action="store_true", help="docs: write nothing, exit 1 naming each stale block"
+    )
+    report.add_argument(
+        "--root", default=".", help="docs: the repository whose README.md and docs/ are rebuilt"
+    )
     report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
     report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")
     report.add_argument("--total", type=int, default=200, help="fig7: episodes of the evaluation")
@@ -347,6 +419,33 @@ def _add_probe_pallet(commands: argparse._SubParsersAction) -> None:
     probe.set_defaults(handler=_probe_pallet)
 
 
+ANALYSES = {
+    "anatomy": "why the greedy test episodes fail: robots still, at a wall, their travel, the pallet's move",
+    "stuck-q": "a one-robot network's Q(s, .) where its robot ends still, beside what staying is worth",
+    "prior-scale": "the n-step TD error of each residual prior P built on a one-robot run's Q_single",
+    "pair-geometry": "where Q_single's two robots stand at the end of their failed heavy-pallet episodes",
+}
+
+
+def _add_analyses(commands: argparse._SubParsersAction) -> None:
+    """One subcommand per entry of :data:`ANALYSES` (``paper_repro.analysis``), all of the same options."""
+    for name, what in ANALYSES.items():
+        analysis = commands.add_parser(name, help=what, description=f"{what} (paper_repro.analysis)")
+        analysis.add_argument("--run", required=True, help="run directory (or its model.pt, model_best.pt)")
+        analysis.add_argument(
+            "--episodes", type=_positive_int, default=200, help="fixed test starts played (default: 200)"
+        )
+        if name == "anatomy":
+            analysis.add_argument(
+                "--pair", action="store_true",
+                help="a one-robot run's Q_single on each of two robots, the heavy pallet "
+                "(evaluate --robots 2 --pallet-mass 0.3)",
+            )  # fmt: skip
+        analysis.add_argument("--out", required=True, help="the JSON file written")
+        _add_sim_threads(analysis)
+        analysis.set_defaults(handler=_analyze)
+
+
 SUBCOMMANDS = (
     _add_train,
     _add_evaluate,
@@ -356,6 +455,7 @@ SUBCOMMANDS = (
     _add_crosscheck,
     _add_bench,
     _add_probe_pallet,
+    _add_analyses,
 )
 
 

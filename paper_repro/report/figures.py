@@ -37,14 +37,6 @@ COLORS = {
     "multi_iql": "tab:brown",
     pv.Q_SINGLE_EACH: "tab:olive",
 }
-SHORT = {  # names in the narrow schedule strip
-    "single_none": "no curriculum",
-    "single_region": "region-growing",
-    "multi_dqn": "DQN",
-    "multi_region": "region",
-    "multi_reuse": "reuse",
-    "multi_region_reuse": "region + reuse",
-}
 REUSE = ("multi_reuse", "multi_region_reuse")  # the runs with a psi schedule (Sec. 6.2, Algorithm 2)
 SIGMA_LABEL = r"action noise $\sigma$ of eq. (8) (std. of the noise on $v$ [m/s] and $\omega$ [rad/s])"
 
@@ -109,7 +101,7 @@ def _reward_figure(
     data = {e: _curves(runs[e], window) for e in experiments}
     strip: list[tuple[str, str, pd.Series]] = []
     for e in experiments:
-        name = SHORT.get(e, e)
+        name = pv.SHORT.get(e, e)
         strip.append((rf"$\epsilon$ {name}", COLORS.get(e, "k"), data[e][1].mean(axis=1)))
         if e in REUSE:
             strip.append((rf"$\psi$ {name}", COLORS.get(e, "k"), data[e][2].mean(axis=1)))

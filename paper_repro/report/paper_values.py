@@ -7,6 +7,8 @@ Metric keys are those of the evaluation JSON (``data/eval/{experiment}/seed{seed
 
 from __future__ import annotations
 
+from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY
+
 PAPER_EPISODES = 200  # Tables 3-5: "Success/Total" out of 200 test episodes
 
 # Table 3 ("The region-growing curriculum result of a single robot"), Sec. 7.2.
@@ -70,11 +72,10 @@ TABLE5: dict[float, float] = {
 }
 TABLE5_SUCCESSES: dict[float, int] = {0.0: 154, 1.0: 124, 2.0: 28, 3.0: 9, 4.0: 8, 5.0: 2}  # Table 5
 
-# Evaluations of ours beside the paper's (not in the paper): the seed's single_region network driving one
-# robot on the heavy pallet (the premise of Sec. 7.3: it must fail), and on each of two robots, each on its
-# own eq. 5 frames with no Q_multi and no training (a Table 4 row: the zero-shot reuse Q_multi must beat).
-SINGLE_ON_HEAVY = "single_region_heavy"
-Q_SINGLE_EACH = "q_single_each"
+# Evaluations of ours beside the paper's (not in the paper; paper_repro.workflow_tables): SINGLE_ON_HEAVY,
+# the seed's single_region network driving one robot on the heavy pallet (the premise of Sec. 7.3: it must
+# fail), and Q_SINGLE_EACH, on each of two robots, each on its own frames with no Q_multi and no training
+# (a Table 4 row: the zero-shot reuse Q_multi must beat).
 # Beyond the paper: region growing + reuse with a remedy of policy reuse's extrapolation error
 # (docs/findings.md), and the paper's five methods with eq. 4 and Table 2 as written (config/extensions.yaml);
 # each is compared with the paper's value of its method.
@@ -109,3 +110,14 @@ LABELS: dict[str, str] = {
 }
 LABELS |= {e: f"{LABELS['multi_region_reuse']}, {what} (ours)" for e, what in REMEDIES.items()}
 LABELS |= {e: f"{LABELS[m]}, eq. 4 and Table 2 as written (ours)" for e, m in TABLE4_AS_WRITTEN.items()}
+
+# Short method names (Fig. 5-6's schedule strip, the results at a glance).
+SHORT: dict[str, str] = {
+    "single_none": "no curriculum",
+    "single_region": "region-growing",
+    "multi_iql": "IQL",
+    "multi_dqn": "DQN",
+    "multi_region": "region",
+    "multi_reuse": "reuse",
+    "multi_region_reuse": "region + reuse",
+}

@@ -228,13 +228,9 @@ def caption(df: pd.DataFrame) -> str:
     )
 
 
-def write_table(df: pd.DataFrame, stem: str | Path, caption_text: str | None = None) -> tuple[Path, Path]:
-    """Writes ``stem.csv`` (raw numbers) and ``stem.md`` (one-line caption + GitHub-markdown table);
-    returns both paths. The caption defaults to :func:`caption`."""
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    csv_path, md_path = stem.with_name(stem.name + ".csv"), stem.with_name(stem.name + ".md")
-    df.to_csv(csv_path, index=False)
+def markdown(df: pd.DataFrame, caption_text: str | None = None) -> str:
+    """A table as ``stem.md`` holds it: a one-line caption (default :func:`caption`), a blank line and a
+    GitHub-markdown table, each seed's value beside its Wilson interval."""
     text = df.astype(object).map(_fmt) if not df.empty else df.astype(str)
     for seed in seed_columns(df):  # "0.610 [0.541, 0.675]": the value and its Wilson interval in one cell
         low, high = (df[seed + suffix] for suffix in _WILSON)
@@ -246,5 +242,14 @@ def write_table(df: pd.DataFrame, stem: str | Path, caption_text: str | None = N
         text["sigma"] = [f"{float(v):g}" for v in df["sigma"]]
         text = text.rename(columns={"sigma": "sigma (eq. 8)"})
     body = text.to_markdown(index=False, tablefmt="github", disable_numparse=True)
-    md_path.write_text(f"{caption_text or caption(df)}\n\n{body}\n")
+    return f"{caption_text or caption(df)}\n\n{body}\n"
+
+
+def write_table(df: pd.DataFrame, stem: str | Path, caption_text: str | None = None) -> tuple[Path, Path]:
+    """Writes ``stem.csv`` (raw numbers) and ``stem.md`` (:func:`markdown`); returns both paths."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = stem.with_name(stem.name + ".csv"), stem.with_name(stem.name + ".md")
+    df.to_csv(csv_path, index=False)
+    md_path.write_text(markdown(df, caption_text))
     return csv_path, md_path

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from paper_repro.config import resolve, validate_config, with_base
 from paper_repro.rules import frame_size
-from paper_repro.report import paper_values as pv
+from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY, tables_of
 
 _resolved = with_base(config, "config")  # extensions.yaml (or smoke.yaml) on top of the files they name
 config.clear()
@@ -25,23 +25,22 @@ REFERENCE = SOURCE == "reference"
 REFERENCE_DIR = config["workflow"]["reference_dir"]  # the committed runs of this config
 TRAIN_PRIORITY = 10  # above every other rule's (0): a ready training never waits behind evaluations
 
-FIG5 = ["single_none", "single_region"]
-TABLE3_BEYOND = config["workflow"]["table3_beyond"]  # beyond the paper: rows of Table 3, every seed
-TABLE3 = [*FIG5, *TABLE3_BEYOND, "single_none_paper_as_written", "single_region_paper_as_written"]
+TABLES = tables_of(config)  # what each table holds: config workflow.tables, read once here
+FIG5 = list(TABLES.table3)
+TABLE3 = list(TABLES.table3_rows)
 EVAL_EPSILONS = config["workflow"]["eval_epsilons"]  # Tables 3 and 4 also epsilon-greedy (ref. 22: 0.05)
-TABLE4_PAPER = ["multi_iql", "multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse"]
-REMEDIES = config["workflow"]["table4_remedies"]  # beyond the paper: Tables 4 and 5, every seed
-TABLE4_AS_WRITTEN = config["workflow"]["table4_as_written"]  # beside Table 4, as_written_seeds only
-TABLE4 = [*TABLE4_PAPER, *REMEDIES, *TABLE4_AS_WRITTEN]
-FIG6 = ["multi_dqn", "multi_region", "multi_reuse", "multi_region_reuse", *REMEDIES]
-NOISE_EXPERIMENT = "multi_region_reuse"  # Table 5
-TABLE5 = [NOISE_EXPERIMENT, *REMEDIES]
+TABLE4_PAPER = list(TABLES.table4)
+REMEDIES = list(TABLES.remedies)  # beyond the paper: Tables 4 and 5, every seed
+TABLE4_AS_WRITTEN = list(TABLES.table4_as_written)  # beside Table 4, as_written_seeds only
+TABLE4 = list(TABLES.table4_rows)
+FIG6 = list(TABLES.fig6)
+NOISE_EXPERIMENT = TABLES.table5  # Table 5
+TABLE5 = list(TABLES.table5_rows)
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
-# Evaluations of the Q_single runs beyond their own experiment:
-SINGLE_ON_HEAVY = pv.SINGLE_ON_HEAVY  # one robot alone on the heavy pallet: must fail (Sec. 7.3)
-Q_SINGLE_EACH = pv.Q_SINGLE_EACH  # Q_single on each of two robots: Table 4's zero-shot baseline
+# Evaluations of the Q_single runs beyond their own experiment: SINGLE_ON_HEAVY, one robot alone on the
+# heavy pallet (must fail, Sec. 7.3); Q_SINGLE_EACH, Q_single on each of two robots (Table 4's baseline).
 
 
 def sigma_label(sigma) -> str:
@@ -195,7 +194,7 @@ def seeds_of(experiment) -> list:
     if not REFERENCE:
         return configured
     seeds = [s for s in configured if Path(run_dir(experiment, s), "model.pt").exists()]
-    if not seeds and experiment not in TABLE3_BEYOND + REMEDIES + TABLE4_AS_WRITTEN:
+    if not seeds and experiment not in TABLES.beyond:
         raise ValueError(f"source=reference: {REFERENCE_DIR}/{experiment} holds no run of seeds {configured}")
     return seeds
 

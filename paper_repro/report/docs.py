@@ -1,0 +1,496 @@
+"""The generated blocks of README.md and docs/: every table of results they quote, rebuilt from the committed
+runs in data/reference (``python -m paper_repro report docs``; ``--check`` only compares).
+
+A block is ``<!-- generated: NAME -->``, its content, ``<!-- end: NAME -->``, anywhere in README.md or a
+page under docs/; :data:`BLOCKS` names the builder of each. What each table holds is the workflow config's
+``workflow.tables`` (:mod:`paper_repro.workflow_tables`) for today's default, and the archive's own
+``tables.yaml`` for an earlier one. A three-decimal number (a success rate) in a page's prose must be one
+of that page's generated blocks: :func:`unsourced_numbers`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from paper_repro.config import load_config
+from paper_repro.report import paper_values as pv
+from paper_repro.report import tables
+from paper_repro.report.stats import mean_ci
+from paper_repro.run.files import run_file
+from paper_repro.workflow_tables import Q_SINGLE_EACH, Tables, tables_of
+
+BLOCK = re.compile(r"<!-- generated: (?P<name>[\w-]+) -->\n(?P<body>.*?)\n?<!-- end: (?P=name) -->", re.S)
+RESULT_NUMBER = re.compile(r"(?<![\d.])\d\.\d{3}(?!\d)")  # 0.727: how the tables print a success rate
+SIGMAS = ("0", "0.5", "1", "2", "3", "4", "5")  # Table 5's eq. 8 noise levels, as the file names write them
+AS_WRITTEN = "_paper_as_written"  # the suffix of an experiment with eq. 4 and Table 2 exactly as written
+ARCHIVE = "archive/eq5_state_axes_floor"  # the earlier default: eq. 5's state, per-axis floor, 64 x 64
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a configuration's committed runs are, and what its tables hold."""
+
+    reference: Path
+    tables: Tables
+
+    def seeds(self, experiment: str) -> list[int]:
+        """The seeds of an experiment with a committed greedy test evaluation."""
+        runs = (self.reference / experiment).glob("seed*/eval_noise0.json")
+        return sorted(int(p.parent.name.removeprefix("seed")) for p in runs)
+
+    def run_evals(self, experiment: str, policy: str) -> list[Path]:
+        """An experiment's committed evaluations (one per seed) under one evaluation policy."""
+        return [
+            self.reference / experiment / f"seed{s}" / f"eval_{policy}.json" for s in self.seeds(experiment)
+        ]
+
+    def pair_evals(self, policy: str) -> list[Path]:
+        """Q_single on each robot (the seeds of its single_region run), one evaluation policy."""
+        return [
+            self.reference / Q_SINGLE_EACH / f"seed{s}_{policy}.json" for s in self.seeds("single_region")
+        ]
+
+
+def today(root: Path) -> Source:
+    """Today's default: data/reference, config/extensions.yaml's tables."""
+    return Source(root / "data" / "reference", tables_of(load_config(root / "config" / "extensions.yaml")))
+
+
+def archive(root: Path) -> Source:
+    """The earlier default (eq. 5's state, the per-axis floor): its runs' summaries and its tables.yaml."""
+    reference = root / "data" / "reference" / ARCHIVE
+    config = yaml.safe_load((reference / "tables.yaml").read_text())
+    return Source(reference, tables_of(config))
+
+
+def _json(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+def _greedy_and_eps(source: Source, experiments: Iterable[str]) -> dict[str, list[Path]]:
+    """The greedy and epsilon-0.05 evaluations of each experiment with a committed run."""
+    return {
+        e: source.run_evals(e, "noise0") + source.run_evals(e, "noise0_eps0.05")
+        for e in experiments
+        if source.seeds(e)
+    }
+
+
+def table3_block(source: Source) -> str:
+    """figures/table3.md as the workflow writes it in reference mode (greedy and epsilon 0.05)."""
+    return tables.markdown(tables.table3(_greedy_and_eps(source, source.tables.table3_rows))).strip()
+
+
+def table4_block(source: Source) -> str:
+    """figures/table4.md as the workflow writes it in reference mode (greedy and epsilon 0.05)."""
+    evals = _greedy_and_eps(source, source.tables.table4_rows)
+    evals[Q_SINGLE_EACH] = source.pair_evals("noise0") + source.pair_evals("noise0_eps0.05")
+    return tables.markdown(tables.table4(evals)).strip()
+
+
+def table5_block(source: Source) -> str:
+    """figures/table5.md as the workflow writes it (greedy, each sigma of eq. 8)."""
+    evals = {
+        e: {float(sigma): source.run_evals(e, f"noise{sigma}") for sigma in SIGMAS}
+        for e in source.tables.table5_rows
+    }
+    evals[Q_SINGLE_EACH] = {float(sigma): source.pair_evals(f"noise{sigma}") for sigma in SIGMAS}
+    return tables.markdown(tables.table5(evals)).strip()
+
+
+def final_vs_best_block(source: Source, experiments: Iterable[str]) -> str:
+    """Per run: the final network (model.pt) and the best validated one (model_best.pt) on the test starts."""
+    lines = [
+        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validation (episode) "
+        "| best validated network, greedy | median action gap, final |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for e in experiments:
+        for s in source.seeds(e):
+            run = source.reference / e / f"seed{s}"
+            final, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
+            best = _json(run / "eval_best_noise0.json")
+            evals = pd.read_csv(run / "evals.csv")
+            top = evals["whole_success"].max()
+            episode = int(evals.loc[evals["whole_success"] == top, "episode"].max())  # latest among equals
+            gap = final["q_statistics"]["action_gap_median"]
+            lines.append(
+                f"| {e} | {s} | {final['success_rate']:.3f} | {eps['success_rate']:.3f} "
+                f"| {top:.2f} ({episode}) | {best['success_rate']:.3f} | {gap:.4f} |"
+            )
+    return "\n".join(lines)
+
+
+def wall_time_block(source: Source, experiments: Iterable[str]) -> str:
+    """Per run: wall time and its split (timing.json)."""
+    lines = [
+        "| experiment | seed | wall time, s | simulation | gradient steps | validation | other |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for e in experiments:
+        for s in source.seeds(e):
+            t = _json(source.reference / e / f"seed{s}" / "timing.json")
+            total = t["total"]
+            other = total - t["simulation"] - t["updates"] - t["evaluation"]
+            shares = [100 * v / total for v in (t["simulation"], t["updates"], t["evaluation"], other)]
+            lines.append(f"| {e} | {s} | {total:.0f} | " + " | ".join(f"{v:.1f}%" for v in shares) + " |")
+    return "\n".join(lines)
+
+
+def workflow_run_block(run: Path) -> str:
+    """A workflow run's record: its spans between interruptions (sessions.log: each `start` to the next
+    `end` or `killed`, a last `start` without one in progress; the other lines, such as `unlock` or
+    `renice`, are notes), each rule's time from its benchmark files, the peak disk use (disk.log)."""
+    lines = ["| span | cores | wall time, min | how it ended |", "| --- | --- | --- | --- |"]
+    total, start, cores = 0.0, None, ""
+    for line in (run / "sessions.log").read_text().splitlines():
+        stamp, what = line.split(" ", 1)
+        t = datetime.fromisoformat(stamp)
+        if what.startswith("start"):
+            start, cores = t, re.search(r"(?:cores=|--cores )(\d+)", what).group(1)
+            continue
+        if not what.startswith(("end", "killed")):
+            continue
+        seconds = (t - start).total_seconds()
+        total += seconds
+        until = f"{t:%H:%M:%S}" if t.date() == start.date() else f"{t:%Y-%m-%d %H:%M:%S}"
+        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - {until} | {cores} | {seconds / 60:.1f} | {what} |")
+        start = None
+    if start is not None:  # a run whose record was committed while it went on
+        lines.append(f"| {start:%Y-%m-%d %H:%M:%S} - | {cores} | | in progress |")
+    lines += ["", f"Sum of the spans: {total:.0f} s = {total / 3600:.2f} h.", ""]
+    lines += ["| rule | jobs | wall time, s (sum) | min - max | CPU time, s (sum) |"]
+    lines += ["| --- | --- | --- | --- | --- |"]
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for tsv in sorted((run / "benchmarks").glob("*/*.tsv")):
+        rule = {"report": "tables and figures"}.get(tsv.parent.name, tsv.parent.name)
+        if rule in ("train", "evaluate"):  # split by robots: multi_* and q_single_each have two
+            two = tsv.stem.startswith(("multi_", Q_SINGLE_EACH))
+            rule = f"{rule}, {'two robots' if two else 'one robot'}"
+        header, *rows = (line.split("\t") for line in tsv.read_text().splitlines())
+        measured = dict(zip(header, rows[-1], strict=True))
+        groups.setdefault(rule, []).append((float(measured["s"]), float(measured["cpu_time"])))
+    for rule, times in sorted(groups.items()):
+        wall = [w for w, _ in times]
+        lines.append(
+            f"| {rule} | {len(times)} | {sum(wall):.0f} | {min(wall):.0f} - {max(wall):.0f} "
+            f"| {sum(c for _, c in times):.0f} |"
+        )
+    jobs = [time for times in groups.values() for time in times]
+    lines.append(f"| all | {len(jobs)} | {sum(w for w, _ in jobs):.0f} | | {sum(c for _, c in jobs):.0f} |")
+    samples = [line.split() for line in (run / "disk.log").read_text().splitlines()]
+    stamp, peak = max(samples, key=lambda s: int(s[1]))
+    lines += ["", f"Peak disk use of the outputs: {int(peak) / 1e9:.2f} GB ({stamp})."]
+    return "\n".join(lines)
+
+
+def _run_cells(run: Path) -> list[str]:
+    """A screening run's final network greedy and at epsilon 0.05, its best validated network greedy, its
+    validations (episodes 400, 800, ...) and its wall time."""
+    rates = [_json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")]
+    best = _json(run / "eval_best_noise0.json")["success_rate"]
+    evals = pd.read_csv(run / "evals.csv")["whole_success"]
+    total = _json(run / "timing.json")["total"]
+    validation = " ".join(f"{v:.2f}" for v in evals)
+    return [f"{rates[0]:.3f}", f"{rates[1]:.3f}", f"{best:.3f}", validation, f"{total:.0f}"]
+
+
+def _pair_cells(greedy: Path) -> list[str]:
+    """The untrained pair's greedy and epsilon-0.05 test results (``..._eps0.05.json`` beside ``greedy``)."""
+    eps = greedy.with_name(greedy.stem + "_eps0.05.json")
+    return [f"{_json(path)['success_rate']:.3f}" for path in (greedy, eps)] + ["n/a"] * 3
+
+
+def _screen_runs(directory: Path) -> list[Path]:
+    """The run directories of a screen (``{experiment}/seed{k}/`` with a greedy test evaluation)."""
+    return sorted(path.parent for path in directory.glob("*/seed*/eval_noise0.json"))
+
+
+def remedies_screen_block(reference: Path) -> str:
+    """Every two-robot run of the remedies screen (data/reference/screening/): test results, wall time."""
+    lines = [
+        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
+        "| validation (episodes 400, 800, ..., 4000) | wall time, s |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for run in _screen_runs(reference / "screening"):
+        seed = run.name.removeprefix("seed")
+        lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run)]) + " |")
+    for greedy in sorted((reference / "screening" / Q_SINGLE_EACH).glob("seed*_noise0.json")):
+        seed = greedy.name.removeprefix("seed").split("_")[0]
+        lines.append("| " + " | ".join([f"{Q_SINGLE_EACH} (no training)", seed, *_pair_cells(greedy)]) + " |")
+    return "\n".join(lines)
+
+
+def _pair_of(reference: Path, q_single: str, run: str) -> Path:
+    """The greedy test evaluation (.json; .csv beside it) of a Q_single's untrained pair: the calibrated
+    default's (single_region) where the workflow keeps it, a screened network's in screening_reuse/."""
+    if q_single == "single_region":
+        return reference / Q_SINGLE_EACH / f"{run}_noise0.json"
+    return reference / "screening_reuse" / Q_SINGLE_EACH / f"{q_single}_{run}" / "noise0.json"
+
+
+def _episode_successes(summary: Path) -> pd.Series:
+    """Which test starts an evaluation solved (its per-episode table beside the summary)."""
+    table = run_file(summary.parent, summary.with_suffix(".csv").name)
+    return pd.read_csv(table)["success"].astype(bool)
+
+
+def residual_screen_block(source: Source) -> str:
+    """Every run of the residual screen (data/reference/screening_reuse/, and the chosen remedies' runs)
+    beside the untrained pair of its Q_single: test results, test starts won and lost against the pair
+    (solved by one and not the other), wall time."""
+    reference = source.reference
+    screening = reference / "screening_reuse"
+    lines = [
+        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
+        "| validation (episodes 400, 800, ..., 4000) | wall time, s | won / lost against the pair, greedy |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    runs = _screen_runs(screening) + [
+        reference / e / f"seed{s}" for e in source.tables.remedies for s in source.seeds(e)
+    ]
+    for run in sorted(runs, key=lambda path: path.parts[-2:]):
+        q_single = _json(run / "config.json")["experiment"]["q_single_source"]
+        ours = _episode_successes(run / "eval_noise0.json")
+        theirs = _episode_successes(_pair_of(reference, q_single, run.name))
+        if len(ours) != len(theirs):
+            raise ValueError(f"{run} and the pair of {q_single} evaluate different test starts")
+        won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
+        seed = run.name.removeprefix("seed")
+        lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |")
+    screened = sorted(screening.glob(f"{Q_SINGLE_EACH}/*/noise0.json"))
+    pairs = [(*greedy.parent.name.rsplit("_seed", 1), greedy) for greedy in screened]
+    for seed in source.seeds("single_region"):  # the calibrated default's, once evaluated at epsilon 0.05
+        greedy = _pair_of(reference, "single_region", f"seed{seed}")
+        if greedy.with_name(greedy.stem + "_eps0.05.json").exists():
+            pairs.append(("single_region", str(seed), greedy))
+    for single, seed, greedy in pairs:
+        cells = [f"{Q_SINGLE_EACH} of {single} (no training)", seed, *_pair_cells(greedy), "n/a"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def crosscheck_block(root: Path) -> str:
+    """Stable-Baselines3's DQN (data/reference/crosscheck/) beside ours, seed 0 of the earlier default's
+    single_region: test results, learning curve (training success per 250 episodes), wall time."""
+    reference = root / "data" / "reference"
+    runs = {
+        "ours (`single_region`)": reference / ARCHIVE / "single_region" / "seed0",
+        "Stable-Baselines3 DQN": reference / "crosscheck" / "single_region_sb3" / "seed0",
+    }
+    lines = [
+        "| learner | greedy | epsilon 0.05 | steps per success | training success per 250 episodes | "
+        "wall time, s |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, run in runs.items():
+        greedy, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
+        curve = _curve(run)
+        total = _json(run / "timing.json")["total"]
+        lines.append(
+            f"| {name} | {greedy['success_rate']:.3f} | {eps['success_rate']:.3f} "
+            f"| {greedy['mean_steps_success']:.1f} | {' '.join(f'{c:.2f}' for c in curve)} | {total:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def _curve(run: Path, episodes: int = 2000, width: int = 250) -> list[float]:
+    """Training success per ``width`` episodes of the first ``episodes`` (episodes.csv)."""
+    done = pd.read_csv(run_file(run, "episodes.csv"))
+    done = done[done["episode"] < episodes]
+    success = done["success"].astype(str).isin(["1", "True", "1.0"])
+    return [float(success[(done["episode"] // width) == b].sum()) / width for b in range(episodes // width)]
+
+
+def _mean_cell(rates: list[float]) -> str:
+    """A results cell: mean [95% percentile bootstrap interval over seeds] (per seed)."""
+    _, low, high = mean_ci(rates)
+    per_seed = ", ".join(f"{r:.3f}" for r in rates)
+    return f"{sum(rates) / len(rates):.3f} [{low:.3f}, {high:.3f}] ({per_seed})"
+
+
+def _rates(paths: list[Path]) -> list[float]:
+    return [_json(path)["success_rate"] for path in paths]
+
+
+def _means(rates: Iterable[list[float]]) -> str:
+    """Each list's mean (one per experiment, over its seeds), joined by " / "."""
+    return " / ".join(f"{sum(r) / len(r):.3f}" for r in rates)
+
+
+def _label(e: str) -> str:
+    """A row's method in the results at a glance: the paper's short name, a remedy's, or the paper's name."""
+    if e in pv.REMEDIES:
+        return f"region + reuse with {pv.REMEDIES[e]} (ours, the remedy)"
+    return pv.SHORT.get(e, pv.LABELS.get(e, e))
+
+
+def headline_block(source: Source) -> str:
+    """The results at a glance (README.md, docs/README.md): the final network of every run, greedy on the
+    200 test starts unless said, mean [interval] (per seed), beside the paper."""
+    t = source.tables
+
+    def rates(e: str, policy: str = "noise0") -> list[float]:
+        return _rates(source.pair_evals(policy) if e == Q_SINGLE_EACH else source.run_evals(e, policy))
+
+    baseline = "Q_single on each robot, no Q_multi (ours, the baseline)"
+    one, two = (*t.table3, *t.table3_beyond), (t.table5, *t.remedies, Q_SINGLE_EACH)
+    rows = [
+        (f"Table 3, one robot, {_label(e)}", f"{pv.TABLE3[e]['success_rate']:g}", _mean_cell(rates(e)))
+        for e in t.table3
+    ]
+    rows += [(f"Table 3, {_label(e)}", "", _mean_cell(rates(e))) for e in t.table3_beyond]
+    rows.append((f"the same {len(one)} at epsilon 0.05", "", _means(rates(e, "noise0_eps0.05") for e in one)))
+    names = " / ".join(_label(e.removesuffix(AS_WRITTEN)) for e in t.table3_as_written)
+    rows.append(
+        (
+            f"Table 3 with eq. 4 and Table 2 as written ({names})",
+            "",
+            _means(rates(e) for e in t.table3_as_written),
+        )
+    )
+    for e in two:
+        paper = f"{pv.TABLE4[e]:g}" if e in pv.TABLE4 else ""
+        rows.append(
+            (
+                f"Table 4, two robots, {baseline if e == Q_SINGLE_EACH else _label(e)}",
+                paper,
+                _mean_cell(rates(e)),
+            )
+        )
+    rows.append((f"the same {len(two)} at epsilon 0.05", "", _means(rates(e, "noise0_eps0.05") for e in two)))
+    others = [e for e in t.table4 if e != t.table5]
+    rows.append(
+        (
+            f"Table 4, {' / '.join(_label(e) for e in others)} (means)",
+            " / ".join(f"{pv.TABLE4[e]:g}" for e in others),
+            _means(rates(e) for e in others),
+        )
+    )
+    as_written = [e for e in t.table4_as_written if source.seeds(e)]
+    first = sorted({source.seeds(e)[0] for e in as_written})
+    rows.append(
+        (
+            f"Table 4 with eq. 4 and Table 2 as written, seed {'/'.join(map(str, first))} "
+            f"({' / '.join(_label(e.removesuffix(AS_WRITTEN)) for e in as_written)})",
+            "",
+            " / ".join(f"{rates(e)[0]:.3f}" for e in as_written),
+        )
+    )
+    paper5 = " / ".join(f"{pv.TABLE5[float(s)]:g}" if float(s) in pv.TABLE5 else "-" for s in SIGMAS)
+    for e in two:
+        what = (
+            f"{_label(e)} under eq. 8 noise, sigma {' / '.join(SIGMAS)} (means)"
+            if e == t.table5
+            else (f"{baseline if e == Q_SINGLE_EACH else _label(e)}, the same sigmas")
+        )
+        cells = _means(rates(e, f"noise{s}") for s in SIGMAS)
+        rows.append((f"Table 5, {what}", paper5 if e == t.table5 else "", cells))
+    return "\n".join(
+        ["| | paper | ours |", "| --- | --- | --- |", *(f"| {a} | {b} | {c} |" for a, b, c in rows)]
+    )
+
+
+def blocks(root: Path) -> dict[str, Callable[[], str]]:
+    """Each generated block's builder, by name."""
+    now = today(root)
+    t = now.tables
+    one, two = (*t.table3_rows,), (*t.table4_rows,)
+
+    def earlier() -> Source:
+        return archive(root)
+
+    return {
+        "headline": lambda: headline_block(now),
+        "table3": lambda: table3_block(now),
+        "final_vs_best_one_robot": lambda: final_vs_best_block(now, one),
+        "wall_time_one_robot": lambda: wall_time_block(now, one),
+        "table4": lambda: table4_block(now),
+        "final_vs_best_two_robots": lambda: final_vs_best_block(now, two),
+        "wall_time_two_robots": lambda: wall_time_block(now, two),
+        "table5": lambda: table5_block(now),
+        "workflow_run": lambda: workflow_run_block(now.reference / "workflow_run"),
+        "residual_screen": lambda: residual_screen_block(now),
+        "remedies_screen": lambda: remedies_screen_block(now.reference),
+        "crosscheck": lambda: crosscheck_block(root),
+        "archive_table3": lambda: table3_block(earlier()),
+        "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
+            earlier(), earlier().tables.table3_rows
+        ),
+        "archive_wall_time_one_robot": lambda: wall_time_block(earlier(), earlier().tables.table3_rows),
+        "archive_table4": lambda: table4_block(earlier()),
+        "archive_final_vs_best_two_robots": lambda: final_vs_best_block(
+            earlier(), earlier().tables.table4_rows
+        ),
+        "archive_wall_time_two_robots": lambda: wall_time_block(earlier(), earlier().tables.table4_rows),
+        "archive_table5": lambda: table5_block(earlier()),
+        "archive_workflow_run": lambda: workflow_run_block(earlier().reference / "workflow_run"),
+    }
+
+
+def pages(root: Path) -> list[Path]:
+    """README.md and every page under docs/."""
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+
+
+def unsourced_numbers(text: str) -> list[str]:
+    """The three-decimal numbers of a page's prose that none of its generated blocks holds."""
+    held = {n for match in BLOCK.finditer(text) for n in RESULT_NUMBER.findall(match.group("body"))}
+    prose = BLOCK.sub("", text)
+    return sorted({n for n in RESULT_NUMBER.findall(prose) if n not in held})
+
+
+def render(text: str, built: dict[str, str], page: str) -> str:
+    """``text`` with every generated block's content replaced by its builder's."""
+
+    def fill(match: re.Match) -> str:
+        name = match.group("name")
+        if name not in built:
+            raise ValueError(f"{page}: no builder for the generated block {name!r} (known: {sorted(built)})")
+        return f"<!-- generated: {name} -->\n{built[name]}\n<!-- end: {name} -->"
+
+    return BLOCK.sub(fill, text)
+
+
+def update_docs(root: str | Path, check: bool = False) -> list[str]:
+    """Rebuilds every generated block of README.md and docs/ from data/reference; with ``check``, writes
+    nothing. Returns the problems, each naming its page and block: a stale block (``check``), a block twice
+    in a page, a builder whose block is on no page, a result number in prose that no block of its page
+    holds. Raises on a block without a builder."""
+    root = Path(root)
+    builders = blocks(root)
+    texts = {page: page.read_text() for page in pages(root)}
+    names = {page: [m.group("name") for m in BLOCK.finditer(text)] for page, text in texts.items()}
+    used = {name for found in names.values() for name in found}
+    built = {name: build() for name, build in builders.items() if name in used}
+    problems = [
+        f"block {name!r} is on no page of README.md or docs/" for name in builders if name not in used
+    ]
+    for page, text in texts.items():
+        where = page.relative_to(root).as_posix()
+        problems += [
+            f"{where}: block {n!r} appears more than once"
+            for n in set(names[page])
+            if names[page].count(n) > 1
+        ]
+        new = render(text, built, where)
+        stale = [
+            m.group("name") for m in BLOCK.finditer(text) if m.group("body").strip() != built[m.group("name")]
+        ]
+        if check:
+            problems += [f"{where}: block {name!r} differs from the committed runs" for name in stale]
+        elif new != text:
+            page.write_text(new)
+        problems += [
+            f"{where}: {n} in the prose is in none of its generated blocks" for n in unsourced_numbers(new)
+        ]
+    return problems
