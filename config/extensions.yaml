@@ -74,7 +74,7 @@ experiments:
   multi_region_reuse_jump_start:
     inherit: multi_region_reuse
     reuse_choice: jump_start
-  # The same on issue 25's best screened Q_single (the previous action in each frame, eq. 7's wall
+  # The same on the state screen's best Q_single (the previous action in each frame, eq. 7's wall
   # penalty added, 256 wide, the isotropic floor), where the pair alone reaches 0.560-0.625 (seeds 0-2).
   multi_region_reuse_last_action_add_isotropic:
     inherit: multi_region_reuse
@@ -91,7 +91,7 @@ experiments:
   multi_region_reuse_residual_l2_last_action_add_isotropic:
     inherit: multi_region_reuse_residual_last_action_add_isotropic
     residual_l2: 1.0
-  # The same on issue 25's three layers of 256 (0.885 greedy alone, the pair 0.617 in the mean, seeds 0-2).
+  # The same on the state screen's three layers of 256 (0.885 greedy alone, the pair 0.617 in the mean, seeds 0-2).
   multi_region_reuse_last_action_add_deep_isotropic:
     inherit: multi_region_reuse_last_action_add_isotropic
     q_single_source: single_region_last_action_add_deep_isotropic
@@ -129,7 +129,7 @@ experiments:
   multi_iql_paper_as_written:
     inherit: multi_dqn_paper_as_written
     learner: iql
-  # Beyond the paper, screened for issue 25 (not in the workflow's tables): what each robot's frame holds
+  # Beyond the paper, the state screen (not in the workflow's tables): what each robot's frame holds
   # (docs/findings.md, "The state, eq. 7's wall penalty, exploration and the network").
   single_region_last_action:
     inherit: single_region
@@ -182,7 +182,7 @@ experiments:
   single_region_last_action_add_wide_isotropic:
     inherit: single_region_last_action_add_wide
     floor_friction: isotropic
-  # Capacity on the isotropic floor (issue 25: of the learner changes only a wider network helped).
+  # Capacity on the isotropic floor (of the learner changes screened, only a wider network helped).
   single_region_last_action_add_deep_isotropic:
     inherit: single_region_last_action_add_wide_isotropic
     hidden: [256, 256, 256]

@@ -39,7 +39,7 @@ defaults:
                              # (paper: eq. 5 as written; walls, last_action_walls: screened)
   start_frames: repeat       # a new episode's frame stack repeats its first frame
   floor_friction: isotropic  # Coulomb's circle on the pallet's floor contact (axes: MuJoCo's per-joint
-                             # friction on its world-axis slides, a square, in the runs before issue 25)
+                             # friction on its world-axis slides, a square, in the runs of the earlier default)
   num_envs: 16
   # instrumentation
   eval_every: 200            # 10 validation points over M; with eval_max_steps, under 5% of a run

@@ -2,7 +2,7 @@
 
 Like the robots it moves through slide x, slide y and hinge yaw joints. Floor friction is mu * m * g
 against sliding and mu * m * g times a radius against turning, in one of two models (``FLOOR_FRICTIONS``):
-- ``axes`` (the scene's default and the runs before issue 25): friction on those joints (MuJoCo
+- ``axes`` (the scene's default and the runs of the earlier default): friction on those joints (MuJoCo
   ``frictionloss``), each slide on its own,
   the radius r_mean = 0.387 m, the mean distance of the footprint's points from its centre.
   The sliding friction is a square, not a circle: a push at angle phi to the world's x axis moves the

@@ -58,7 +58,7 @@ class SceneSettings:
     ``last_action_walls`` (both)."""
     floor_friction: str = DEFAULT_FLOOR_FRICTION
     """How the floor holds the pallet (``scene.pallet.FLOOR_FRICTIONS``): ``axes``
-    (per-joint friction, the runs before issue 25) or ``isotropic`` (Coulomb's, through a floor contact;
+    (per-joint friction, the runs of the earlier default) or ``isotropic`` (Coulomb's, through a floor contact;
     config/paper.yaml's calibrated default)."""
 
     def __post_init__(self) -> None:
