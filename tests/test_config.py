@@ -17,7 +17,7 @@ from paper_repro.config import (
     resolve,
     validate_config,
 )
-from paper_repro.learn.settings import LearnerSettings
+from paper_repro.learn.settings import LearnerSettings, TrainingSettings
 from paper_repro.scene.settings import DEFAULT_CONTROL_PERIOD
 
 CONFIG_FILES = sorted(Path("config").glob("*.yaml"))
@@ -106,9 +106,10 @@ def _cell(value) -> str:
 
 def _key_tables() -> dict[str, list[str]]:
     """config/README.md's two key tables as they must read: a row per key in field order with its
-    default and its field docstring (the learner keys' defaults from LearnerSettings)."""
+    default and its field docstring (the learner keys' defaults from LearnerSettings; the experiment keys
+    are the training settings' and the run's own, Experiment's)."""
     defaults = _paper()["defaults"]
-    docs = _field_docs(Experiment)
+    docs = _field_docs(TrainingSettings) | _field_docs(Experiment)
     learner_docs = _field_docs(LearnerSettings)
     experiment = [
         f"| `{k}` | {f'`{_cell(defaults[k])}`' if k in defaults else 'per experiment'} | {doc} |"

@@ -20,7 +20,6 @@ import numpy as np
 import torch
 
 from paper_repro import rules
-from paper_repro.config import Experiment
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
 from paper_repro.learn.learner import UPDATE_STATS
@@ -34,7 +33,7 @@ from paper_repro.learn.policy import (
     joint_action_count,
 )
 from paper_repro.learn.replay import ReplayMemory
-from paper_repro.learn.settings import UpdateSettings
+from paper_repro.learn.settings import TrainingSettings, UpdateSettings
 from paper_repro.learn.updates import LEARNERS
 from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
@@ -98,7 +97,7 @@ class DQNTraining:
 
     def __init__(
         self,
-        experiment: Experiment,
+        experiment: TrainingSettings,
         seed: int,
         device: str = "cpu",
         nthread: int | None = None,

@@ -1,12 +1,15 @@
-"""The settings of the DQN update: the learner keys of an experiment, each with its one default.
+"""The settings of a training run: the learner keys of an experiment, each with its one default, and the
+keys of everything else the training loop reads.
 
-:class:`LearnerSettings` holds the keys an experiment sets (``config.Experiment`` inherits them; a
-config file states one only where an experiment changes it) with the calibrated defaults of
-``config/paper.yaml``'s experiments; where a default is not Table 2 / eq. 4 its docstring says what the
-paper has and why it differs. The ``*_paper_as_written`` experiments of ``config/extensions.yaml`` restore
-eq. 4 and Table 2 exactly. :class:`UpdateSettings` adds what no experiment sets (the Huber delta, Adam's
-betas and epsilon) and is what a learner takes (``learn.learner``). No torch here: the workflow reads
-the config through this module.
+:class:`LearnerSettings` holds the keys an experiment sets (a config file states one only where an
+experiment changes it) with the calibrated defaults of ``config/paper.yaml``'s experiments; where a default
+is not Table 2 / eq. 4 its docstring says what the paper has and why it differs. The
+``*_paper_as_written`` experiments of ``config/extensions.yaml`` restore eq. 4 and Table 2 exactly.
+:class:`TrainingSettings` adds the keys without a default that ``learn.dqn.DQNTraining`` reads (the scene,
+the curriculum, the networks, the replay memory, policy reuse); ``config.Experiment``, the workflow-config
+layer above ``learn/``, inherits it and adds the run's own keys, so nothing here imports the config.
+:class:`UpdateSettings` adds what no experiment sets (the Huber delta, Adam's betas and epsilon) and is
+what a learner takes (``learn.learner``). No torch here: the workflow reads the config through this module.
 """
 
 from __future__ import annotations
@@ -113,6 +116,106 @@ class LearnerSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class TrainingSettings(LearnerSettings):
+    """Everything a training run's loop reads (``learn.dqn.DQNTraining``): the learner keys and the keys of
+    the scene, the curriculum, the networks, the replay memory and policy reuse (Table 2 plus what the
+    paper leaves open). ``config.Experiment`` adds the run's own keys; every field without a default
+    comes from the config file."""
+
+    name: str
+    """Experiment name, a row of Tables 3-4 (e.g. ``single_region``)."""
+    num_robots: int
+    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
+    pallet_mass: float
+    """Pallet mass as the paper gives it, in kg: 0.1 (light, one robot) or 0.3 (heavy, two). It names one
+    of the two simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; docs/modelling.md,
+    "Modelling decisions")."""
+    curriculum: str
+    """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
+    learner: str
+    """``dqn``: one Q-network over the joint action (Fig. 3); ``iql``: one DQN per robot on its own frames
+    and actions, with the shared team reward (independent Q-learning, the paper's ref. 41)."""
+    policy_reuse: bool
+    """Single- to multi-robot curriculum (Algorithm 2): with probability psi both robots act greedily by a
+    pretrained Q_single (``train --reuse-from``)."""
+    q_single_source: str
+    """Policy reuse: the experiment whose run of the same seed gives Q_single (the workflow passes it as
+    ``train --reuse-from``; a direct ``train`` call names the run itself)."""
+    reuse_choice: str
+    """Who draws the psi coin of Algorithm 2: ``step`` (line 12 as printed: every control step), or
+    ``episode`` (once per episode: Q_single drives the whole episode, or Q_multi does); or, beyond the
+    paper, no coin: ``jump_start`` (JSRL, Uchendu et al. 2022), Q_single drives the first round(psi T)
+    steps of each episode and Q_multi the rest, so Q_multi acts, and is corrected, on the states the
+    pair leads it to."""
+    reuse_epsilon: float
+    """Per-robot exploration of the Q_single branch: each robot's Q_single action is replaced by a random
+    one with this probability (0: Algorithm 2, lines 12-15, as printed: greedy)."""
+    episodes: int
+    """M: training episodes (Table 2: 2000 single, 4000 multi; the calibrated one-robot experiments 4000)."""
+    max_steps: int
+    """T: control steps before an episode is truncated (Table 2: 1000)."""
+    iterations: int
+    """L: gradient steps after each finished episode (Table 2: 100 single, 200 multi)."""
+    num_envs: int
+    """E: environments collecting episodes in parallel; 1 is exactly Algorithm 1."""
+    control_period: float
+    """Seconds per control step (a multiple of the 0.01 s physics step)."""
+    num_stages: int
+    """H: region-growing stages (Table 2: 4)."""
+    frames: int
+    """Consecutive eq. 5 frames of each robot in the Q-network input (Fig. 3: 3 for two robots)."""
+    hidden: tuple[int, ...]
+    """Hidden layer sizes of the Q-network MLP ("three FC layers", Fig. 3; the calibrated one-robot
+    experiments: three of 256)."""
+    batch_size: int
+    """Mini-batch size (Table 2: 512)."""
+    replay_capacity: int
+    """Replay memory capacity (Table 2: 1e7); memory grows with what is stored."""
+    target_update: int
+    """K: finished episodes between copies of the online network into the target (Table 2: 20)."""
+    epsilon_initial: float
+    """Epsilon at the start of each stage (Table 2: 1.0)."""
+    epsilon_final: float
+    """Epsilon at the end of each stage (Table 2: 0.1)."""
+    dueling: bool
+    """A dueling head (Wang et al. 2016; beyond the paper): the hidden layers feed a value output and an
+    advantage output, Q = V + A - mean A."""
+    q_single_init_steps: int
+    """Policy reuse: regression steps that fit Q_multi(S, a1 * 6 + a2) to Q_single(s1, a1) +
+    Q_single(s2, a2) on the stored states before the first update (0: off)."""
+    residual_prior: str
+    """Policy reuse (beyond the paper): ``none``, Q_multi is one network (Fig. 3); otherwise a residual
+    Q_multi = P + R, P the frozen Q_single on each robot's own frames combined by this key (``sum``,
+    ``mean``, ``mean_advantages`` or ``advantages``: ``learn.networks.PairPrior``) and R a network whose
+    output layer starts at zero, so that its greedy policy starts as the pair's."""
+    update: str
+    """Which implementation of the gradient step runs: ``fast`` (``learn.fast_update.FastLearner``,
+    hand-written, 2.5-3x faster) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd and
+    ``torch.optim.Adam``, where every variant lands first); tested equal."""
+    replay_warmup: int
+    """Transitions stored before the first gradient step (0: learn from the first episode)."""
+    action_noise: float
+    """Eq. 8 sigma on v and w during training (0 in the paper)."""
+    wall_penalty: str
+    """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
+    wall_penalty_scale: float
+    """The factor on eq. 7's two wall penalties, -0.01 (pallet) and -0.005 (robot): 1 as printed; beyond
+    the paper, more widens the gap between a pinned robot's way out and pressing on."""
+    state: str
+    """What each robot's frame holds (``rules.frame``): ``paper``, eq. 5's 6 numbers; beyond the paper,
+    ``last_action``: and the robot's previous action one-hot (6; zeros in an episode's first frame, as R2D2
+    feeds it), ``walls``: and its distances to the four walls ahead, left, behind and right along its own
+    axes (4, clipped at 3.5 m, the LDS range), ``last_action_walls``: both."""
+    start_frames: str
+    """The older frames of a new episode's frame stack: ``repeat`` its first frame, or ``zeros`` (beyond the
+    paper: "just started" then differs from "stuck")."""
+    floor_friction: str
+    """How the floor holds the pallet (``scene/pallet.py``): ``axes``, MuJoCo's friction on each planar
+    joint (the runs before issue 25; a square, not a circle: two robots cannot push the heavy pallet along a
+    world diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class UpdateSettings(LearnerSettings):
     """Settings of one DQN gradient step: the learner keys and what no experiment sets (torch's Adam
     defaults, the Huber delta of Mnih et al. 2015)."""
@@ -135,6 +238,6 @@ class UpdateSettings(LearnerSettings):
 
     @classmethod
     def from_experiment(cls, experiment: LearnerSettings) -> UpdateSettings:
-        """The learner keys of ``experiment`` (a ``config.Experiment``), copied by name; the settings no
-        experiment sets at their defaults."""
+        """The learner keys of ``experiment`` (any :class:`LearnerSettings`, e.g. a ``config.Experiment``),
+        copied by name; the settings no experiment sets at their defaults."""
         return cls(**{f.name: getattr(experiment, f.name) for f in dataclasses.fields(LearnerSettings)})
