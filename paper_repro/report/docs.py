@@ -327,6 +327,108 @@ def _means(rates: Iterable[list[float]]) -> str:
     return " / ".join(f"{sum(r) / len(r):.3f}" for r in rates)
 
 
+STATE_SCREEN_COLUMNS = (
+    "experiment | seed | greedy | epsilon 0.05 | best validated, greedy | pair, greedy | one robot, heavy "
+    "pallet | failed | still | robot at wall (end) | pallet at wall (end) | steps at wall | travel | "
+    "pair: failed / both still / pallet moved | training wall time"
+)
+
+
+def _rate(path: Path) -> str:
+    return f"{_json(path)['success_rate']:.3f}" if path.exists() else "-"
+
+
+def _state_screen_row(experiment: str, seed: int, run: Path, pair: Path, heavy: Path, anatomy: Path) -> str:
+    """One run of the state screen: its test results, its pair's and alone on the heavy pallet, and the
+    anatomy of its failures (``anatomy`` names the one-robot file; the pair's is beside it)."""
+    a = _json(anatomy)["summary"]
+    pair_anatomy = anatomy.with_name(anatomy.name.replace("anatomy_", "anatomy_q_single_each_"))
+    p = _json(pair_anatomy)["summary"] if pair_anatomy.exists() else None
+    pair_cell = f"{p['failed']} / {p['both_still']} / {p['median_pallet_moved']:.2f} m" if p else "-"
+    cells = [
+        f"`{experiment}`", str(seed), _rate(run / "eval_noise0.json"),
+        _rate(run / "eval_noise0_eps0.05.json"), _rate(run / "eval_best_noise0.json"), _rate(pair),
+        _rate(heavy), str(a["failed"]), str(a["still_last_100"]), str(a["robot_wall_end"]),
+        str(a["pallet_wall_end"]), f"{a['median_robot_wall_steps']:.0f}", f"{a['median_robot_travel']:.1f} m",
+        pair_cell, f"{_json(run / 'timing.json')['total']:.0f} s",
+    ]  # fmt: skip
+    return "| " + " | ".join(cells) + " |"
+
+
+def state_screen_block(root: Path) -> str:
+    """The state screen (data/reference/screening_state/): one robot, each run's test results and the
+    anatomy of its failures, after the earlier default's single_region (eq. 5's state) it started from."""
+    screen, earlier = root / "data" / "reference" / "screening_state", root / "data" / "reference" / ARCHIVE
+    out = [f"| {STATE_SCREEN_COLUMNS} |", "|" + " --- |" * len(STATE_SCREEN_COLUMNS.split(" | "))]
+    for seed in (0, 1):
+        run = earlier / "single_region" / f"seed{seed}"
+        pair = earlier / Q_SINGLE_EACH / f"seed{seed}_noise0.json"
+        heavy = earlier / "single_region_heavy" / f"seed{seed}_noise0.json"
+        anatomy = screen / "baseline" / f"single_region_seed{seed}_anatomy_noise0.json"
+        out.append(
+            _state_screen_row("single_region (eq. 5, earlier default)", seed, run, pair, heavy, anatomy)
+        )
+    for run in sorted(p.parent for p in screen.glob("*/seed*/anatomy_noise0.json")):
+        pair, heavy = run / "q_single_each_noise0.json", run / "single_on_heavy_noise0.json"
+        out.append(
+            _state_screen_row(
+                run.parent.name, int(run.name[4:]), run, pair, heavy, run / "anatomy_noise0.json"
+            )
+        )
+    return "\n".join(out)
+
+
+def state_screen_means_block(root: Path) -> str:
+    """Each state-screen experiment run on three or more seeds: the mean over seeds and its 95% percentile
+    bootstrap interval (as in Tables 3-5), greedy, at epsilon 0.05 and for the pair."""
+    screen = root / "data" / "reference" / "screening_state"
+    out = ["| experiment | seeds | greedy | epsilon 0.05 | pair, greedy |", "| --- | --- | --- | --- | --- |"]
+    for experiment in sorted(p for p in screen.iterdir() if len(list(p.glob("seed*/eval_noise0.json"))) >= 3):
+        runs = sorted(experiment.glob("seed*"))
+        cells = []
+        for name in ("eval_noise0.json", "eval_noise0_eps0.05.json", "q_single_each_noise0.json"):
+            mean, low, high = mean_ci([_json(run / name)["success_rate"] for run in runs])
+            cells.append(f"{mean:.3f} [{low:.3f}, {high:.3f}]")
+        out.append(f"| `{experiment.name}` | {len(runs)} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def floor_block(root: Path) -> str:
+    """Networks trained on the per-axis floor, evaluated on it and on the isotropic one
+    (data/reference/screening_state/floor_friction/committed): one robot, the pair, one robot alone on the
+    heavy pallet, seeds 0-2."""
+    screen, earlier = root / "data" / "reference" / "screening_state", root / "data" / "reference" / ARCHIVE
+    wide, floor, seeds = (
+        screen / "single_region_last_action_add_wide",
+        screen / "floor_friction" / "committed",
+        (0, 1, 2),
+    )
+
+    def per_seed(paths: Iterable[Path]) -> str:
+        return " / ".join(_rate(path) for path in paths)
+
+    out = [
+        "| network | floor | one robot, light pallet (seeds 0 / 1 / 2) | pair, heavy pallet | "
+        "one robot alone, heavy pallet |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    eq5 = [
+        per_seed(earlier / "single_region" / f"seed{k}" / "eval_noise0.json" for k in seeds),
+        per_seed(earlier / Q_SINGLE_EACH / f"seed{k}_noise0.json" for k in seeds),
+        per_seed(earlier / "single_region_heavy" / f"seed{k}_noise0.json" for k in seeds),
+    ]
+    out.append("| eq. 5 (`single_region`, earlier default) | square | " + " | ".join(eq5) + " |")
+    isotropic = per_seed(floor / f"eq5_{k}" / "q_single_each_isotropic.json" for k in seeds)
+    out.append(f"| eq. 5 | isotropic | - | {isotropic} | - |")
+    names = ("eval_noise0.json", "q_single_each_noise0.json", "single_on_heavy_noise0.json")
+    cells = [per_seed(wide / f"seed{k}" / name for k in seeds) for name in names]
+    out.append("| previous action, penalty added, 256 wide | square | " + " | ".join(cells) + " |")
+    names = ("eval_isotropic.json", "q_single_each_isotropic.json", "single_on_heavy_isotropic.json")
+    cells = [per_seed(floor / f"wide{k}" / name for k in seeds) for name in names]
+    out.append("| the same | isotropic | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def _label(e: str) -> str:
     """A row's method in the results at a glance: the paper's short name, a remedy's, or the paper's name."""
     if e in pv.REMEDIES:
@@ -422,6 +524,9 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "residual_screen": lambda: residual_screen_block(now),
         "remedies_screen": lambda: remedies_screen_block(now.reference),
         "crosscheck": lambda: crosscheck_block(root),
+        "state_screen": lambda: state_screen_block(root),
+        "state_screen_means": lambda: state_screen_means_block(root),
+        "floor": lambda: floor_block(root),
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
             earlier(), earlier().tables.table3_rows
