@@ -10,6 +10,7 @@ python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
 python -m paper_repro probe-pallet [--json]
+python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval]
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
 """
@@ -446,6 +447,30 @@ def _add_analyses(commands: argparse._SubParsersAction) -> None:
         analysis.set_defaults(handler=_analyze)
 
 
+def _store(args: argparse.Namespace) -> int:
+    from paper_repro.run.store import store_run
+
+    written = store_run(args.run, args.dest, args.evaluations)
+    print(f"{args.dest}: {'stored' if written else 'already holds it, unchanged'} ({args.run})")
+    return 0
+
+
+def _add_store(commands: argparse._SubParsersAction) -> None:
+    store = commands.add_parser(
+        "store", help="a finished run in data/reference's form (compressed tables, each network once)",
+        description="Copy a finished run into the stored form of data/reference (paper_repro.run.store): "
+        "per-episode CSVs gzip-compressed (the same bytes each time), model.pt a symlink, no checkpoint.",
+    )  # fmt: skip
+    store.add_argument("run", help="the finished run directory (RUN_DIR)")
+    store.add_argument("dest", help="the directory written (DEST_DIR); an existing one must hold the same")
+    store.add_argument(
+        "--evaluations", metavar="DIR",
+        help="also the run's evaluations DIR/{experiment}/seed{seed}_*.json and .csv (the workflow's "
+        "data/eval), as eval_*.json and eval_*.csv.gz",
+    )  # fmt: skip
+    store.set_defaults(handler=_store)
+
+
 SUBCOMMANDS = (
     _add_train,
     _add_evaluate,
@@ -455,6 +480,7 @@ SUBCOMMANDS = (
     _add_crosscheck,
     _add_bench,
     _add_probe_pallet,
+    _add_store,
     _add_analyses,
 )
 
