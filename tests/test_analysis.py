@@ -1,0 +1,223 @@
+"""The analyses of an evaluated network (paper_repro.analysis) on a tiny trained run and on hand-made
+networks and poses; short runs only."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from paper_repro.__main__ import main
+from paper_repro.analysis import write_json
+from paper_repro.analysis.anatomy import anatomy, still_last_100
+from paper_repro.analysis.pair_geometry import end_geometry, pair_geometry, robot_label
+from paper_repro.analysis.prior_scale import prior_scale, td_errors
+from paper_repro.analysis.stuck_q import stuck_q, stuck_state
+from paper_repro.config import load_experiment
+from paper_repro.learn.networks import PRIORS, QNetwork
+from paper_repro.learn.policy import save_model
+from paper_repro.rules import GOAL, frame_size
+from paper_repro.run.evaluate import evaluate_run
+from paper_repro.run.train import train
+
+SMOKE = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eval_every": 4}
+EPISODES = 8  # fixed test starts of every analysis here
+FORWARD_Q = [1.0, 0.5, 0.2, 0.1, 0.0, -0.1]  # Table 1's order: greedy forward, gap 0.5 to backward
+
+
+def _experiment(name="single_region", **changes):
+    return load_experiment(
+        "config/extensions.yaml", name, {**SMOKE, "episodes": 4, "eval_episodes": 2, **changes}
+    )
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """A tiny trained single_region run (its greedy network fails nearly every test start)."""
+    return train(_experiment(), 0, tmp_path_factory.mktemp("run"), device="cpu", quiet=True, nthread=1)
+
+
+def _constant_model(path, experiment, q):
+    """A ``model.pt`` whose network answers ``q`` in every state."""
+    inputs = experiment.num_robots * experiment.frames * frame_size(experiment.state)
+    network = QNetwork(inputs, len(q), experiment.hidden)
+    with torch.no_grad():
+        for layer in network.layers:
+            layer.weight.zero_()
+            layer.bias.zero_()
+        network.layers[-1].bias.copy_(torch.tensor(q))
+    save_model(path, [network], experiment.to_dict(), seed=0)
+    return path
+
+
+@pytest.fixture(scope="module")
+def forward(tmp_path_factory):
+    """A one-robot network that always drives forward, for 150 steps: its robot ends pressed on a wall."""
+    path = tmp_path_factory.mktemp("forward") / "model.pt"
+    return _constant_model(path, _experiment(max_steps=150), FORWARD_Q)
+
+
+def _failures(run, tmp_path, **pair):
+    """The failed test episodes of ``evaluate`` (its per-episode CSV) and their rows."""
+    evaluate_run(run, episodes=EPISODES, out=tmp_path / "eval.json", **pair)
+    rows = pd.read_csv(tmp_path / "eval.csv")
+    return rows[rows["success"] == 0].set_index("episode")
+
+
+def test_still_last_100_looks_at_the_last_100_steps_only():
+    poses = np.zeros((150, 3))
+    assert still_last_100(poses)
+    poses[:49, 0] = np.linspace(-2.0, 0.0, 49)  # drove 2 m, then 101 poses at rest
+    assert still_last_100(poses)
+    poses[49, 0] = 0.011  # moved 1.1 cm within the last 100 steps
+    assert not still_last_100(poses)
+    turned = np.zeros((150, 3))
+    turned[:, 2] = np.pi - 0.001
+    turned[-1, 2] = -np.pi + 0.001  # 0.002 rad across the wrap: still
+    assert still_last_100(turned)
+    turned[-50, 2] = np.pi - 0.02
+    assert not still_last_100(turned)
+
+
+def test_anatomy_counts_the_failures_of_the_evaluation(run, tmp_path):
+    failures = _failures(run, tmp_path)
+    result = anatomy(run, episodes=EPISODES, nthread=1)
+    summary, rows = result["summary"], result["episodes"]
+    assert summary["failed"] == len(rows) == len(failures) > 0
+    assert [row["episode"] for row in rows] == failures.index.tolist()
+    robots = [row["robots"][0] for row in rows]
+    assert all(len(row["robots"]) == 1 for row in rows)
+    for key in ("still_last_100", "robot_wall_end"):
+        assert summary[key] == sum(r[key] for r in robots)
+    assert summary["pallet_wall_end"] == sum(row["pallet_wall_end"] for row in rows)
+    assert summary["still_and_robot_wall_end"] <= min(summary["still_last_100"], summary["robot_wall_end"])
+    for row, robot in zip(rows, robots, strict=True):
+        failure = failures.loc[row["episode"]]
+        # one robot: its path length is the evaluation's robot_distance; a net move is at most the path
+        assert robot["robot_travel"] == pytest.approx(failure["robot_distance"], rel=1e-9, abs=1e-12)
+        assert row["pallet_moved"] <= failure["pallet_distance"] + 1e-9
+        assert robot["robot_wall_steps"] <= failure["wall_hits"]
+    assert summary["median_robot_travel"] == pytest.approx(np.median([r["robot_travel"] for r in robots]))
+    assert "both_still" not in summary
+
+
+def test_a_robot_driving_into_a_wall_is_still_and_stuck(forward, tmp_path):
+    summary = anatomy(forward, episodes=EPISODES, nthread=1)["summary"]
+    assert summary["failed"] == EPISODES
+    assert summary["still_and_robot_wall_end"] > 0
+    probe = stuck_q(forward, episodes=EPISODES, nthread=1)
+    gamma = _experiment().gamma
+    assert probe["summary"]["failed"] == EPISODES
+    assert probe["summary"]["stuck"] == len(probe["episodes"]) == summary["still_last_100"] > 0
+    assert probe["summary"]["greedy_actions"] == {"forward": probe["summary"]["stuck"]}
+    for row in probe["episodes"]:
+        assert row["q"] == pytest.approx(FORWARD_Q) and row["gap"] == pytest.approx(0.5)
+        assert (row["way_out"], row["way_out_deficit"]) == ("backward", pytest.approx(0.5))
+        assert row["value_of_staying"] == pytest.approx(row["reward_per_step"] / (1 - gamma))
+        assert row["robot_at_wall"] and row["reward_per_step"] < 0  # eq. 7's wall penalty, every step
+
+
+def test_stuck_state_of_a_hand_made_q():
+    q = np.array([0.5, 0.2, 0.6, 0.1, 0.0, 0.3], np.float32)  # greedy forward left, a forward action
+    probe = stuck_state(q, np.full(100, -0.01), gamma=0.9)
+    assert (probe["greedy"], probe["way_out"]) == ("forward left", "backward")
+    expected = {"gap": 0.1, "reward_per_step": -0.01, "value_of_staying": -0.1, "overestimate": 0.7}
+    expected |= {"way_out_deficit": 0.4, "gap_needed": 0.1 * 0.6 + 0.01}
+    assert {key: probe[key] for key in expected} == pytest.approx(expected, abs=1e-6)
+    backward = stuck_state(np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0], np.float32), np.zeros(3), 0.9)
+    assert (backward["greedy"], backward["way_out"], backward["value_of_staying"]) == (
+        "backward left",
+        "forward",
+        0.0,
+    )
+
+
+def test_the_pair_anatomy_and_geometry_count_the_pair_failures(run, tmp_path):
+    failures = _failures(run, tmp_path, pallet_mass=0.3, num_robots=2)
+    result = anatomy(run, episodes=EPISODES, pair=True, nthread=1)
+    summary = result["summary"]
+    assert summary["failed"] == len(failures) > 0
+    assert all(len(row["robots"]) == 2 for row in result["episodes"])
+    assert summary["both_still"] <= summary["any_still"] <= summary["failed"]
+    assert summary["still_last_100"] <= 2 * summary["failed"]
+    geometry = pair_geometry(run, episodes=EPISODES, nthread=1)
+    assert sum(geometry["categories"].values()) == len(geometry["rows"]) == len(failures)
+    assert [row["episode"] for row in geometry["rows"]] == failures.index.tolist()
+    for row, episode in zip(geometry["rows"], result["episodes"], strict=True):
+        assert row["pallet_moved"] == episode["pallet_moved"]
+
+
+def test_robot_labels_on_hand_built_poses():
+    pallet = np.array([0.0, 0.0, 0.0])  # long side along x, the goal straight ahead (+x)
+    assert robot_label(np.array([-0.8, 0.0, 0.0]), pallet) == "behind"
+    assert robot_label(np.array([0.8, 0.1, 0.0]), pallet) == "front"
+    assert robot_label(np.array([0.2, -0.5, 1.0]), pallet) == "side"
+    assert robot_label(np.array([0.0, 0.8, 0.0]), pallet) == "away"  # 0.4 m from the footprint
+    assert robot_label(np.array([0.0, 0.7, 0.0]), pallet) == "side"  # 0.3 m
+    turned = np.array([0.0, 0.0, np.pi])  # the same faces seen from the pallet's other end
+    assert robot_label(np.array([-0.8, 0.0, 0.0]), turned) == "behind"
+    robots = np.array([[[-0.8, 0.1, 0.0], [-0.8, -0.1, 0.0]]])  # both behind, 0.2 m apart
+    category, row = end_geometry(robots, np.array([pallet]))
+    assert category == "behind+behind touching"
+    assert row == {"labels": ["behind", "behind"], "d_rr": pytest.approx(0.2), "pallet_goal": GOAL[0],
+                   "pallet_moved": 0.0}  # fmt: skip
+    robots = np.array([[[0.8, 0.0, 0.0], [3.0, 0.0, 0.0]]])
+    assert end_geometry(robots, np.array([pallet]))[0] == "away+front"
+
+
+def test_td_errors_of_a_hand_made_episode():
+    best, rewards = np.array([4.0, 2.0, 8.0]), np.array([1.0, 0.0, 2.0])
+    # n = 2: delta_0 = 1 + 0.5 * 0 + 0.25 * 8 - 4, delta_1 = 0 + 0.5 * 2 - 2 (the success ends the
+    # bootstrap), delta_2 = 2 - 8
+    np.testing.assert_allclose(td_errors(best, rewards, True, 0.5, 2), [-1.0, -1.0, -6.0])
+    np.testing.assert_allclose(td_errors(best, rewards, False, 0.5, 2), [-1.0])  # cut off: S_3 unseen
+    np.testing.assert_allclose(td_errors(best, rewards, True, 0.5, 1), [-2.0, 2.0, -6.0])
+    assert td_errors(best, rewards, False, 0.5, 5).shape == (0,)
+
+
+def test_prior_scale_of_each_kind(run, tmp_path):
+    failures = _failures(run, tmp_path, pallet_mass=0.3, num_robots=2)
+    result = prior_scale(run, episodes=EPISODES, nthread=1)
+    experiment = _experiment()
+    assert (result["gamma"], result["n_step"]) == (experiment.gamma, experiment.n_step)
+    assert result["success_rate"] == 1 - len(failures) / EPISODES
+    steps = pd.read_csv(tmp_path / "eval.csv")
+    known = np.where(steps["success"] == 1, steps["steps"], np.maximum(steps["steps"] - experiment.n_step, 0))
+    priors = result["priors"]
+    assert list(priors) == list(PRIORS)
+    assert {p["transitions"] for p in priors.values()} == {int(known.sum())}
+    assert priors["mean"]["max_p_mean"] == pytest.approx(priors["sum"]["max_p_mean"] / 2, rel=1e-5)
+    for key in ("max_p_mean", "td_error_mean", "td_error_rms"):  # the same greedy values: mean V_k
+        assert priors["mean_advantages"][key] == pytest.approx(priors["mean"][key], rel=1e-5)
+    assert priors["advantages"]["max_p_mean"] == 0.0  # the greedy joint action's advantages are zero
+
+
+def test_the_commands_write_their_json_and_name_bad_input(run, tmp_path, capsys):
+    out = tmp_path / "deep" / "anatomy.json"
+    assert (
+        main(["anatomy", "--run", str(run), "--episodes", str(EPISODES), "--threads", "2", "--out", str(out)])
+        == 0
+    )
+    written = json.loads(out.read_text())
+    assert written == anatomy(run, episodes=EPISODES, nthread=1)  # whatever the simulator's threads
+    assert json.loads(capsys.readouterr().out) == {"summary": written["summary"]}
+    assert not list(out.parent.glob("*.tmp"))
+    assert main(["stuck-q", "--run", str(tmp_path / "nowhere"), "--out", str(tmp_path / "s.json")]) == 2
+    assert "nowhere" in capsys.readouterr().err
+    assert main(["pair-geometry", "--run", str(run), "--out", str(tmp_path)]) == 2
+    assert "--out" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["prior-scale", "--run", str(run), "--episodes", "0", "--out", str(tmp_path / "p.json")])
+    assert "--episodes" in capsys.readouterr().err
+    two = _constant_model(tmp_path / "two.pt", _experiment("multi_dqn"), [0.0] * 36)
+    for command in ("stuck-q", "prior-scale"):
+        assert main([command, "--run", str(two), "--episodes", "2", "--out", str(tmp_path / "x.json")]) == 2
+        assert "two.pt" in capsys.readouterr().err and not (tmp_path / "x.json").exists()
+
+
+def test_write_json_replaces_the_file_whole(tmp_path):
+    path = write_json(tmp_path / "a" / "b.json", {"x": 1})
+    write_json(path, {"y": [1, 2]})
+    assert path.read_text() == '{\n  "y": [\n    1,\n    2\n  ]\n}\n'
+    assert [p.name for p in path.parent.iterdir()] == ["b.json"]
