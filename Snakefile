@@ -23,6 +23,7 @@ include: "workflow/rules/common.smk"
 rule all:
     input:
         "figures/REPORT.md",
+        anatomies(),  # the failures' anatomy of every evaluated network
 
 
 include: "workflow/rules/train.smk"

@@ -25,17 +25,17 @@ REFERENCE = SOURCE == "reference"
 REFERENCE_DIR = config["workflow"]["reference_dir"]  # the committed runs of this config
 TRAIN_PRIORITY = 10  # above every other rule's (0): a ready training never waits behind evaluations
 
-TABLES = tables_of(config)  # what each table holds: config workflow.tables, read once here
-FIG5 = list(TABLES.table3)
-TABLE3 = list(TABLES.table3_rows)
+TABLE_ROWS = tables_of(config)  # what each table holds: config workflow.tables, read once here
+FIG5 = list(TABLE_ROWS.table3)
+TABLE3 = list(TABLE_ROWS.table3_rows)
 EVAL_EPSILONS = config["workflow"]["eval_epsilons"]  # Tables 3 and 4 also epsilon-greedy (ref. 22: 0.05)
-TABLE4_PAPER = list(TABLES.table4)
-REMEDIES = list(TABLES.remedies)  # beyond the paper: Tables 4 and 5, every seed
-TABLE4_AS_WRITTEN = list(TABLES.table4_as_written)  # beside Table 4, as_written_seeds only
-TABLE4 = list(TABLES.table4_rows)
-FIG6 = list(TABLES.fig6)
-NOISE_EXPERIMENT = TABLES.table5  # Table 5
-TABLE5 = list(TABLES.table5_rows)
+TABLE4_PAPER = list(TABLE_ROWS.table4)
+REMEDIES = list(TABLE_ROWS.remedies)  # beyond the paper: Tables 4 and 5, every seed
+TABLE4_AS_WRITTEN = list(TABLE_ROWS.table4_as_written)  # beside Table 4, as_written_seeds only
+TABLE4 = list(TABLE_ROWS.table4_rows)
+FIG6 = list(TABLE_ROWS.fig6)
+NOISE_EXPERIMENT = TABLE_ROWS.table5  # Table 5
+TABLE5 = list(TABLE_ROWS.table5_rows)
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
@@ -194,7 +194,7 @@ def seeds_of(experiment) -> list:
     if not REFERENCE:
         return configured
     seeds = [s for s in configured if Path(run_dir(experiment, s), "model.pt").exists()]
-    if not seeds and experiment not in TABLES.beyond:
+    if not seeds and experiment not in TABLE_ROWS.beyond:
         raise ValueError(f"source=reference: {REFERENCE_DIR}/{experiment} holds no run of seeds {configured}")
     return seeds
 
@@ -229,6 +229,25 @@ def table4_evals() -> list:
 def table5_evals() -> list:
     """Table 5's noise sweep of region growing + reuse and its remedies, and of Q_single on each robot."""
     return table_evals(TABLE5, SIGMAS) + q_single_evals(Q_SINGLE_EACH, SIGMAS)
+
+
+def anatomy_json(name, seed) -> str:
+    """The failures' anatomy of a network's greedy test episodes (a run of ``name``, or Q_SINGLE_EACH: the
+    seed's Q_single on each robot); in reference mode the committed one where it exists (beside the run's
+    evaluations; REFERENCE_DIR/{Q_SINGLE_EACH}/, named as in data/eval)."""
+    output = f"data/eval/{name}/seed{seed}_anatomy_noise0.json"
+    committed = (
+        f"{REFERENCE_DIR}/{output.removeprefix('data/eval/')}"
+        if name == Q_SINGLE_EACH
+        else f"{REFERENCE_DIR}/{name}/seed{seed}/anatomy_noise0.json"
+    )
+    return committed if REFERENCE and Path(committed).exists() else output
+
+
+def anatomies() -> list:
+    """The anatomy of every evaluated network: each run of Tables 3 and 4, and Q_single on each robot."""
+    runs = [anatomy_json(e, s) for e in TABLE3 + TABLE4 for s in seeds_of(e)]
+    return runs + [anatomy_json(Q_SINGLE_EACH, s) for s in seeds_of(Q_SINGLE_SOURCE)]
 
 
 def run_models(experiments) -> list:

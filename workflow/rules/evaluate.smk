@@ -92,3 +92,44 @@ rule evaluate_q_single_each:
         "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --robots 2 "
         "--threads {threads} --pallet-mass {HEAVY_PALLET} --name {Q_SINGLE_EACH} {params.conditions} "
         "> {log} 2>&1"
+
+
+rule anatomy:
+    """Why a trained network's greedy test episodes fail (paper_repro.analysis.anatomy): for each failed
+    start, which robots end still or at a wall, their travel and the pallet's move."""
+    wildcard_constraints:
+        experiment=experiment_pattern(EXPERIMENTS),
+        seed=r"\d+",
+    input:
+        model=model_of,
+    output:
+        "data/eval/{experiment}/seed{seed}_anatomy_noise0.json",
+    params:
+        pair="",
+    log:
+        "logs/anatomy/{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/anatomy/{experiment}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime([(0, None)]),
+    shell:
+        "python -m paper_repro anatomy --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "{params.pair} --out {output} > {log} 2>&1"
+
+
+use rule anatomy as anatomy_q_single_each with:
+    # The same for Table 4's baseline: the seed's Q_single on each of two robots, the heavy pallet.
+    wildcard_constraints:
+        seed=r"\d+",
+    input:
+        model=q_single_model,
+    output:
+        f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_anatomy_noise0.json",
+    params:
+        pair="--pair",
+    log:
+        f"logs/anatomy/{Q_SINGLE_EACH}_seed{{seed}}.log",
+    benchmark:
+        f"benchmarks/anatomy/{Q_SINGLE_EACH}_seed{{seed}}.tsv"
