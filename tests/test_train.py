@@ -1,7 +1,9 @@
 """Training runs end to end (short): outputs, determinism, kill -9 and resume, evaluation, plots."""
 
+import gzip
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,6 +18,7 @@ import paper_repro
 from paper_repro.__main__ import main
 from paper_repro.config import ConfigError, load_experiment
 from paper_repro.learn.policy import load_model
+from paper_repro.report.figures import load_episodes
 from paper_repro.rules import frame_size
 from paper_repro.run.evaluate import SUMMARY_KEYS, evaluate_conditions, evaluate_run, q_statistics
 from paper_repro.run.train import (
@@ -96,6 +99,8 @@ def test_a_run_writes_the_data_contract(run_dir):
     assert tuple(evals.columns) == EVAL_COLUMNS and evals["episode"].tolist() == [6, 9, 12]
     config = json.loads((run_dir / "config.json").read_text())
     assert config["seed"] == 0 and config["experiment"]["episodes"] == 12
+    assert os.readlink(run_dir / "model.pt") == "model_last.pt"  # each network once: a relative symlink
+    assert not (run_dir / "model.pt.tmp").exists()
     log = (run_dir / "train.log").read_text()
     assert "simulation" in log.splitlines()[-1] and "gradient updates" in log and "everything else" in log
     timing = json.loads((run_dir / "timing.json").read_text())
@@ -294,6 +299,7 @@ def test_select_best_keeps_the_best_validated_network(tmp_path):
     best_episode = int(evals["episode"][evals["whole_success"] == evals["whole_success"].max()].iloc[-1])
     log = (run / "train.log").read_text()
     assert f"model.pt = model_best.pt; model_best.pt: the network of episode {best_episode}" in log
+    assert os.readlink(run / "model.pt") == "model_best.pt"
     last = train(_small(), seed=0, out_dir=tmp_path / "last", device="cpu", quiet=True, nthread=1)
     same = _same_weights  # selection only picks what model.pt is: training and the kept networks are the same
     assert same(run / "model_last.pt", last) and same(last / "model_last.pt", last)
@@ -340,6 +346,8 @@ def test_stored_paths_are_relative_to_the_project_root(tmp_path, monkeypatch):
     monkeypatch.chdir(project)
     assert stored_path(project / "data" / "runs") == "data/runs" == stored_path("data/runs")
     assert stored_path(tmp_path / "elsewhere") == str(tmp_path / "elsewhere")  # outside: absolute
+    (project / "data" / "runs" / "model.pt").symlink_to("model_last.pt")  # a run's model.pt: as given
+    assert stored_path("data/runs/model.pt") == "data/runs/model.pt"
 
 
 def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
@@ -350,3 +358,48 @@ def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
     (out / "episodes.csv").unlink()  # and its log was removed
     with pytest.raises(ConfigError, match="episodes.csv is shorter than its checkpoint says"):
         train(_small(), seed=0, out_dir=out, device="cpu", quiet=True, nthread=1)
+
+
+def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
+    """`store`: the per-episode tables gzip-compressed (the same bytes each time), model.pt a symlink,
+    model_best.pt one where it is the final network, no checkpoint, the run's workflow evaluations added;
+    the readers take the stored run as they take the run."""
+    run = tmp_path / "run"
+    shutil.copytree(run_dir, run, symlinks=True)
+    (run / "checkpoint").mkdir()
+    (run / "checkpoint" / "state.pt").write_bytes(b"a checkpoint")
+    evaluations = tmp_path / "eval"
+    evaluate_run(run, episodes=3, out=evaluations / "single_region" / "seed0_noise0.json")
+    stored, again = tmp_path / "stored", tmp_path / "again"
+    for dest in (stored, again, stored):  # the last: an existing copy of the same is left as it is
+        assert main(["store", str(run), str(dest), "--evaluations", str(evaluations)]) == 0
+    names = {path.name for path in stored.iterdir()}
+    assert {"episodes.csv.gz", "updates.csv.gz", "evals.csv", "eval_noise0.csv.gz"} <= names
+    assert not names & {"checkpoint", "episodes.csv", "updates.csv"}
+    for name in ("episodes.csv", "updates.csv"):
+        assert gzip.decompress((stored / f"{name}.gz").read_bytes()) == (run / name).read_bytes()
+    summary = evaluations / "single_region" / "seed0_noise0.json"
+    assert (stored / "eval_noise0.json").read_bytes() == summary.read_bytes()
+    assert os.readlink(stored / "model.pt") == "model_last.pt" and _same_weights(stored, run)
+    best_is_last = _same_weights(run / "model_best.pt", run / "model_last.pt")
+    assert (stored / "model_best.pt").is_symlink() == best_is_last
+    for path in stored.iterdir():
+        twin = again / path.name
+        assert twin.read_bytes() == path.read_bytes() and twin.is_symlink() == path.is_symlink(), path.name
+    pd.testing.assert_frame_equal(load_episodes(stored), load_episodes(run))
+    assert main(["plot-run", str(stored)]) == 0 and (stored / "curves.png").exists()
+
+
+def test_store_refuses_an_unfinished_run_and_a_destination_that_differs(run_dir, tmp_path, capsys):
+    unfinished = tmp_path / "unfinished"
+    shutil.copytree(run_dir, unfinished, symlinks=True)
+    (unfinished / "model.pt").unlink()
+    assert main(["store", str(unfinished), str(tmp_path / "nowhere")]) == 2
+    assert f"{unfinished} is not a finished run" in capsys.readouterr().err
+    assert not (tmp_path / "nowhere").exists()
+    dest = tmp_path / "dest"
+    assert main(["store", str(run_dir), str(dest)]) == 0
+    (dest / "evals.csv").write_text("episode\n")
+    assert main(["store", str(run_dir), str(dest)]) == 2
+    error = capsys.readouterr().err
+    assert f"{dest} exists and differs from the stored form of {run_dir} in evals.csv" in error

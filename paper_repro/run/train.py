@@ -2,8 +2,9 @@
 
 Writes ``config.json``, ``episodes.csv``, ``updates.csv``, ``evals.csv``, ``train.log``, ``checkpoint/``
 while running and, at the end, ``model_last.pt`` (the final network), ``model_best.pt`` (the network best
-on the validation starts) and ``model.pt`` (a copy of one of them, per ``select_best``). Running the same
-command again after the process died continues from the last checkpoint; a finished run is left as it is.
+on the validation starts) and ``model.pt`` (a relative symlink naming one of them, per ``select_best``).
+Running the same command again after the process died continues from the last checkpoint; a finished run
+is left as it is.
 """
 
 from __future__ import annotations
@@ -94,6 +95,17 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     os.replace(tmp, path)
 
 
+def atomic_symlink(path: Path, target: str) -> None:
+    """``path`` becomes a symlink to ``target`` (relative to ``path``'s directory): a temporary symlink,
+    then the one rename that replaces ``path`` (a stale temporary one of a killed process is replaced)."""
+
+    def link(tmp: Path) -> None:
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(target)
+
+    atomic_write(path, link)
+
+
 _NDARRAY = "__ndarray__"  # marks a numpy array stored as a tensor in state.pt
 
 
@@ -125,7 +137,8 @@ def _from_tensors(obj: Any) -> Any:
 def stored_path(path: str | Path) -> str:
     """How a run stores a path it was given (``config.json``): relative to the working directory (the
     project root, where the workflow runs) when inside it, so a run directory moves with its project."""
-    resolved = Path(path).resolve()
+    given = Path(path).absolute()  # a run's model.pt, a symlink, is stored as given, not as its target
+    resolved = given.parent.resolve() / given.name if given.is_symlink() else given.resolve()
     cwd = Path.cwd().resolve()
     return str(resolved.relative_to(cwd)) if resolved.is_relative_to(cwd) else str(resolved)
 
@@ -382,13 +395,13 @@ class RunHooks:
 
 
 def finish_run(run: OpenRun, keep_checkpoint: bool = False) -> None:
-    """The end of a run: model_last.pt (the final network), model.pt (a copy of it or of model_best.pt,
-    per select_best; written last, it marks the run finished), timing.json; the checkpoint goes unless
-    ``keep_checkpoint``."""
+    """The end of a run: model_last.pt (the final network), model.pt (a relative symlink to it or to
+    model_best.pt, per select_best; written last, it marks the run finished), timing.json; the checkpoint
+    goes unless ``keep_checkpoint``."""
     training, experiment, out, log = run.training, run.experiment, run.out, run.log
     _save_model(out / "model_last.pt", training, experiment, run.seed)
     chosen = "model_best.pt" if experiment.select_best else "model_last.pt"
-    atomic_write(out / "model.pt", lambda tmp: shutil.copyfile(out / chosen, tmp))
+    atomic_symlink(out / "model.pt", chosen)
     log.info(
         "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
         chosen, run.best["episode"], run.best["whole_success"],
