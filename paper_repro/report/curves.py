@@ -10,18 +10,23 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from paper_repro.run.files import has_run_file, run_file  # noqa: E402
+
 SMOOTHING = 50  # episodes in the moving averages
 
 
 def plot_run(run: str | Path) -> Path:
-    """Reward, success, epsilon/psi, TD loss, Q with the action gap, and the periodic evaluations."""
+    """Reward, success, epsilon/psi, TD loss, Q with the action gap, and the periodic evaluations (of a
+    run as ``train`` writes it or as it is stored: ``run.files.run_file``)."""
     run = Path(run)
-    path = run / "episodes.csv"
-    if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: is {run} a training run directory?")
-    episodes = pd.read_csv(path).sort_values("episode")
-    updates = pd.read_csv(run / "updates.csv") if (run / "updates.csv").exists() else pd.DataFrame()
-    evals = pd.read_csv(run / "evals.csv") if (run / "evals.csv").exists() else pd.DataFrame()
+    if not has_run_file(run, "episodes.csv"):
+        raise FileNotFoundError(f"{run / 'episodes.csv'} does not exist: is {run} a training run directory?")
+    episodes = pd.read_csv(run_file(run, "episodes.csv")).sort_values("episode")
+    tables = {
+        name: pd.read_csv(run_file(run, name)) if has_run_file(run, name) else pd.DataFrame()
+        for name in ("updates.csv", "evals.csv")
+    }
+    updates, evals = tables["updates.csv"], tables["evals.csv"]
     window = max(1, min(SMOOTHING, len(episodes) // 5))
 
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=False, constrained_layout=True)

@@ -23,6 +23,7 @@ from matplotlib.patches import Patch  # noqa: E402
 from paper_repro.report import paper_values as pv  # noqa: E402
 from paper_repro.report.stats import seeds_phrase  # noqa: E402
 from paper_repro.report.tables import seed_columns  # noqa: E402
+from paper_repro.run.files import run_file  # noqa: E402
 
 MOVING_AVERAGE = 50  # episodes: the "average reward" of Fig. 5 and Fig. 6
 DPI = 150
@@ -44,10 +45,11 @@ plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "legend.fontsize": 9
 
 
 def load_episodes(run: str | Path) -> pd.DataFrame:
-    """A run's ``episodes.csv`` (``run`` is the run directory or the file itself), sorted by episode."""
+    """A run's ``episodes.csv`` (``run`` is the run directory or the file itself; a stored run's may be
+    ``episodes.csv.gz``: ``run.files.run_file``), sorted by episode."""
     path = Path(run)
     if path.is_dir():
-        path = path / "episodes.csv"
+        path = run_file(path, "episodes.csv")
     return pd.read_csv(path).sort_values("episode").reset_index(drop=True)
 
 
