@@ -201,23 +201,23 @@ def test_env_observation_spaces_follow_the_state(state):
 
 # --- state: paper is today's eq. 5, number for number --------------------------------------------------
 def test_a_stored_eq5_run_reproduces_its_committed_test_episodes():
-    """The committed single_region seed 0 network of the default before issue 25 (eq. 5, trained before the
-    key existed) on the first test starts: every episode as its committed eval_noise0.csv has it (the CSV
-    holds 17 digits)."""
-    import csv
+    """The committed single_region_paper_state seed 0 network (today's default with eq. 5's state) on the
+    first test starts: every episode as its committed per-episode evaluation has it (17 digits)."""
     from pathlib import Path
 
+    import pandas as pd
+
     from paper_repro.run.evaluate import evaluate_policy
+    from paper_repro.run.files import run_file
 
     root = Path(__file__).resolve().parent.parent
-    run = root / "data" / "reference" / "before_issue25" / "single_region" / "seed0"
+    run = root / "data" / "reference" / "single_region_paper_state" / "seed0"
     setup = evaluation_setup(run, 200)
     assert setup.scene.state == "paper" and setup.policy.start_frames == "repeat"
     n = 6
     starts = (setup.starts[0][:n], setup.starts[1][:n])
     rows = evaluate_policy(setup.policy, setup.scene, starts, nthread=1)
-    with (run / "eval_noise0.csv").open() as f:
-        committed = list(csv.DictReader(f))[:n]
+    committed = pd.read_csv(run_file(run, "eval_noise0.csv"), dtype=str).head(n).to_dict("records")
     for row, stored in zip(rows, committed, strict=True):
         assert (int(row["steps"]), int(row["success"])) == (int(stored["steps"]), int(stored["success"]))
         for key in ("reward", "pallet_distance", "robot_distance"):

@@ -26,9 +26,10 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "report": 1,
     "all": 1,
 }
-# The runs of the calibrated default before issue 25 (config/before_issue25.yaml): every one committed.
-BEFORE_25 = "data/reference/before_issue25"
-BEFORE_25_CONFIG = ("--configfile", "config/before_issue25.yaml", "--config", "source=reference")
+# The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as
+# data/reference stores them (model.pt a symlink, the per-episode tables compressed).
+REFERENCE = "data/reference"
+REFERENCE_CONFIG = ("--config", "source=reference")
 CONDITIONS = {
     "evaluate": 2,
     "evaluate_noise_sweep": 8,
@@ -76,12 +77,21 @@ def _evaluations(jobs: list[dict]) -> dict[tuple[str, str], dict]:
 
 
 def _committed(path: str) -> Path:
-    """Where BEFORE_25 holds an evaluation the workflow writes to data/eval/: a run's in its run directory,
-    the Q_single baselines' in BEFORE_25/{evaluation}/ under the same name."""
+    """Where REFERENCE holds an evaluation the workflow writes to data/eval/: a run's in its run directory,
+    the Q_single baselines' in REFERENCE/{evaluation}/ under the same name."""
     evaluation, seed, policy = re.match(r"data/eval/(\w+)/seed(\d+)_(\S+)\.json$", path).groups()
     if evaluation in (pv.Q_SINGLE_EACH, pv.SINGLE_ON_HEAVY):
-        return Path(f"{BEFORE_25}/{evaluation}/seed{seed}_{policy}.json")
-    return Path(f"{BEFORE_25}/{evaluation}/seed{seed}/eval_{policy}.json")
+        return Path(f"{REFERENCE}/{evaluation}/seed{seed}_{policy}.json")
+    return Path(f"{REFERENCE}/{evaluation}/seed{seed}/eval_{policy}.json")
+
+
+def _copy_reference(work: Path) -> Path:
+    """The committed runs and evaluations the workflow reads, copied into ``work`` as they are stored
+    (symlinks kept); the screenings, archives and records it does not read are left out."""
+    reference = work / REFERENCE
+    unread = ("screening*", "archive", "crosscheck", "heavy_pallet_scene", "workflow_run")
+    shutil.copytree(ROOT / REFERENCE, reference, symlinks=True, ignore=shutil.ignore_patterns(*unread))
+    return reference
 
 
 @pytest.fixture(scope="module")
@@ -121,41 +131,38 @@ def test_a_bad_config_value_fails_before_any_job_naming_the_key(tmp_path):
 
 def test_reference_source_reads_the_committed_evaluations_and_evaluates_only_what_they_lack(tmp_path):
     work = _workdir(tmp_path)
-    reference = work / BEFORE_25
-    shutil.copytree(ROOT / BEFORE_25, reference)
-    result = _snakemake(work, "-n", "--cores", "2", *BEFORE_25_CONFIG)
+    reference = _copy_reference(work)
+    result = _snakemake(work, "-n", "--cores", "2", *REFERENCE_CONFIG)
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "data/runs/" not in result.stdout
     # Every evaluation the tables and REPORT.md read is committed: none is made again.
     assert not any(rule.startswith("evaluate") for rule in planned) and "data/eval/" not in result.stdout
-    # A remedy without a committed run yet is left out (the paper's experiments must all be there).
-    remedies = [e for e in ("multi_region_reuse_margin",) if (ROOT / BEFORE_25 / e / "seed0").exists()]
-    assert planned["record"] == PAPER_JOBS["record"] - 1 + len(remedies) and planned["report"] == 1
+    assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
     # Without some committed evaluations: one job per network that lacks any, from its committed model.pt.
     (reference / pv.Q_SINGLE_EACH / "seed1_noise2.json").unlink()
     shutil.rmtree(reference / pv.SINGLE_ON_HEAVY)
     (reference / "multi_dqn" / "seed2" / "eval_noise0_eps0.05.json").unlink()
-    result = _snakemake(work, "-n", "--cores", "2", *BEFORE_25_CONFIG)
+    result = _snakemake(work, "-n", "--cores", "2", *REFERENCE_CONFIG)
     assert result.returncode == 0, result.stdout + result.stderr
     evaluations = _evaluations(_jobs(result.stdout))
     assert sorted(evaluations) == [
         ("multi_dqn", "2"), (pv.Q_SINGLE_EACH, "1"), *((pv.SINGLE_ON_HEAVY, s) for s in "012"),
     ]  # fmt: skip
-    assert evaluations["multi_dqn", "2"]["input"] == [f"{BEFORE_25}/multi_dqn/seed2/model.pt"]
-    assert evaluations[pv.Q_SINGLE_EACH, "1"]["input"] == [f"{BEFORE_25}/single_region/seed1/model.pt"]
+    assert evaluations["multi_dqn", "2"]["input"] == [f"{REFERENCE}/multi_dqn/seed2/model.pt"]
+    assert evaluations[pv.Q_SINGLE_EACH, "1"]["input"] == [f"{REFERENCE}/single_region/seed1/model.pt"]
     for job in evaluations.values():  # each makes a file that data/reference lacks
         outputs = [path for path in job["output"] if path.endswith(".json")]
         assert not all((work / _committed(path)).exists() for path in outputs)
     table4 = next(job for job in _jobs(result.stdout) if job["output"][0] == "figures/table4.csv")
     assert "data/eval/multi_dqn/seed2_noise0_eps0.05.json" in table4["input"]
-    assert f"{BEFORE_25}/multi_dqn/seed2/eval_noise0.json" in table4["input"]
+    assert f"{REFERENCE}/multi_dqn/seed2/eval_noise0.json" in table4["input"]
 
 
 def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path):
     work = _workdir(tmp_path)
-    only = Path("data", "reference", "single_region")
-    shutil.copytree(ROOT / only, work / only)
+    only = Path(REFERENCE, "single_region")
+    shutil.copytree(ROOT / only, work / only, symlinks=True)
     result = _snakemake(work, "-n", "--cores", "1", "--config", "source=reference")
     assert result.returncode != 0
     assert "data/reference/single_none holds no run of seeds [0, 1, 2]" in result.stdout + result.stderr
