@@ -375,13 +375,12 @@ def state_screen_block(root: Path) -> str:
                 run.parent.name, int(run.name[4:]), run, pair, heavy, run / "anatomy_noise0.json"
             )
         )
-    return "\n".join(out)
+    return "\n".join([*out, "", _state_screen_means(screen)])
 
 
-def state_screen_means_block(root: Path) -> str:
+def _state_screen_means(screen: Path) -> str:
     """Each state-screen experiment run on three or more seeds: the mean over seeds and its 95% percentile
     bootstrap interval (as in Tables 3-5), greedy, at epsilon 0.05 and for the pair."""
-    screen = root / "data" / "reference" / "screening_state"
     out = ["| experiment | seeds | greedy | epsilon 0.05 | pair, greedy |", "| --- | --- | --- | --- | --- |"]
     for experiment in sorted(p for p in screen.iterdir() if len(list(p.glob("seed*/eval_noise0.json"))) >= 3):
         runs = sorted(experiment.glob("seed*"))
@@ -393,7 +392,7 @@ def state_screen_means_block(root: Path) -> str:
     return "\n".join(out)
 
 
-def floor_block(root: Path) -> str:
+def floor_screen_block(root: Path) -> str:
     """Networks trained on the per-axis floor, evaluated on it and on the isotropic one
     (data/reference/screening_state/floor_friction/committed): one robot, the pair, one robot alone on the
     heavy pallet, seeds 0-2."""
@@ -429,11 +428,87 @@ def floor_block(root: Path) -> str:
     return "\n".join(out)
 
 
+def stuck_q_block(root: Path) -> str:
+    """The stuck-Q probe of the 3 x 256 Q_single of the state screen (``analysis.stuck_q``, seeds 0-2): at
+    the last state of each failed greedy episode whose robot ends still, the medians of Q(s, greedy), what
+    the greedy action earns there for ever, the action gap, greedy minus the straight way out, and the gap
+    Q* needs."""
+    screen = root / "data" / "reference" / "screening_state" / "single_region_last_action_add_deep_isotropic"
+    keys = (
+        "median_q_greedy",
+        "median_value_of_staying",
+        "median_gap",
+        "median_way_out_deficit",
+        "median_gap_needed",
+    )
+    out = [
+        "| seed | Q(s, greedy) | what the greedy action earns there for ever | best minus second best "
+        "| greedy minus the straight way out | the gap Q* needs |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for probe in sorted(screen.glob("seed*/stuck_q_noise0.json")):
+        summary = _json(probe)["summary"]
+        seed = probe.parent.name.removeprefix("seed")
+        out.append(f"| {seed} | " + " | ".join(f"{summary[k]:.3f}" for k in keys) + " |")
+    return "\n".join(out)
+
+
+PRIORS = {
+    "sum": "`sum`: Q_1(a1) + Q_2(a2)",
+    "mean": "`mean`: the sum / 2",
+    "mean_advantages": "`mean_advantages`: mean_k V_k + A_1 + A_2",
+    "advantages": "`advantages`: A_1 + A_2 (no value)",
+}  # learn.networks.PairPrior's combinations of the frozen pair
+
+
+def prior_scale_block(root: Path) -> str:
+    """The scale of each residual prior P (``analysis.prior_scale``): P taken as Q_multi on the pair's own
+    greedy episodes, its mean max and its 5-step TD errors, seeds 0 / 1."""
+    probes = sorted((root / "data" / "reference" / "screening_reuse" / "prior_scale").glob("*_seed*.json"))
+    priors = [_json(probe)["priors"] for probe in probes]
+    out = ["| P | max P, mean | TD error, mean | median | RMS |", "| --- | --- | --- | --- | --- |"]
+    for prior, label in PRIORS.items():
+        keys = ("max_p_mean", "td_error_mean", "td_error_median", "td_error_rms")
+        cells = [" / ".join(f"{p[prior][k]:.3f}" for p in priors) for k in keys]
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def old_scene_conservative_block(root: Path) -> str:
+    """The CQL(H) term on the old scene (data/reference/archive/old_scene/): each run's test results beside
+    the paper's value of the same method without the term, its best validation and wall time."""
+    archived = root / "data" / "reference" / "archive" / "old_scene"
+    out = [
+        "| experiment | greedy success | epsilon 0.05 | paper (same method without the term) "
+        "| best network (validation) | wall time, split sim / updates / other |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    order = ("multi_region_reuse_conservative", "multi_reuse_conservative", "multi_region_conservative")
+    for e in order:
+        for run in sorted((archived / e).glob("seed*")):
+            greedy, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
+            evals = pd.read_csv(run / "evals.csv")
+            top = evals["whole_success"].max()
+            episode = int(evals.loc[evals["whole_success"] == top, "episode"].max())  # latest among equals
+            t = _json(run / "timing.json")
+            simulation, updates = (100 * t[k] / t["total"] for k in ("simulation", "updates"))
+            other = 100 - simulation - updates
+            wall = f"{t['total'] / 60:.1f} min, {simulation:.0f} / {updates:.0f} / {other:.0f}%"
+            paper = pv.TABLE4[e.removesuffix("_conservative")]
+            out.append(
+                f"| `{e}`, seed {run.name.removeprefix('seed')} | {greedy['success_rate']:.3f} "
+                f"| {eps['success_rate']:.3f} "
+                f"| {paper:g} | episode {episode} ({top:.2f}) | {wall} |"
+            )
+    return "\n".join(out)
+
+
 def _label(e: str) -> str:
     """A row's method in the results at a glance: the paper's short name, a remedy's, or the paper's name."""
     if e in pv.REMEDIES:
         return f"region + reuse with {pv.REMEDIES[e]} (ours, the remedy)"
-    return pv.SHORT.get(e, pv.LABELS.get(e, e))
+    label = pv.SHORT.get(e, pv.LABELS.get(e, e))
+    return label[0].lower() + label[1:]
 
 
 def headline_block(source: Source) -> str:
@@ -525,8 +600,10 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "remedies_screen": lambda: remedies_screen_block(now.reference),
         "crosscheck": lambda: crosscheck_block(root),
         "state_screen": lambda: state_screen_block(root),
-        "state_screen_means": lambda: state_screen_means_block(root),
-        "floor": lambda: floor_block(root),
+        "floor_screen": lambda: floor_screen_block(root),
+        "stuck_q": lambda: stuck_q_block(root),
+        "prior_scale": lambda: prior_scale_block(root),
+        "old_scene_conservative": lambda: old_scene_conservative_block(root),
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
             earlier(), earlier().tables.table3_rows
