@@ -56,8 +56,8 @@ def stuck_q(run: str | Path, episodes: int = 200, nthread: int | None = None) ->
     row per stuck episode (the module docstring; medians None without one)."""
     setup = evaluation_setup(run, episodes)
     if setup.scene.num_robots != 1:
-        robots = setup.scene.num_robots
-        raise ValueError(f"{run}: the stuck-Q probe reads a one-robot network, this run has {robots} robots")
+        count = setup.scene.num_robots
+        raise ValueError(f"{run}: the stuck-Q probe reads a one-robot network, this run has {count} robots")
     policy, (start_robots, _) = setup.policy, setup.starts
     q_last = np.zeros((episodes, rules.NUM_ACTIONS), np.float32)  # Q(s, .) of the last state acted on
     rewards: list[np.ndarray] = []  # per step (E,), NaN where an episode was over
@@ -70,14 +70,16 @@ def stuck_q(run: str | Path, episodes: int = 200, nthread: int | None = None) ->
         pallets.append(info["pallet_pose"].copy())
 
     rows = evaluate_policy(policy, setup.scene, setup.starts, TEST_SEED, nthread, on_step)
-    reward_of, robot_of, pallet_of = np.array(rewards).T, np.array(robots).swapaxes(0, 1), np.array(pallets)
+    # per episode: its rewards (E, T), robot poses (E, T + 1, 3) and pallet poses after each step (E, T, 3)
+    reward_of, robot_of = np.array(rewards).T, np.array(robots).swapaxes(0, 1)
+    pallet_of = np.array(pallets).swapaxes(0, 1)
     stuck = []
     for k, row in enumerate(rows):
         steps = row["steps"]
         if row["success"] or not still_last_100(robot_of[k, : steps + 1]):
             continue
         last_pose = robot_of[k, steps]
-        _, robot_wall = rules.wall_contacts(last_pose[None, None], pallet_of[steps - 1, k][None])
+        _, robot_wall = rules.wall_contacts(last_pose[None, None], pallet_of[k, steps - 1][None])
         probe = stuck_state(q_last[k], reward_of[k, :steps][-STILL_STEPS:], setup.experiment.gamma)
         stuck.append({"episode": k, **probe, "robot_at_wall": bool(robot_wall[-1, 0])})
     greedy_names, counts = np.unique([s["greedy"] for s in stuck], return_counts=True)
