@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -206,36 +206,12 @@ def _run_cells(run: Path) -> list[str]:
 def _pair_cells(greedy: Path) -> list[str]:
     """The untrained pair's greedy and epsilon-0.05 test results (``..._eps0.05.json`` beside ``greedy``)."""
     eps = greedy.with_name(greedy.stem + "_eps0.05.json")
-    return [f"{_json(path)['success_rate']:.3f}" for path in (greedy, eps)] + ["n/a"] * 3
+    return [_rate(greedy), _rate(eps)] + ["n/a"] * 3
 
 
 def _screen_runs(directory: Path) -> list[Path]:
-    """The run directories of a screen (``{experiment}/seed{k}/`` with a greedy test evaluation)."""
+    """The trained runs of a committed screen (``{experiment}/seed{k}/`` with a greedy test evaluation)."""
     return sorted(path.parent for path in directory.glob("*/seed*/eval_noise0.json"))
-
-
-def remedies_screen_block(reference: Path) -> str:
-    """Every two-robot run of the remedies screen (data/reference/screening/): test results, wall time."""
-    lines = [
-        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
-        "| validation (episodes 400, 800, ..., 4000) | wall time, s |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for run in _screen_runs(reference / "screening"):
-        seed = run.name.removeprefix("seed")
-        lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run)]) + " |")
-    for greedy in sorted((reference / "screening" / Q_SINGLE_EACH).glob("seed*_noise0.json")):
-        seed = greedy.name.removeprefix("seed").split("_")[0]
-        lines.append("| " + " | ".join([f"{Q_SINGLE_EACH} (no training)", seed, *_pair_cells(greedy)]) + " |")
-    return "\n".join(lines)
-
-
-def _pair_of(reference: Path, q_single: str, run: str) -> Path:
-    """The greedy test evaluation (.json; .csv beside it) of a Q_single's untrained pair: the calibrated
-    default's (single_region) where the workflow keeps it, a screened network's in screening_reuse/."""
-    if q_single == "single_region":
-        return reference / Q_SINGLE_EACH / f"{run}_noise0.json"
-    return reference / "screening_reuse" / Q_SINGLE_EACH / f"{q_single}_{run}" / "noise0.json"
 
 
 def _episode_successes(summary: Path) -> pd.Series:
@@ -244,39 +220,84 @@ def _episode_successes(summary: Path) -> pd.Series:
     return pd.read_csv(table)["success"].astype(bool)
 
 
+TWO_ROBOT_COLUMNS = (
+    "experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
+    "| validation (episodes 400, 800, ...) | wall time, s | won / lost against the pair, greedy"
+)
+
+
+def screen_block(runs: Iterable[Path], pairs: Mapping[tuple[str, str], Path] | None = None) -> str:
+    """A screen's table (``report screen``: the workflow's figures/screens/NAME.md, and the docs' screen
+    blocks), each run a directory ``{experiment}/seed{k}/`` (a missing file reads ``-``). One-robot runs:
+    their test results, their Q_single on each of two robots (the pair), alone on the heavy pallet, and
+    the anatomy of their failures. Two-robot runs: their test results and the test starts won and lost
+    against the untrained pair of their Q_single (solved by one and not the other): ``pairs``, the pair's
+    greedy test evaluation by (Q_single experiment, ``seed{k}``), whose rows follow."""
+    runs = sorted(runs, key=lambda path: path.parts[-2:])
+    robots = {run: _json(run / "config.json")["experiment"]["num_robots"] for run in runs}
+    sections = []
+    one = [run for run in runs if robots[run] == 1]
+    if one:
+        lines = [f"| {STATE_SCREEN_COLUMNS} |", "|" + " --- |" * len(STATE_SCREEN_COLUMNS.split(" | "))]
+        for run in one:
+            pair, heavy = run / "q_single_each_noise0.json", run / "single_on_heavy_noise0.json"
+            seed = int(run.name.removeprefix("seed"))
+            lines.append(
+                _state_screen_row(run.parent.name, seed, run, pair, heavy, run / "anatomy_noise0.json")
+            )
+        sections.append("\n".join(lines))
+    two = [run for run in runs if robots[run] == 2]
+    if two:
+        pairs = pairs or {}
+        lines = [f"| {TWO_ROBOT_COLUMNS} |", "|" + " --- |" * len(TWO_ROBOT_COLUMNS.split(" | "))]
+        used = {}
+        for run in two:
+            q_single = _json(run / "config.json")["experiment"]["q_single_source"]
+            key = (q_single, run.name)
+            if key not in pairs:
+                raise ValueError(f"{run}: no run of its Q_single {q_single} {run.name} among {sorted(pairs)}")
+            used[key] = pairs[key]
+            ours, theirs = _episode_successes(run / "eval_noise0.json"), _episode_successes(pairs[key])
+            if len(ours) != len(theirs):
+                raise ValueError(f"{run} and the pair of {q_single} evaluate different test starts")
+            won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
+            seed = run.name.removeprefix("seed")
+            lines.append(
+                "| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |"
+            )
+        for (q_single, seed), greedy in sorted(used.items()):
+            cells = [f"{Q_SINGLE_EACH} of {q_single} (no training)", seed.removeprefix("seed")]
+            lines.append("| " + " | ".join([*cells, *_pair_cells(greedy), "n/a"]) + " |")
+        sections.append("\n".join(lines))
+    return "\n\n".join(sections)
+
+
+def remedies_screen_block(reference: Path) -> str:
+    """The remedies screen (data/reference/screening/), on the earlier default's Q_single (its pair:
+    screening/single_region/)."""
+    screen = reference / "screening"
+    return screen_block(_screen_runs(screen), run_pairs(sorted((screen / "single_region").glob("seed*"))))
+
+
+def run_pairs(q_singles: Iterable[Path]) -> dict[tuple[str, str], Path]:
+    """The pairs of Q_single runs ``{experiment}/seed{k}/``: each one's ``q_single_each_noise0.json``."""
+    return {run.parts[-2:]: run / "q_single_each_noise0.json" for run in q_singles}
+
+
 def residual_screen_block(source: Source) -> str:
-    """Every run of the residual screen (data/reference/screening_reuse/, and the chosen remedies' runs)
-    beside the untrained pair of its Q_single: test results, test starts won and lost against the pair
-    (solved by one and not the other), wall time."""
+    """The residual screen (data/reference/screening_reuse/, on the state screen's 3 x 256 Q_single), then
+    today's remedies beside today's pair (Q_single on each robot)."""
     reference = source.reference
-    screening = reference / "screening_reuse"
-    lines = [
-        "| experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
-        "| validation (episodes 400, 800, ..., 4000) | wall time, s | won / lost against the pair, greedy |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    runs = _screen_runs(screening) + [
-        reference / e / f"seed{s}" for e in source.tables.remedies for s in source.seeds(e)
-    ]
-    for run in sorted(runs, key=lambda path: path.parts[-2:]):
-        q_single = _json(run / "config.json")["experiment"]["q_single_source"]
-        ours = _episode_successes(run / "eval_noise0.json")
-        theirs = _episode_successes(_pair_of(reference, q_single, run.name))
-        if len(ours) != len(theirs):
-            raise ValueError(f"{run} and the pair of {q_single} evaluate different test starts")
-        won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
-        seed = run.name.removeprefix("seed")
-        lines.append("| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |")
-    screened = sorted(screening.glob(f"{Q_SINGLE_EACH}/*/noise0.json"))
-    pairs = [(*greedy.parent.name.rsplit("_seed", 1), greedy) for greedy in screened]
-    for seed in source.seeds("single_region"):  # the calibrated default's, once evaluated at epsilon 0.05
-        greedy = _pair_of(reference, "single_region", f"seed{seed}")
-        if greedy.with_name(greedy.stem + "_eps0.05.json").exists():
-            pairs.append(("single_region", str(seed), greedy))
-    for single, seed, greedy in pairs:
-        cells = [f"{Q_SINGLE_EACH} of {single} (no training)", seed, *_pair_cells(greedy), "n/a"]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    q_singles = (reference / "screening_state" / "single_region_last_action_add_deep_isotropic").glob("seed*")
+    screened = screen_block(_screen_runs(reference / "screening_reuse"), run_pairs(sorted(q_singles)))
+    remedies = [reference / e / f"seed{s}" for e in source.tables.remedies for s in source.seeds(e)]
+    q_single = {_json(run / "config.json")["experiment"]["q_single_source"] for run in remedies}
+    pairs = {
+        (q, f"seed{s}"): source.pair_evals("noise0")[i]
+        for q in q_single
+        for i, s in enumerate(source.seeds(q))
+    }
+    return screened + "\n\n" + screen_block(remedies, pairs)
 
 
 def crosscheck_block(root: Path) -> str:
@@ -338,18 +359,26 @@ def _rate(path: Path) -> str:
     return f"{_json(path)['success_rate']:.3f}" if path.exists() else "-"
 
 
+ANATOMY_KEYS = ("failed", "still_last_100", "robot_wall_end", "pallet_wall_end")
+ANATOMY_KEYS += ("median_robot_wall_steps", "median_robot_travel")  # analysis.anatomy's summary
+
+
+def _cell(value: float | None, form: str) -> str:
+    return "-" if value is None else form.format(value)
+
+
 def _state_screen_row(experiment: str, seed: int, run: Path, pair: Path, heavy: Path, anatomy: Path) -> str:
     """One run of the state screen: its test results, its pair's and alone on the heavy pallet, and the
     anatomy of its failures (``anatomy`` names the one-robot file; the pair's is beside it)."""
-    a = _json(anatomy)["summary"]
+    a = _json(anatomy)["summary"] if anatomy.exists() else dict.fromkeys(ANATOMY_KEYS)
     pair_anatomy = anatomy.with_name(anatomy.name.replace("anatomy_", "anatomy_q_single_each_"))
     p = _json(pair_anatomy)["summary"] if pair_anatomy.exists() else None
     pair_cell = f"{p['failed']} / {p['both_still']} / {p['median_pallet_moved']:.2f} m" if p else "-"
     cells = [
         f"`{experiment}`", str(seed), _rate(run / "eval_noise0.json"),
         _rate(run / "eval_noise0_eps0.05.json"), _rate(run / "eval_best_noise0.json"), _rate(pair),
-        _rate(heavy), str(a["failed"]), str(a["still_last_100"]), str(a["robot_wall_end"]),
-        str(a["pallet_wall_end"]), f"{a['median_robot_wall_steps']:.0f}", f"{a['median_robot_travel']:.1f} m",
+        _rate(heavy), *(_cell(a[k], "{}") for k in ANATOMY_KEYS[:4]),
+        _cell(a["median_robot_wall_steps"], "{:.0f}"), _cell(a["median_robot_travel"], "{:.1f} m"),
         pair_cell, f"{_json(run / 'timing.json')['total']:.0f} s",
     ]  # fmt: skip
     return "| " + " | ".join(cells) + " |"
@@ -368,14 +397,8 @@ def state_screen_block(root: Path) -> str:
         out.append(
             _state_screen_row("single_region (eq. 5, earlier default)", seed, run, pair, heavy, anatomy)
         )
-    for run in sorted(p.parent for p in screen.glob("*/seed*/anatomy_noise0.json")):
-        pair, heavy = run / "q_single_each_noise0.json", run / "single_on_heavy_noise0.json"
-        out.append(
-            _state_screen_row(
-                run.parent.name, int(run.name[4:]), run, pair, heavy, run / "anatomy_noise0.json"
-            )
-        )
-    return "\n".join([*out, "", _state_screen_means(screen)])
+    rows = screen_block(_screen_runs(screen)).splitlines()[2:]  # its runs, below the earlier default's
+    return "\n".join([*out, *rows, "", _state_screen_means(screen)])
 
 
 def _state_screen_means(screen: Path) -> str:

@@ -57,9 +57,9 @@ class SceneSettings:
     ``last_action`` (and the previous action one-hot), ``walls`` (and the distances to the four walls),
     ``last_action_walls`` (both)."""
     floor_friction: str = DEFAULT_FLOOR_FRICTION
-    """How the floor holds the pallet (``scene.pallet.FLOOR_FRICTIONS``): ``axes``
-    (per-joint friction, the runs of the earlier default) or ``isotropic`` (Coulomb's, through a floor contact;
-    config/paper.yaml's calibrated default)."""
+    """How the floor holds the pallet (``scene.pallet.FLOOR_FRICTIONS``): ``axes`` (per-joint friction,
+    the runs of the earlier default) or ``isotropic`` (Coulomb's, through a floor contact; config/paper.yaml's
+    calibrated default)."""
 
     def __post_init__(self) -> None:
         rules.check_num_robots(self.num_robots)
