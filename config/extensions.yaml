@@ -200,6 +200,53 @@ experiments:
     inherit: single_region_last_action_add_deep_isotropic
     wall_penalty_scale: 10.0
 
+# The screens: the screening runs committed in data/reference/screening*/, each a workflow target
+# (workflow/rules/screening.smk): `snakemake --cores 2 screening` trains, evaluates and tables every screen
+# (data/screens/, figures/screens/), `snakemake --cores 2 screen_state` one of them, and `--config
+# source=reference` tables the committed runs without training. A screen's experiments resolve on the
+# calibrated default they were screened on, `default` (it preceded today's: docs/archive/eq5_state_axes_floor.md);
+# a policy-reuse run's Q_single is the same seed's run of its q_single_source, in the screen that lists it
+# or, listed by none, in its own screen.
+screening:
+  default:                   # eq. 5's state, eq. 7 as printed, the per-axis floor, a 64 x 64 Q_single, M = 2000
+    defaults: {state: paper, wall_penalty: replace, floor_friction: axes}
+    experiments:
+      single_none: {episodes: 2000, hidden: [64, 64]}
+  screens:
+    state:                   # one robot: what each frame holds, eq. 7's wall penalty, exploration, the network
+      dir: screening_state
+      experiments:
+        - {name: single_region_add, seeds: [0, 1]}
+        - {name: single_region_last_action, seeds: [0, 1]}
+        - {name: single_region_last_action_add, seeds: [0, 1, 2]}
+        - {name: single_region_last_action_add_deep_isotropic, seeds: [0, 1, 2]}
+        - {name: single_region_last_action_add_deep_isotropic_m4000, seeds: [0, 1, 2]}
+        - {name: single_region_last_action_add_dueling, seeds: [0, 1]}
+        - {name: single_region_last_action_add_low_epsilon, seeds: [0, 1]}
+        - {name: single_region_last_action_add_wide, seeds: [0, 1, 2]}
+        - {name: single_region_last_action_add_wide_isotropic, seeds: [0, 1, 2]}
+        - {name: single_region_last_action_add_wide_n10, seeds: [1]}
+        - {name: single_region_last_action_zeros, seeds: [0, 1]}
+        - {name: single_region_walls, seeds: [0, 1]}
+    remedies:                # two robots: remedies of policy reuse's extrapolation error (docs/policy_reuse.md)
+      dir: screening
+      experiments:
+        - {name: multi_region, seeds: [0]}
+        - {name: multi_region_reuse, seeds: [0, 1]}
+        - {name: multi_region_reuse_bcq, seeds: [0, 1]}
+        - {name: multi_region_reuse_conservative_demonstrations, seeds: [0, 1]}
+        - {name: multi_region_reuse_init, seeds: [0, 1]}
+        - {name: multi_region_reuse_margin, seeds: [0, 1]}
+    residual:                # two robots: Q_multi on the frozen pair of the state screen's 3 x 256 Q_single
+      dir: screening_reuse
+      experiments:
+        - {name: multi_region_reuse_jump_start_last_action_add_deep_isotropic, seeds: [0, 1]}
+        - {name: multi_region_reuse_kickstart_last_action_add_deep_isotropic, seeds: [0, 1]}
+        - {name: multi_region_reuse_last_action_add_deep_isotropic, seeds: [0, 1]}
+        - {name: multi_region_reuse_margin_last_action_add_deep_isotropic, seeds: [0, 1]}
+        - {name: multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic, seeds: [0, 1]}
+        - {name: multi_region_reuse_residual_l2_last_action_add_deep_isotropic, seeds: [0, 1]}
+
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
 workflow:

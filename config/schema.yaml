@@ -21,6 +21,36 @@ properties:
   source:
     enum: [train, reference]
     description: train every run from scratch, or rebuild tables and figures from data/reference
+  screening:
+    type: object
+    additionalProperties: false
+    required: [default, screens]
+    description: the screens (paper_repro.workflow_tables.Screen), workflow targets beside the tables
+    properties:
+      default:
+        type: object
+        additionalProperties: false
+        description: the default the screens ran on, as a config file changes the one it is based on
+        properties:
+          defaults: {type: object}
+          experiments: {type: object, additionalProperties: {type: object}}
+      screens:
+        type: object
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [dir, experiments]
+          properties:
+            dir: {type: string, pattern: "^[A-Za-z0-9_]+$", description: "the screen's directory under data/reference/ (committed) and data/screens/ (trained)"}
+            experiments:
+              type: array
+              items:
+                type: object
+                additionalProperties: false
+                required: [name, seeds]
+                properties:
+                  name: {type: string, minLength: 1}
+                  seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
   workflow:
     type: object
     additionalProperties: false

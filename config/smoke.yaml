@@ -19,3 +19,11 @@ workflow:
   noise_sigmas: [0, 2]
   record_episodes: [0]
   fig7_episodes: [0, 1]
+screening:                   # one run of each screen, the residual's Q_single from the state screen
+  screens:
+    state:
+      experiments: [{name: single_region_last_action_add_deep_isotropic, seeds: [0]}]
+    remedies:
+      experiments: [{name: multi_region_reuse_margin, seeds: [0]}]
+    residual:
+      experiments: [{name: multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic, seeds: [0]}]

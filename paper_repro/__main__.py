@@ -6,6 +6,7 @@ python -m paper_repro evaluate --run DIR --condition 0 A.json --condition 1 B.js
 python -m paper_repro record --run DIR --episodes 0 1 --out-dir DIR
 python -m paper_repro report table3|...|fig7|markdown INPUTS --out STEM
 python -m paper_repro report docs [--check]
+python -m paper_repro report screen --runs RUN... [--q-singles RUN...] --out FILE.md
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
@@ -52,7 +53,7 @@ def _train(args: argparse.Namespace) -> int:
     from paper_repro.config import load_experiment
     from paper_repro.run.train import train
 
-    experiment = load_experiment(args.config, args.experiment, _overrides(args))
+    experiment = load_experiment(args.config, args.experiment, _overrides(args), screened=args.screened)
     out = train(
         experiment, args.seed, args.out, device=args.device, quiet=args.quiet, nthread=args.threads,
         reuse_from=args.reuse_from, keep_checkpoint=args.keep_checkpoint,
@@ -133,6 +134,8 @@ def _record(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     if args.what == "docs":
         return _report_docs(args)
+    if args.what == "screen":
+        return _report_screen(args)
     from paper_repro.report import report
 
     if args.out is None:
@@ -155,6 +158,23 @@ def _report_docs(args: argparse.Namespace) -> int:
     for problem in problems:
         print(problem, file=sys.stderr)
     return 1 if problems else 0
+
+
+def _report_screen(args: argparse.Namespace) -> int:
+    """``report screen --runs RUN... [--q-singles RUN...] --out FILE.md``: a screen's table."""
+    from paper_repro.report.docs import run_pairs, screen_block
+    from paper_repro.run.train import atomic_write
+
+    if args.out is None or not args.runs:
+        raise ValueError("report screen needs --runs and --out")
+    missing = [run for run in [*args.runs, *args.q_singles] if not Path(run).is_dir()]
+    if missing:
+        raise ValueError(f"report screen: no run directory {missing[0]}")
+    text = screen_block([Path(run) for run in args.runs], run_pairs(Path(run) for run in args.q_singles))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(Path(args.out), lambda tmp: tmp.write_text(text + "\n"))
+    print(args.out)
+    return 0
 
 
 def _crosscheck(args: argparse.Namespace) -> int:
@@ -255,6 +275,10 @@ def _add_train(commands: argparse._SubParsersAction) -> None:
         "--config", default=DEFAULT_CONFIG, help=f"config file (default: {DEFAULT_CONFIG}: every experiment)"
     )
     train.add_argument("--experiment", required=True, help="experiment name in the config")
+    train.add_argument(
+        "--screened", action="store_true",
+        help="resolve the experiment on the default its screen ran on (the config's screening.default)",
+    )  # fmt: skip
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--out", required=True, help="run directory")
     train.add_argument("--episodes", type=int, help="override M")
@@ -350,6 +374,7 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
         "fig7",
         "markdown",
         "docs",
+        "screen",
     ]
     report.add_argument("what", choices=reports)
     report.add_argument(
@@ -361,6 +386,13 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     )
     report.add_argument(
         "--root", default=".", help="docs: the repository whose README.md and docs/ are rebuilt"
+    )
+    report.add_argument("--runs", nargs="+", default=[], help="screen: the screen's run directories")
+    report.add_argument(
+        "--q-singles",
+        nargs="+",
+        default=[],
+        help="screen: the Q_single runs whose pairs its two-robot runs face",
     )
     report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
     report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")

@@ -193,9 +193,21 @@ def resolve(config: dict, name: str, where: str = "config") -> Experiment:
     return Experiment._from_keys({"name": name, **values}, f"{where}: experiments.{name}")
 
 
-def load_experiment(path: str | Path, name: str, overrides: dict[str, Any] | None = None) -> Experiment:
-    """Load, resolve and override (``overrides`` are validated like the file's keys)."""
-    experiment = resolve(load_config(path), name, str(path))
+def screened_config(config: dict, where: str = "config") -> dict:
+    """``config`` on the default its screens ran on (``screening.default``, which changes ``defaults`` and
+    ``experiments`` as a config file changes its base): where a screen's experiments resolve as they ran."""
+    if "screening" not in config:
+        raise ConfigError(f"{where}: no screening section (the screens and the default they ran on)")
+    return deep_merge(config, config["screening"]["default"])
+
+
+def load_experiment(
+    path: str | Path, name: str, overrides: dict[str, Any] | None = None, screened: bool = False
+) -> Experiment:
+    """Load, resolve and override (``overrides`` are validated like the file's keys); ``screened``: resolve
+    on the screens' default (:func:`screened_config`)."""
+    config = load_config(path)
+    experiment = resolve(screened_config(config, str(path)) if screened else config, name, str(path))
     if overrides:
         unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Experiment)} - {"name"})
         if unknown:

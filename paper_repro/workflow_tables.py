@@ -57,3 +57,24 @@ def tables_of(config: dict) -> Tables:
     t = config["workflow"]["tables"]
     lists = {key: tuple(value) for key, value in t.items() if key != "table5"}
     return Tables(table5=t["table5"], **lists)
+
+
+@dataclass(frozen=True)
+class Screen:
+    """A named screen (config ``screening.screens``): experiments beyond the tables, each on its seeds,
+    resolved on the default they were screened on (``config.screened_config``)."""
+
+    name: str
+    directory: str
+    """Its directory: data/reference/{directory} (the committed runs), data/screens/{directory} (trained)."""
+    seeds: dict[str, tuple[int, ...]]
+    """Each experiment's seeds, in the config's order."""
+
+
+def screens_of(config: dict) -> dict[str, Screen]:
+    """The screens of a config, by name (none without a ``screening`` section)."""
+    screens = (config.get("screening") or {}).get("screens") or {}
+    return {
+        name: Screen(name, s["dir"], {e["name"]: tuple(e["seeds"]) for e in s["experiments"]})
+        for name, s in screens.items()
+    }

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import torch
 
-from paper_repro.config import Experiment, deep_merge, load_config, resolve
+from paper_repro.config import Experiment, load_config, resolve, screened_config
 from paper_repro.run.store import is_per_episode_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,12 +57,6 @@ OLDER_DEFAULTS = {
     "screening/multi_region_reuse/seed0",
     "screening/multi_region_reuse/seed1",
 }
-# The calibrated default that preceded today's, as its config file (commit f0c4d4d) changed
-# config/extensions.yaml: eq. 5's state, eq. 7 as printed, the per-axis floor, a 64 x 64 Q_single at M = 2000.
-PRECEDING_DEFAULT = {
-    "defaults": {"state": "paper", "wall_penalty": "replace", "floor_friction": "axes"},
-    "experiments": {"single_none": {"episodes": 2000, "hidden": [64, 64]}},
-}
 
 
 def test_every_stored_run_resolves_as_it_ran() -> None:
@@ -71,7 +65,7 @@ def test_every_stored_run_resolves_as_it_ran() -> None:
     screenings) under that default (so either retrains it). The archives' runs are left to the commit that
     holds their config."""
     today = load_config(ROOT / "config" / "extensions.yaml")
-    configs = [today, deep_merge(today, PRECEDING_DEFAULT)]
+    configs = [today, screened_config(today)]  # the screens' default: config screening.default
     mismatched, resolved = [], 0
     for path in sorted(REFERENCE.rglob("config.json")):
         if path.is_relative_to(ARCHIVE):

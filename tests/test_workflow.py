@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from paper_repro.report import docs
 from paper_repro.report import paper_values as pv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,7 +25,16 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
     "fig7_sample_paths": 1,
     "report": 1,
+    "anatomy": 38,  # the failures' anatomy of every trained network
+    "anatomy_q_single_each": 3,  # and of each seed's Q_single on each robot
     "all": 1,
+}
+SCREEN_JOBS = {  # config screening: 50 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
+    "train_screen": 53,  # listed by none, and the state screen's 3 x 256 one that the residual screen
+    "evaluate_screen": 53,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair
+    "evaluate_screen_pair": 30,
+    "screen_table": 3,
+    "screening": 1,
 }
 # The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as
 # data/reference stores them (model.pt a symlink, the per-episode tables compressed).
@@ -136,8 +146,9 @@ def test_reference_source_reads_the_committed_evaluations_and_evaluates_only_wha
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "data/runs/" not in result.stdout
-    # Every evaluation the tables and REPORT.md read is committed: none is made again.
-    assert not any(rule.startswith("evaluate") for rule in planned) and "data/eval/" not in result.stdout
+    # Every evaluation (and anatomy) the tables and REPORT.md read is committed: none is made again.
+    assert not any(rule.startswith(("evaluate", "anatomy")) for rule in planned)
+    assert "data/eval/" not in result.stdout
     assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
     # Without some committed evaluations: one job per network that lacks any, from its committed model.pt.
     (reference / pv.Q_SINGLE_EACH / "seed1_noise2.json").unlink()
@@ -168,12 +179,59 @@ def test_reference_source_without_a_committed_run_names_the_experiment(tmp_path)
     assert "data/reference/single_none holds no run of seeds [0, 1, 2]" in result.stdout + result.stderr
 
 
+def test_the_screens_plan_every_committed_run(tmp_path):
+    result = _snakemake(_workdir(tmp_path), "-n", "--cores", "2", "screening")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert _planned(result.stdout) == SCREEN_JOBS
+    trained = {
+        job["output"][0].removesuffix("/model.pt")
+        for job in _jobs(result.stdout)
+        if job["rule"] == "train_screen"
+    }
+    committed = {
+        str(p.parent.relative_to(ROOT / REFERENCE))
+        for p in (ROOT / REFERENCE).glob("screening*/*/seed*/config.json")
+    }
+    assert committed <= {
+        path.removeprefix("data/screens/") for path in trained
+    }  # every committed run a target
+
+
+def test_reference_source_tables_the_committed_screens_without_training(tmp_path):
+    work = _workdir(tmp_path)
+    shutil.copytree(ROOT / REFERENCE, work / REFERENCE, symlinks=True)
+    result = _snakemake(work, "--cores", "1", "screening", *REFERENCE_CONFIG)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert not (work / "data" / "screens").exists()
+    remedies = (work / "figures" / "screens" / "remedies.md").read_text().strip()
+    assert remedies == docs.blocks(ROOT)["remedies_screen"]()  # the table docs/policy_reuse.md shows
+    residual = (work / "figures" / "screens" / "residual.md").read_text().strip()
+    assert docs.blocks(ROOT)["residual_screen"]().startswith(residual)
+
+
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     work = _workdir(tmp_path_factory.mktemp("smoke"))
-    result = _snakemake(work, "--cores", "2", "--configfile", str(work / "config" / "smoke.yaml"))
+    smoke_config = str(work / "config" / "smoke.yaml")
+    result = _snakemake(work, "--cores", "2", "all", "screening", "--configfile", smoke_config)
     assert result.returncode == 0, result.stderr[-5000:]
     return work
+
+
+def test_smoke_screens_train_evaluate_and_table_their_runs(smoke):
+    for screen, rows in (("state", 1), ("remedies", 2), ("residual", 2)):  # a two-robot run and its pair
+        lines = (smoke / "figures" / "screens" / f"{screen}.md").read_text().splitlines()
+        assert len(lines) == 2 + rows and all(" - " not in line for line in lines[2:]), lines
+    run = smoke / "data" / "screens" / "screening_reuse"
+    run = run / "multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic" / "seed0"
+    stored = json.loads((run / "config.json").read_text())["experiment"]
+    assert stored["state"] == "last_action" and stored["floor_friction"] == "isotropic"  # as it ran
+    assert stored["hidden"] == [64, 64] and stored["episodes"] == 8  # the screens' default, smoke-sized
+    reused = json.loads((run / "config.json").read_text())["reuse_from"]
+    assert reused.endswith("data/screens/screening_state/single_region_last_action_add_deep_isotropic/seed0")
+    for name in ("eval_noise0", "eval_noise0_eps0.05", "eval_best_noise0"):
+        assert json.loads((run / f"{name}.json").read_text())["episodes"] == 10
+    assert json.loads((run / "anatomy_noise0.json").read_text())["summary"]["failed"] >= 0
 
 
 def test_smoke_workflow_writes_the_data_contract(smoke):

@@ -4,9 +4,9 @@
 import re
 from pathlib import Path
 
-from paper_repro.config import resolve, validate_config, with_base
+from paper_repro.config import resolve, screened_config, validate_config, with_base
 from paper_repro.rules import frame_size
-from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY, tables_of
+from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY, screens_of, tables_of
 
 _resolved = with_base(config, "config")  # extensions.yaml (or smoke.yaml) on top of the files they name
 config.clear()
@@ -165,24 +165,30 @@ def network_inputs(e) -> int:
     return e.num_robots * e.frames * frame_size(e.state)
 
 
-def train_mem_mb(wildcards) -> int:
+def memory_mb(e) -> int:
     """Replay memory grows with what is stored: M x T transitions of (2 x inputs + 3) floats at most."""
-    e = EXPERIMENTS[wildcards.experiment]
     inputs = network_inputs(e)
     rows = min(e.replay_capacity, e.episodes * e.max_steps)
     return 1500 + rows * (2 * inputs + 3) * 4 * 2 // 2**20  # x2: a checkpoint copy while it is written
 
 
-def train_runtime(wildcards) -> int:
+def runtime_minutes(e) -> int:
     """Minutes, about 3x what the paper-scale runs take on one core here: M x L gradient steps of about
     1.24 ms + 83 ns per multiply-add of the network on one sample, fitted to a 64 x 64 Q_single's 360 s for
     2000 x 100 steps (1.8 ms a step) and a 3 x 256 one's about 5000 s for 4000 x 100 (13 ms; 7443-8108 s
     with three runs on the 2 cores); the two-robot runs' 20-37 min for 4000 x 200 (Q_multi 64 x 64) fit."""
-    e = EXPERIMENTS[wildcards.experiment]
     sizes = (network_inputs(e), *e.hidden, 6**e.num_robots)
     multiply_adds = sum(a * b for a, b in zip(sizes, sizes[1:]))
     step_ms = 1.24 + 8.3e-5 * multiply_adds
     return 5 + int(3 * e.episodes * e.iterations * step_ms / 60_000)
+
+
+def train_mem_mb(wildcards) -> int:
+    return memory_mb(EXPERIMENTS[wildcards.experiment])
+
+
+def train_runtime(wildcards) -> int:
+    return runtime_minutes(EXPERIMENTS[wildcards.experiment])
 
 
 def seeds_of(experiment) -> list:
@@ -302,3 +308,115 @@ def figure_inputs(wildcards) -> list:
 def figure_command(wildcards) -> str:
     return FIGURES[wildcards.figure][0]
 
+
+
+# The screens (config screening; workflow/rules/screening.smk): each experiment resolved on the default
+# the screens ran on, its runs trained into data/screens/{dir}/, or, in reference mode, read from the
+# committed data/reference/{dir}/. Every file of a screen's run lies in its run directory.
+SCREENS = screens_of(config)
+SCREENED = screened_config(config, "snakemake config") if SCREENS else config
+SCREEN_DIRS = {screen.directory for screen in SCREENS.values()}
+SCREEN_CONDITIONS = GREEDY_AND_EPSILONS  # a screen's run and its pair: greedy and at each eval_epsilons
+
+
+def screen_experiment(name):
+    return resolve(SCREENED, name, "snakemake config, screening")
+
+
+def q_single_directory(q_single, screen) -> str:
+    """Where a screen's policy-reuse run finds its Q_single: in the screen that lists it, else its own."""
+    return next((s.directory for s in SCREENS.values() if q_single in s.seeds), screen.directory)
+
+
+def screen_members(screen) -> list:
+    """(directory, experiment, seed) of each run a screen needs: its own, then the Q_single of each of its
+    policy-reuse runs."""
+    own = [(screen.directory, e, k) for e, seeds in screen.seeds.items() for k in seeds]
+    reused = []
+    for directory, e, k in own:
+        if screen_experiment(e).policy_reuse:
+            q_single = screen_experiment(e).q_single_source
+            reused.append((q_single_directory(q_single, screen), q_single, k))
+    return list(dict.fromkeys(own + reused))
+
+
+def screen_run(directory, experiment, seed) -> str:
+    """A screen's run directory: trained here, or the committed one."""
+    root = "data/reference" if REFERENCE else "data/screens"
+    return f"{root}/{directory}/{experiment}/seed{seed}"
+
+
+def one_robot(experiment) -> bool:
+    return screen_experiment(experiment).num_robots == 1
+
+
+def screen_files(directory, experiment, seed) -> list:
+    """What a screen's run holds once evaluated: its final network's evaluations, its best validated one's,
+    the anatomy of its failures; a one-robot run also its pair (Q_single on each of two robots), the pair's
+    anatomy and itself alone on the heavy pallet."""
+    run = screen_run(directory, experiment, seed)
+    files = condition_outputs(f"{run}/eval", SCREEN_CONDITIONS, ".json")
+    files += [f"{run}/eval_best_noise0.json", f"{run}/anatomy_noise0.json"]
+    if one_robot(experiment):
+        files += condition_outputs(f"{run}/{Q_SINGLE_EACH}", SCREEN_CONDITIONS, ".json")
+        files += [f"{run}/anatomy_{Q_SINGLE_EACH}_noise0.json", f"{run}/single_on_heavy_noise0.json"]
+    return files
+
+
+def screen_table_inputs(wildcards) -> list:
+    """Every file of a screen's runs; in reference mode those committed (a screen's table is rebuilt from
+    what is there, a missing one reads '-')."""
+    members = screen_members(SCREENS[wildcards.screen])
+    files = [f for member in members for f in screen_files(*member)]
+    return [f for f in files if Path(f).exists()] if REFERENCE else files
+
+
+def screen_table_runs(wildcards) -> str:
+    """The report screen command's --runs (the screen's own runs) and --q-singles (their Q_single runs)."""
+    screen = SCREENS[wildcards.screen]
+    members = screen_members(screen)
+    runs = [screen_run(*m) for m in members if m[0] == screen.directory and m[1] in screen.seeds]
+    q_singles = [screen_run(*m) for m in members if screen_run(*m) not in runs]
+    return f"--runs {' '.join(runs)}" + (f" --q-singles {' '.join(q_singles)}" if q_singles else "")
+
+
+def screen_experiment_of(wildcards):
+    return screen_experiment(wildcards.experiment)
+
+
+def screen_train_inputs(wildcards) -> dict:
+    """A policy-reuse run starts from the same seed's run of its Q_single (q_single_directory)."""
+    e = screen_experiment_of(wildcards)
+    if not e.policy_reuse:
+        return {}
+    screen = next(s for s in SCREENS.values() if s.directory == wildcards.directory)
+    run = screen_run(q_single_directory(e.q_single_source, screen), e.q_single_source, wildcards.seed)
+    return {"q_single": f"{run}/model.pt"}
+
+
+def screen_reuse_argument(wildcards) -> str:
+    inputs = screen_train_inputs(wildcards)
+    return f"--reuse-from {Path(inputs['q_single']).parent}" if inputs else ""
+
+
+def screen_out_dir(wildcards) -> str:
+    return screen_run(wildcards.directory, wildcards.experiment, wildcards.seed)
+
+
+def screen_train_mem_mb(wildcards) -> int:
+    return memory_mb(screen_experiment_of(wildcards))
+
+
+def screen_train_runtime(wildcards) -> int:
+    return runtime_minutes(screen_experiment_of(wildcards))
+
+
+def screen_experiments(robots) -> list:
+    """The experiments of every screen's runs with this many robots (a rule's wildcard constraint)."""
+    names = {m[1] for screen in SCREENS.values() for m in screen_members(screen)}
+    return sorted(n for n in names if screen_experiment(n).num_robots == robots)
+
+
+def screen_best_model(wildcards) -> str:
+    """The best validated network of a screen's run (written beside model.pt by the same training)."""
+    return f"{screen_out_dir(wildcards)}/model_best.pt"
