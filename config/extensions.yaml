@@ -1,5 +1,5 @@
 # Beyond the paper, on top of config/paper.yaml: the paper's method with eq. 4 and Table 2 exactly as
-# written, the CQL(H) term, the remedies of policy reuse's extrapolation error (docs/findings.md), and what
+# written, the CQL(H) term, the remedies of policy reuse's extrapolation error (docs/policy_reuse.md), and what
 # the Snakefile runs. config/README.md lists every key.
 base: paper.yaml
 
@@ -31,7 +31,7 @@ experiments:
     inherit: single_region
     state: paper
 
-  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (docs/findings.md).
+  # Beyond the paper: the CQL(H) term, which lets Q_multi learn from Q_single's episodes (docs/archive/old_scene.md).
   multi_region_reuse_conservative:
     inherit: multi_region_reuse
     conservative_alpha: 1.0
@@ -41,7 +41,7 @@ experiments:
   multi_region_conservative:
     inherit: multi_region
     conservative_alpha: 1.0
-  # Beyond the paper: remedies that treat Q_single's transitions as demonstrations (docs/findings.md).
+  # Beyond the paper: remedies that treat Q_single's transitions as demonstrations (docs/policy_reuse.md).
   multi_region_reuse_conservative_demonstrations:
     inherit: multi_region_reuse_conservative
     conservative_data: demonstrations
@@ -55,7 +55,7 @@ experiments:
     inherit: multi_region_reuse
     q_single_init_steps: 2000  # batches of 512 from the states stored by the first finished episode
   # Beyond the paper: a residual Q_multi = P + R on the frozen Q_single pair P, R starting at zero, so that
-  # the greedy policy starts as the pair's and leaves it only where the data says so (docs/findings.md).
+  # the greedy policy starts as the pair's and leaves it only where the data says so (docs/residual_q_multi.md).
   multi_region_reuse_residual:
     inherit: multi_region_reuse
     residual_prior: advantages  # each robot's own advantages; R learns the pair's value from zero
@@ -130,7 +130,7 @@ experiments:
     inherit: multi_dqn_paper_as_written
     learner: iql
   # Beyond the paper, the state screen (not in the workflow's tables): what each robot's frame holds
-  # (docs/findings.md, "The state, eq. 7's wall penalty, exploration and the network").
+  # (docs/stuck_robots.md).
   single_region_last_action:
     inherit: single_region
     state: last_action       # eq. 5 and the robot's previous action one-hot (R2D2)
@@ -175,7 +175,7 @@ experiments:
     n_step: 10
   # Beyond the stored runs: Coulomb's isotropic floor friction for the pallet instead of MuJoCo's friction on
   # each planar joint, which is a square and holds the heavy pallet against two robots pushing along a world
-  # diagonal (docs/findings.md, "The floor's friction is a square").
+  # diagonal (docs/heavy_pallet.md).
   single_region_isotropic:
     inherit: single_region
     floor_friction: isotropic
@@ -189,12 +189,12 @@ experiments:
   single_region_last_action_add_wide512_isotropic:
     inherit: single_region_last_action_add_wide_isotropic
     hidden: [512, 512]
-  # More data (docs/findings.md's lead: stage 4, the whole arena, is 500 of the 2000 episodes): Algorithm 1's
+  # More data (docs/stuck_robots.md's lead: stage 4, the whole arena, is 500 of the 2000 episodes): Algorithm 1's
   # M doubled, so each of the four stages runs 1000 episodes at the same gradient steps per episode.
   single_region_last_action_add_deep_isotropic_m4000:
     inherit: single_region_last_action_add_deep_isotropic
     episodes: 4000
-  # A larger gap where a robot is pinned (docs/findings.md, "What the 3 x 256 network believes where it is
+  # A larger gap where a robot is pinned (docs/stuck_robots.md, "What the 3 x 256 network believes where it is
   # stuck"): eq. 7's wall penalties ten times as large, -0.1 (pallet) and -0.05 (robot).
   single_region_last_action_add_deep_isotropic_wall10:
     inherit: single_region_last_action_add_deep_isotropic

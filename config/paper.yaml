@@ -55,10 +55,10 @@ experiments:
     num_robots: 1
     pallet_mass: 0.1
     curriculum: none
-    episodes: 4000           # M (Table 2: 2000, where 3 x 256 stays at 0.865-0.915 greedy; docs/findings.md)
+    episodes: 4000           # M (Table 2: 2000, where 3 x 256 stays at 0.865-0.915 greedy; docs/stuck_robots.md)
     iterations: 100          # L
     frames: 3                # eq. 5 of the last 3 steps, as Q_multi (Fig. 3): a stuck robot sees it is stuck
-    hidden: [256, 256, 256]  # Q_single (64 x 64 with this state: 0.760-0.860 greedy; docs/findings.md)
+    hidden: [256, 256, 256]  # Q_single (64 x 64 with this state: 0.760-0.860 greedy; docs/stuck_robots.md)
   single_region:
     inherit: single_none
     curriculum: region
@@ -70,7 +70,7 @@ experiments:
     episodes: 4000           # M
     iterations: 200          # L
     frames: 3
-    eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (docs/results.md)
+    eval_every: 400          # 10 validation points over M: every 200 took 6-15% of a run (docs/speed.md)
     eval_max_steps: null     # T: two robots take longer (a success takes 200-800 steps)
     checkpoint_every: 200
   multi_region:

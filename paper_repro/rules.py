@@ -46,7 +46,7 @@ WALL_PENALTY_MODES = ("replace", "add")
 DEFAULT_WALL_PENALTY = "replace"
 # Beyond the paper: eq. 7's two wall penalties times this factor (1: as printed). A robot pinned against a
 # wall keeps its state whatever it presses with, so an exact Q* ranks the way out above pressing on by
-# (1 - gamma) V - r: the penalty widens exactly that gap (docs/findings.md, "What the 3 x 256 network
+# (1 - gamma) V - r: the penalty widens exactly that gap (docs/stuck_robots.md, "What the 3 x 256 network
 # believes where it is stuck").
 DEFAULT_WALL_PENALTY_SCALE = 1.0
 

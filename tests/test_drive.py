@@ -120,7 +120,7 @@ def test_isotropic_friction_lets_two_robots_push_the_heavy_pallet_in_any_directi
 
 def test_axes_friction_holds_the_heavy_pallet_against_two_robots_off_the_world_axes():
     """Per-joint friction is a square (every stored run): the pallet only slides along a world axis, and a
-    push along the diagonal, which needs 1.41 times the friction, does not move it (docs/findings.md)."""
+    push along the diagonal, which needs 1.41 times the friction, does not move it (docs/heavy_pallet.md)."""
     turned = {degrees: _push(2, 0.3, "axes", np.radians(degrees)) for degrees in (0, 20, 30, 45)}
     assert turned[0][0] >= 1.5
     assert abs(turned[20][1]) < 0.05 < turned[20][0] < 0.8  # along x, not where the robots head

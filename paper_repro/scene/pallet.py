@@ -20,7 +20,7 @@ against sliding and mu * m * g times a radius against turning, in one of two mod
   one robot alone took it to the goal from 7 of the 200 test starts (the learned heavy-pallet check allows
   2%), with the blocks' from 6. So on this floor the heavy pallet's sliding friction is ``ONE_ROBOT_HOLD``,
   25.3 N, the least that no push of one robot (15.2 N at most, at most 0.721 m from the centre) overcomes
-  anywhere; two robots keep 5.1 N to spare (docs/findings.md).
+  anywhere; two robots keep 5.1 N to spare (docs/heavy_pallet.md).
 
 The paper's masses (0.1 kg for one robot, 0.3 kg for two; Sec. 7.1) name the two pallets here,
 ``PALLETS``; what each is physically follows from the paper's premise, "a single robot can push a

@@ -1,5 +1,5 @@
 # What the earlier default's tables held: the workflow section of its config at commit f0c4d4d
-# (config/before_issue25.yaml on config/extensions.yaml), in today's form (paper_repro.workflow_tables).
+# (its config file on config/extensions.yaml; data/reference/archive/README.md), in today's form (paper_repro.workflow_tables).
 workflow:
   tables:
     table3: [single_none, single_region]
