@@ -51,7 +51,7 @@ def test_calibrated_default_changes_only_the_calibrated_keys():
     calibrated = load_experiment("config/paper.yaml", "single_region").to_dict()
     changed = {k for k in paper if paper[k] != calibrated[k]}
     calibrated_keys = {"control_period", "loss", "double_dqn", "grad_clip", "lr", "frames", "gamma", "n_step"}
-    calibrated_keys |= {"state", "wall_penalty", "episodes"}  # the calibrated default: eq. 5, eq. 7 and Table 2's M
+    calibrated_keys |= {"state", "wall_penalty", "episodes"}  # calibrated: eq. 5, eq. 7, Table 2's M
     # and the validation episode length, the same 150 s at either control period (300 x 0.5 s, 750 x 0.2 s)
     assert changed == {"name", "eval_max_steps"} | calibrated_keys
     assert (paper["state"], paper["wall_penalty"], paper["episodes"]) == ("paper", "replace", 2000)

@@ -77,7 +77,8 @@ TABLE5_SUCCESSES: dict[float, int] = {0.0: 154, 1.0: 124, 2.0: 28, 3.0: 9, 4.0: 
 # fail), and Q_SINGLE_EACH, on each of two robots, each on its own frames with no Q_multi and no training
 # (a Table 4 row: the zero-shot reuse Q_multi must beat).
 # Beyond the paper: region growing + reuse with a remedy of policy reuse's extrapolation error
-# (docs/policy_reuse.md, docs/residual_q_multi.md), and the paper's five methods with eq. 4 and Table 2 as written (config/extensions.yaml);
+# (docs/policy_reuse.md, docs/residual_q_multi.md), and the paper's five methods with eq. 4 and Table 2
+# as written (config/extensions.yaml);
 # each is compared with the paper's value of its method.
 REMEDIES: dict[str, str] = {
     "multi_region_reuse_conservative": "CQL(H) on every transition",
