@@ -1,9 +1,6 @@
 """Config files: inheritance, validation errors that name the key, overrides."""
 
-import ast
 import dataclasses
-import inspect
-import json
 from pathlib import Path
 
 import pytest
@@ -17,7 +14,7 @@ from paper_repro.config import (
     resolve,
     validate_config,
 )
-from paper_repro.learn.settings import LearnerSettings, TrainingSettings
+from paper_repro.learn.settings import LearnerSettings
 from paper_repro.scene.settings import DEFAULT_CONTROL_PERIOD
 
 CONFIG_FILES = sorted(Path("config").glob("*.yaml"))
@@ -87,52 +84,6 @@ def test_no_config_file_restates_a_learner_default():
         for section in ("defaults", "overrides"):
             stated = sorted(set(document.get(section) or {}) & set(LEARNER_KEYS))
             assert stated == [], f"{path}: {section} states the learner key(s) {stated}"
-
-
-def _field_docs(cls: type) -> dict[str, str]:
-    """The docstring under each field of a dataclass (its own fields), on one line."""
-    (node,) = ast.parse(inspect.getsource(cls)).body
-    docs = {}
-    for field, doc in zip(node.body[:-1], node.body[1:], strict=True):
-        documented = isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant)
-        if isinstance(field, ast.AnnAssign) and documented:
-            docs[field.target.id] = " ".join(doc.value.value.split())
-    return docs
-
-
-def _cell(value) -> str:
-    return value if isinstance(value, str) else json.dumps(value)
-
-
-def _key_tables() -> dict[str, list[str]]:
-    """config/README.md's two key tables as they must read: a row per key in field order with its
-    default and its field docstring (the learner keys' defaults from LearnerSettings; the experiment keys
-    are the training settings' and the run's own, Experiment's)."""
-    defaults = _paper()["defaults"]
-    docs = _field_docs(TrainingSettings) | _field_docs(Experiment)
-    learner_docs = _field_docs(LearnerSettings)
-    experiment = [
-        f"| `{k}` | {f'`{_cell(defaults[k])}`' if k in defaults else 'per experiment'} | {doc} |"
-        for k, doc in docs.items()
-        if k != "name"
-    ]
-    default = LearnerSettings()
-    learner = [f"| `{k}` | `{_cell(getattr(default, k))}` | {doc} |" for k, doc in learner_docs.items()]
-    return {"## Experiment keys": experiment, "## Learner keys": learner}
-
-
-def test_config_readme_tables_are_the_dataclasses():
-    """Each key table of config/README.md is generated from the fields' docstrings and defaults."""
-    lines = Path("config/README.md").read_text().splitlines()
-    for heading, expected in _key_tables().items():
-        start = lines.index(heading)
-        table = []
-        for line in lines[start + 1 :]:
-            if line.startswith("## "):
-                break
-            if line.startswith("| `"):
-                table.append(line)
-        assert table == expected, f"config/README.md, {heading}, should read:\n" + "\n".join(expected)
 
 
 def test_config_readme_documents_every_workflow_key():

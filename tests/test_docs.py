@@ -61,3 +61,26 @@ def test_relative_links_resolve_inside_the_repository(page):
         resolved = (page.parent / target).resolve()
         assert resolved.is_relative_to(ROOT), f"{page.name} links outside the repository: {target}"
         assert resolved.exists(), f"{page.name} links a missing file: {target}"
+
+
+@pytest.mark.parametrize("page", docs.pages(ROOT), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_page_is_too_long(page):
+    """A map, not a notebook: README.md at most 170 lines, each page of docs/ at most 300."""
+    limit = 170 if page == ROOT / "README.md" else 300
+    assert len(page.read_text().splitlines()) <= limit
+
+
+def test_decisions_are_named_by_what_they_are_not_by_an_issue_number():
+    """No issue numbers in the docs, the config, the code, the workflow or the tests: the repository has no
+    tracker a reader could look one up in."""
+    issue = re.compile(r"\b[Ii]ssues?[ -]?#?\d+")
+    files = [*docs.pages(ROOT), ROOT / "Snakefile"]
+    for folder, pattern in (("config", "*"), ("paper_repro", "*.py"), ("tests", "*.py"), ("workflow", "*")):
+        files += [path for path in (ROOT / folder).rglob(pattern) if path.is_file()]
+    found = [
+        f"{path.relative_to(ROOT)}:{n}"
+        for path in files
+        for n, line in enumerate(path.read_text().splitlines(), 1)
+        if issue.search(line)
+    ]
+    assert found == []

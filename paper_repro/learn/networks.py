@@ -112,7 +112,7 @@ class PairPrior(nn.Module):
       mean's value and each robot's own gaps;
     * ``advantages``: A_1(a1) + A_2(a2): each robot's own gaps and no value, which R learns from zero (a
       learnt value plus the robots' advantages; on the pair's own episodes its value is near zero:
-      docs/findings.md).
+      docs/residual_q_multi.md).
 
     Every kind is greedy where the pair is (argmax_a1 Q_1, argmax_a2 Q_2). No parameter trains."""
 

@@ -15,7 +15,7 @@ gap (``docs``: the collapse of the single-robot runs):
 
 And against the extrapolation error of policy reuse (Algorithm 2), where the memory holds Q_single's
 joint action for most states and eq. 4's max runs over 35 joint actions it has never seen
-(``docs/findings.md``), on the transitions flagged as demonstrations (Q_single chose the action):
+(``docs/policy_reuse.md``), on the transitions flagged as demonstrations (Q_single chose the action):
 
 * the CQL(H) term restricted to them (``conservative_data="demonstrations"``);
 * DQfD's large-margin loss (Hester et al. 2018):

@@ -25,13 +25,13 @@ CONSERVATIVE_DATA = ("all", "demonstrations")
 class LearnerSettings:
     """The learner keys of an experiment (``config/README.md``), validated; the defaults are the calibrated
     ones (``config/paper.yaml``): eq. 4 and Table 2 except where eq. 4 as written collapses or the paper is
-    silent (docs/results.md, docs/findings.md), and every term beyond the paper off."""
+    silent (docs/collapse.md, docs/archive/old_scene.md), and every term beyond the paper off."""
 
     gamma: float = 0.97
     """Discount factor gamma, in [0, 1] (Table 2: 0.999, at which the action gap vanishes and every run
-    collapses: docs/findings.md)."""
+    collapses: docs/collapse.md)."""
     lr: float = 1e-4
-    """Adam learning rate (Table 2: 0.001; calibrated, docs/results.md)."""
+    """Adam learning rate (Table 2: 0.001; calibrated, docs/archive/old_scene.md)."""
     loss: str = "huber"
     """``mse``: the squared TD error, eq. 4 as written; ``huber``: its Huber loss (``F.huber_loss``; at delta
     1 the error clipping of the DQN of the paper's ref. 22)."""
@@ -43,7 +43,7 @@ class LearnerSettings:
     clipping (eq. 4 as written)."""
     conservative_alpha: float = 0.0
     """Weight of the CQL(H) term added to the loss (Kumar et al. 2020; beyond the paper, 0: off): keeps Q of
-    the joint actions the data never took below those it took (docs/findings.md, policy reuse)."""
+    the joint actions the data never took below those it took (docs/policy_reuse.md)."""
     advantage_alpha: float = 0.0
     """alpha of the advantage-learning target (Bellemare et al. 2016; beyond the paper, 0: off), in [0, 1):
     the target loses alpha (max_b Q^-(s, b) - Q^-(s, a)), which keeps the action gap open as Q converges."""
@@ -71,7 +71,7 @@ class LearnerSettings:
     """Whether the L2 term pulls R(s, a) - mean_b R(s, b) instead of R(s, a): only how R reorders the joint
     actions, leaving free the state value that a prior without one (``residual_prior: advantages``) needs
     R to learn, which the plain term shrinks (an R flat in a settles at 1 / (1 + 2 lambda) of what the TD
-    target asks, y - P(s, a); docs/findings.md). Needs ``residual_l2`` > 0."""
+    target asks, y - P(s, a); docs/residual_q_multi.md). Needs ``residual_l2`` > 0."""
     kickstart_weight: float = 0.0
     """lambda of kickstarting (Schmitt et al. 2018; beyond the paper, 0: off): the loss gains lambda psi
     mean_batch KL(pi_pair(s) || softmax(Q_multi(s, .) / tau)) on every replayed state, pi_pair =
@@ -211,7 +211,7 @@ class TrainingSettings(LearnerSettings):
     paper: "just started" then differs from "stuck")."""
     floor_friction: str
     """How the floor holds the pallet (``scene/pallet.py``): ``axes``, MuJoCo's friction on each planar
-    joint (the runs before issue 25; a square, not a circle: two robots cannot push the heavy pallet along a
+    joint (the runs of the earlier default; a square, not a circle: two robots cannot push the heavy pallet along a
     world diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
 
 

@@ -10,6 +10,8 @@ of that page's generated blocks: :func:`unsourced_numbers`.
 
 from __future__ import annotations
 
+import ast
+import inspect
 import json
 import re
 from collections.abc import Callable, Iterable, Mapping
@@ -20,7 +22,8 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from paper_repro.config import load_config
+from paper_repro.config import Experiment, load_config
+from paper_repro.learn.settings import LearnerSettings, TrainingSettings
 from paper_repro.report import paper_values as pv
 from paper_repro.report import tables
 from paper_repro.report.stats import mean_ci
@@ -600,6 +603,47 @@ def headline_block(source: Source) -> str:
     )
 
 
+def _field_docs(cls: type) -> dict[str, str]:
+    """The docstring under each field of a dataclass (its own fields), on one line."""
+    (node,) = ast.parse(inspect.getsource(cls)).body
+    docs = {}
+    for field, doc in zip(node.body[:-1], node.body[1:], strict=True):
+        if (
+            isinstance(field, ast.AnnAssign)
+            and isinstance(doc, ast.Expr)
+            and isinstance(doc.value, ast.Constant)
+        ):
+            docs[field.target.id] = " ".join(doc.value.value.split())
+    return docs
+
+
+def _key_cell(value: object) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def experiment_keys_block(root: Path) -> str:
+    """config/README.md's experiment keys: a row per field of the training settings and the run's own
+    (``Experiment``), in field order, with its default in config/paper.yaml and its docstring."""
+    defaults = yaml.safe_load((root / "config" / "paper.yaml").read_text())["defaults"]
+    docs = _field_docs(TrainingSettings) | _field_docs(Experiment)
+    rows = [
+        f"| `{k}` | {f'`{_key_cell(defaults[k])}`' if k in defaults else 'per experiment'} | {doc} |"
+        for k, doc in docs.items()
+        if k != "name"
+    ]
+    return "\n".join(["| key | default (`paper.yaml`) | meaning |", "| --- | --- | --- |", *rows])
+
+
+def learner_keys_block() -> str:
+    """config/README.md's learner keys: a row per field of ``LearnerSettings``, its default, its docstring."""
+    default = LearnerSettings()
+    rows = [
+        f"| `{k}` | `{_key_cell(getattr(default, k))}` | {doc} |"
+        for k, doc in _field_docs(LearnerSettings).items()
+    ]
+    return "\n".join(["| key | default (`LearnerSettings`) | meaning |", "| --- | --- | --- |", *rows])
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -627,6 +671,8 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "stuck_q": lambda: stuck_q_block(root),
         "prior_scale": lambda: prior_scale_block(root),
         "old_scene_conservative": lambda: old_scene_conservative_block(root),
+        "experiment_keys": lambda: experiment_keys_block(root),
+        "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
             earlier(), earlier().tables.table3_rows
@@ -643,8 +689,8 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
 
 
 def pages(root: Path) -> list[Path]:
-    """README.md and every page under docs/."""
-    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+    """README.md, config/README.md (the keys) and every page under docs/."""
+    return [root / "README.md", root / "config" / "README.md", *sorted((root / "docs").rglob("*.md"))]
 
 
 def unsourced_numbers(text: str) -> list[str]:
