@@ -370,6 +370,7 @@ def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
     (run / "checkpoint" / "state.pt").write_bytes(b"a checkpoint")
     evaluations = tmp_path / "eval"
     evaluate_run(run, episodes=3, out=evaluations / "single_region" / "seed0_noise0.json")
+    (evaluations / "single_region" / "seed0_anatomy_noise0.json").write_text('{"summary": {}}\n')
     stored, again = tmp_path / "stored", tmp_path / "again"
     for dest in (stored, again, stored):  # the last: an existing copy of the same is left as it is
         assert main(["store", str(run), str(dest), "--evaluations", str(evaluations)]) == 0
@@ -380,6 +381,7 @@ def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
         assert gzip.decompress((stored / f"{name}.gz").read_bytes()) == (run / name).read_bytes()
     summary = evaluations / "single_region" / "seed0_noise0.json"
     assert (stored / "eval_noise0.json").read_bytes() == summary.read_bytes()
+    assert (stored / "anatomy_noise0.json").read_text() == '{"summary": {}}\n'  # as reference mode reads it
     assert os.readlink(stored / "model.pt") == "model_last.pt" and _same_weights(stored, run)
     best_is_last = _same_weights(run / "model_best.pt", run / "model_last.pt")
     assert (stored / "model_best.pt").is_symlink() == best_is_last

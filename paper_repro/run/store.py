@@ -10,7 +10,8 @@ The stored form holds the run's files (no checkpoint) with
 
 ``evaluations`` (the workflow's ``data/eval``) adds the run's evaluations
 ``{evaluations}/{experiment}/seed{seed}_{policy}.json`` / ``.csv`` as ``eval_{policy}.json`` /
-``eval_{policy}.csv.gz``, the names the committed runs give them.
+``eval_{policy}.csv.gz``, and its failures' anatomy ``seed{seed}_anatomy_noise0.json`` as
+``anatomy_noise0.json``: the names the committed runs give them (and the workflow's reference mode reads).
 """
 
 from __future__ import annotations
@@ -133,7 +134,8 @@ def _evaluations_of(run: Path, evaluations: Path) -> dict[str, Stored]:
     for path in sorted((evaluations / experiment).glob(f"{prefix}*")):
         if path.suffix not in (".json", ".csv"):
             continue
-        name = "eval_" + path.name.removeprefix(prefix)
+        stem = path.name.removeprefix(prefix)
+        name = stem if stem.startswith("anatomy_") else "eval_" + stem
         if path.suffix == ".csv":
             found[name + COMPRESSED] = compress(path.read_bytes())
         else:

@@ -395,19 +395,16 @@ class RunHooks:
 
 
 def finish_run(run: OpenRun, keep_checkpoint: bool = False) -> None:
-    """The end of a run: model_last.pt (the final network), model.pt (a relative symlink to it or to
-    model_best.pt, per select_best; written last, it marks the run finished), timing.json; the checkpoint
-    goes unless ``keep_checkpoint``."""
+    """The end of a run: model_last.pt (the final network), timing.json, then model.pt (a relative symlink
+    to model_last.pt or model_best.pt, per select_best; written last, it marks the run finished); the
+    checkpoint goes after it unless ``keep_checkpoint``."""
     training, experiment, out, log = run.training, run.experiment, run.out, run.log
     _save_model(out / "model_last.pt", training, experiment, run.seed)
     chosen = "model_best.pt" if experiment.select_best else "model_last.pt"
-    atomic_symlink(out / "model.pt", chosen)
     log.info(
         "model.pt = %s; model_best.pt: the network of episode %d (validation success %.2f)",
         chosen, run.best["episode"], run.best["whole_success"],
     )  # fmt: skip
-    if not keep_checkpoint:
-        shutil.rmtree(run.checkpoint_path.parent, ignore_errors=True)
     timers = training.timers
     timers.update_total()
     other = timers.total - timers.simulation - timers.updates
@@ -423,6 +420,9 @@ def finish_run(run: OpenRun, keep_checkpoint: bool = False) -> None:
     (out / "timing.json").write_text(
         json.dumps({**dataclasses.asdict(timers), "other": other}, indent=2) + "\n"
     )
+    atomic_symlink(out / "model.pt", chosen)
+    if not keep_checkpoint:
+        shutil.rmtree(run.checkpoint_path.parent, ignore_errors=True)
 
 
 def train(
