@@ -22,7 +22,7 @@ import torch
 from paper_repro import rules
 from paper_repro.learn import schedules
 from paper_repro.learn.episodes import EpisodeStats
-from paper_repro.learn.learner import UPDATE_STATS
+from paper_repro.learn.learner import UPDATE_STATS, Learner
 from paper_repro.learn.networks import PairPrior, QFunction, QNetwork
 from paper_repro.learn.nstep import NStepReturns
 from paper_repro.learn.policy import (
@@ -92,6 +92,62 @@ class LoopHooks(Protocol):
         number of episodes finished before the step."""
 
 
+@dataclass
+class Learners:
+    """The learners of an experiment (:func:`make_learners`)."""
+
+    learners: list[Learner]
+    """One over the joint action, or one per robot over its own frames and actions (IQL)."""
+    n_inputs: int
+    """Each learner's input length: its robots' frames."""
+    pair: PairPrior | None
+    """A residual Q_multi's prior P or kickstarting's teacher (each replayed row then keeps the robots'
+    Q_single values), else ``None``."""
+
+
+def network_shape(e: TrainingSettings) -> tuple[int, int, int]:
+    """(inputs, actions, learners) of the experiment's Q-networks: one over every robot's frames and the
+    joint action, or (IQL) one per robot over its own frames and actions."""
+    per_learner = 1 if e.learner == "iql" else e.num_robots
+    n_inputs = per_learner * e.frames * rules.frame_size(e.state)
+    return n_inputs, joint_action_count(per_learner), e.num_robots if e.learner == "iql" else 1
+
+
+def make_learners(
+    e: TrainingSettings, device: torch.device, q_single: tuple[QFunction, int] | None = None
+) -> Learners:
+    """Algorithm 1 (2), lines 2-3: the learners of ``e`` (online and target networks and the update its
+    ``update`` key names, with the terms of its learner keys) from the current torch random state, as
+    :class:`DQNTraining` trains them; ``q_single``: the pretrained single-robot network and its frame
+    count (policy reuse), which a residual prior or a teacher is built on."""
+    n_inputs, n_actions, n_learners = network_shape(e)
+    settings = UpdateSettings.from_experiment(e)
+    learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
+    prior = _pair_prior(e, q_single, e.residual_prior, "residual_prior", device)
+    teaching = "sum" if e.kickstart_weight > 0 else "none"
+    teacher = _pair_prior(e, q_single, teaching, "kickstart_weight", device)
+    options = {"device": device, "dueling": e.dueling, "prior": prior, "teacher": teacher}
+    learners = [learner_class(n_inputs, n_actions, e.hidden, settings, **options) for _ in range(n_learners)]
+    return Learners(learners, n_inputs, prior if prior is not None else teacher)
+
+
+def _pair_prior(
+    e: TrainingSettings, q_single: tuple[QFunction, int] | None, kind: str, key: str, device: torch.device
+) -> PairPrior | None:
+    """``q_single`` on each robot's own frames combined by ``kind`` (``none``: no pair): a residual
+    Q_multi's frozen P, or kickstarting's teacher; ``key`` is the experiment key that asks for it."""
+    if kind == "none":
+        return None
+    if q_single is None or e.learner == "iql":
+        raise ValueError(f"experiment {e.name}: {key} needs policy reuse and the joint Q_multi (dqn)")
+    if e.q_single_init_steps > 0 and key == "residual_prior":
+        raise ValueError(f"experiment {e.name}: a residual Q_multi takes no q_single_init_steps")
+    if not isinstance(q_single[0], QNetwork):
+        raise ValueError(f"experiment {e.name}: {key} needs a plain Q-network as Q_single")
+    frame_size = rules.frame_size(e.state)
+    return PairPrior(q_single[0], e.num_robots, e.frames, frame_size, kind).to(device)
+
+
 class DQNTraining:
     """The state of one training run and its loop body (:meth:`step`)."""
 
@@ -115,29 +171,19 @@ class DQNTraining:
         # Algorithm 1 (2), lines 1-3: replay memory, online network, target network = online network;
         # one of each over the joint action, or one per robot over its own (IQL).
         self.independent = e.learner == "iql"
-        per_learner = 1 if self.independent else e.num_robots
-        n_inputs = per_learner * e.frames * rules.frame_size(e.state)
-        n_actions = joint_action_count(per_learner)
-        settings = UpdateSettings.from_experiment(e)
-        n_learners = e.num_robots if self.independent else 1
-        learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
-        prior = self._pair_prior(q_single, e.residual_prior, "residual_prior")
-        teacher = self._pair_prior(q_single, "sum" if e.kickstart_weight > 0 else "none", "kickstart_weight")
-        options = {"device": self.device, "dueling": e.dueling, "prior": prior, "teacher": teacher}
-        self.learners = [
-            learner_class(n_inputs, n_actions, e.hidden, settings, **options) for _ in range(n_learners)
-        ]
+        made = make_learners(e, self.device, q_single)
+        self.learners = made.learners
         self._acting = [learner.policy_network() for learner in self.learners]
         # a residual Q_multi or kickstarting: each row keeps Q_single(s_k, .) of both robots for s and s'
-        self.pair = prior if prior is not None else teacher
+        self.pair = made.pair
         values = 0 if self.pair is None else self.pair.robot_values_size
         self.replays = [
-            ReplayMemory(e.replay_capacity, n_inputs, device=self.device, robot_values_dim=values)
-            for _ in range(n_learners)
+            ReplayMemory(e.replay_capacity, made.n_inputs, device=self.device, robot_values_dim=values)
+            for _ in self.learners
         ]
         # n-step returns (beyond the paper): each memory receives its transitions through a window of n
         self.n_step_returns = (
-            [NStepReturns(e.num_envs, e.n_step, e.gamma) for _ in range(n_learners)] if e.n_step > 1 else None
+            [NStepReturns(e.num_envs, e.n_step, e.gamma) for _ in self.learners] if e.n_step > 1 else None
         )
         # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
         self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
@@ -161,21 +207,6 @@ class DQNTraining:
         self.env_single = np.zeros(e.num_envs, dtype=bool)  # reuse_choice episode: Q_single drives the env
         self.schedule = schedules.Schedule.of(e)  # stage, epsilon and psi of each episode
         self.timers = Timers()
-
-    def _pair_prior(self, q_single: tuple[QFunction, int] | None, kind: str, key: str) -> PairPrior | None:
-        """``q_single`` on each robot's own frames combined by ``kind`` (``none``: no pair): a residual
-        Q_multi's frozen P, or kickstarting's teacher; ``key`` is the experiment key that asks for it."""
-        e = self.experiment
-        if kind == "none":
-            return None
-        if q_single is None or self.independent:
-            raise ValueError(f"experiment {e.name}: {key} needs policy reuse and the joint Q_multi (dqn)")
-        if e.q_single_init_steps > 0 and key == "residual_prior":
-            raise ValueError(f"experiment {e.name}: a residual Q_multi takes no q_single_init_steps")
-        if not isinstance(q_single[0], QNetwork):
-            raise ValueError(f"experiment {e.name}: {key} needs a plain Q-network as Q_single")
-        frame_size = rules.frame_size(e.state)
-        return PairPrior(q_single[0], e.num_robots, e.frames, frame_size, kind).to(self.device)
 
     @property
     def acting_networks(self) -> list[QFunction]:
