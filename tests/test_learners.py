@@ -14,6 +14,7 @@ import torch
 from paper_repro.learn.fast_update import FastLearner
 from paper_repro.learn.learner import UPDATE_STATS
 from paper_repro.learn.networks import (
+    PRIORS,
     PairPrior,
     QNetwork,
     ResidualQNetwork,
@@ -257,6 +258,22 @@ def test_pair_prior_by_hand() -> None:
         PairPrior(q_single, 2, 3, 6, "max")
     with pytest.raises(ValueError, match="Q_single reads 6 inputs"):
         PairPrior(q_single, 2, 3, 4, "sum")
+
+
+@pytest.mark.parametrize("kind", PRIORS)
+def test_the_fast_update_combines_the_prior_as_pair_prior_does(kind: str) -> None:
+    """The fast update's P of s and s' (both halves in one pass, into its buffers) is PairPrior.combine
+    of each, bit for bit: tied values and signed zeros included."""
+    prior = pair_prior(kind)
+    learner = FastLearner(N_IN, N_ACT, settings=eq4(), prior=prior)
+    values = torch.randn(2, BATCH, 12, generator=torch.Generator().manual_seed(57))
+    values[:, ::3, 1] = values[:, ::3, 4]  # a robot's tied Q_single values
+    values[:, ::5, :6], values[:, ::7, 6:] = 0.0, -0.0
+    learner._alloc(BATCH)
+    learner._combine_prior(values[0], values[1])
+    for half, p in zip(values, (learner._p_s, learner._p_next), strict=True):
+        wanted = prior.combine(half)
+        assert torch.equal(p, wanted) and torch.equal(p.signbit(), wanted.signbit())
 
 
 def test_a_residual_learner_starts_at_its_prior() -> None:

@@ -6,10 +6,15 @@ nonzero only in the action column; all parameters of a network are views into on
 gradient clipping is two vector ops and Adam is the single fused kernel of
 ``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance).
 
-Speed (CPU, batch 512, 36-64-64-36): about 1.4-1.5x the time of the update's own matrix products
-alone, against about 2.5-3x for the reference; see ``paper_repro.bench.learn``. One torch thread is
-the robust choice on a small machine (two threads are barely faster and collapse when another
-process is busy).
+Speed (CPU, one torch thread, batch 512: ``paper_repro.bench.learn`` on the workflow's networks, side
+by side): Q_single (36-256-256-256-6) about 1.1x the time of the update's own matrix products alone, the
+Q_multi of the paper's method (72-64-64-36) about 1.6x, its residual remedy about 1.9x, IQL's two
+36-64-64-6 learners about 1.5x; the reference is 2.6-3.4x slower on the 64-wide networks, 1.2-1.3x on
+Q_single's. What a 64-wide update spends beyond its products is mostly the dispatch of its 50-60 ATen
+calls (about 4.5 us each on the 2-core machine, measured on the same calls with 2-unit layers: a third
+of Q_multi's products), hence the step in inference mode, the prior of [s; s'] in one pass and no call
+a setting does not need. One torch thread is the robust choice on a small machine (two threads are
+barely faster and collapse when another process is busy).
 """
 
 from __future__ import annotations
@@ -18,14 +23,18 @@ import dataclasses
 import math
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from paper_repro.learn.learner import UPDATE_STATS, Learner
 from paper_repro.learn.networks import QNetwork
 
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
-_MEAN = 1  # aten loss reduction code for 'mean'
+_MEAN, _SUM = 1, 2  # aten loss reduction codes for 'mean' and 'sum'
+# The aten ops of autograd's backward, bound once (each lookup through torch.ops costs a call's worth)
+_MSE_BACKWARD = torch.ops.aten.mse_loss_backward.grad_input
+_HUBER_BACKWARD = torch.ops.aten.huber_loss_backward.out
+_HUBER = torch.ops.aten.huber_loss.default  # F.huber_loss's op, without its wrapper
+_RELU_BACKWARD = torch.ops.aten.threshold_backward.grad_input
 
 
 def _round_up(n: int) -> int:
@@ -83,6 +92,12 @@ class FastLearner(Learner):
         self._stat_step = torch.zeros(len(UPDATE_STATS), **f32)
         self._stat = list(self._stat_step)  # 0-dim views, written with out=
         self._stat_sum = torch.zeros(len(UPDATE_STATS), **f32)
+        self._clip_coef = torch.zeros((), **f32)  # clip_grad_norm_'s max_norm / (norm + 1e-6), at most 1
+        s = self.settings
+        # the terms that read which transitions are demonstrations (the others never copy the flags)
+        self._reads_demonstrations = s.demo_margin_weight > 0.0 or (
+            s.conservative_alpha > 0.0 and s.conservative_data == "demonstrations"
+        )
         self._batch_size = -1
 
     def _flat_networks(self) -> None:
@@ -165,6 +180,10 @@ class FastLearner(Learner):
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
         self._q = self._act[-1][:b]
+        self._q_next_online = self._act[-1][b:]  # double DQN: the online net's Q(s', .)
+        self._q_target, self._q_target_s = self._act_target[-1][:b], self._act_target[-1][b:]
+        self._x_s = self._x[:b]
+        self._alloc_prior(b)
         self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col, self._demo_col = (
             t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa, self._demo)
         )
@@ -176,6 +195,48 @@ class FastLearner(Learner):
             h_in, g_in = (self._act[i - 1][:b], grads[i - 1]) if i > 0 else (None, None)
             self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
         self._batch_size = b
+
+    def _alloc_prior(self, b: int) -> None:
+        """A residual Q_multi's buffers: the robots' Q_single values of [s; s'] and what P of them takes
+        (:meth:`_combine_prior`), with the views of its outer sums."""
+        if self.prior is None:
+            return
+        f32 = {"dtype": torch.float32, "device": self.device}
+        robots, actions, kind = self.prior.num_robots, self.prior.q_single.n_actions, self.prior.kind
+        self._values = torch.empty(2 * b, robots * actions, **f32)
+        self._values_3d = values = self._values.view(2 * b, robots, actions)
+        self._value_max = torch.empty(2 * b, robots, 1, **f32)
+        self._value_argmax = torch.empty(2 * b, robots, 1, dtype=torch.int64, device=self.device)
+        self._advantages = torch.empty(2 * b, robots, actions, **f32)
+        self._offset = torch.zeros(2 * b, 1, **f32)
+        q = self._advantages if kind in ("mean_advantages", "advantages") else values
+        # the outer sums, the first robot's action most significant: (joint so far, robot k, their sum)
+        self._outer_sums = []
+        joint = q[:, 0]
+        for k in range(1, robots):
+            out = torch.empty(2 * b, actions ** (k + 1), **f32)
+            self._outer_sums.append((joint[:, :, None], q[:, k][:, None, :], out.view(2 * b, -1, actions)))
+            joint = out
+        self._joint = joint
+        self._p = torch.empty(2 * b, self.n_actions, **f32)
+        self._p_s, self._p_next = self._p[:b], self._p[b:]
+
+    def _combine_prior(self, robot_values: torch.Tensor, next_robot_values: torch.Tensor) -> None:
+        """P(s) and P(s') into ``_p`` (rows [s; s']): ``PairPrior.combine`` op for op, into the buffers,
+        on both halves at once (each row's own arithmetic: the same bits)."""
+        kind = self.prior.kind
+        torch.cat((robot_values, next_robot_values), out=self._values)
+        if kind in ("mean_advantages", "advantages"):
+            values = self._values_3d
+            torch.max(values, dim=2, keepdim=True, out=(self._value_max, self._value_argmax))
+            torch.sub(values, self._value_max, out=self._advantages)  # each robot's advantages
+            if kind == "mean_advantages":
+                torch.mean(self._value_max, dim=1, out=self._offset)  # and the robots' mean value
+        for joint, robot, out in self._outer_sums:
+            torch.add(joint, robot, out=out)
+        if kind == "mean":
+            torch.div(self._joint, self.prior.num_robots, out=self._joint)
+        torch.add(self._joint, self._offset, out=self._p)
 
     @staticmethod
     def _forward(weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
@@ -213,17 +274,33 @@ class FastLearner(Learner):
         of the squared TD error (or of its Huber loss) plus the terms of the settings; same result as
         ``reference_update``.
         """
-        b = self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
+        self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
         if (self.prior is not None or self.teacher is not None) and (
             robot_values is None or next_robot_values is None
         ):
             raise ValueError("a prior or a teacher needs the batch's robot_values and next_robot_values")
+        self._step(
+            obs, actions, rewards, next_obs, terminated, demonstration, robot_values, next_robot_values
+        )
+        if self.behaviour is not None:
+            self.behaviour.update(obs, actions)
+
+    @torch.inference_mode()
+    def _step(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, next_obs: torch.Tensor,
+        terminated: torch.Tensor, demonstration: torch.Tensor | None, robot_values: torch.Tensor | None,
+        next_robot_values: torch.Tensor | None,
+    ) -> None:  # fmt: skip
+        """The step of :meth:`update` on a checked batch, in inference mode: no op of it pays for autograd's
+        bookkeeping (the same kernels; the work buffers, allocated here, are inference tensors)."""
+        b = obs.shape[0]
         if b != self._batch_size:
             self._alloc(b)
-        if demonstration is None:
-            self._demo.zero_()
-        else:
-            self._demo.copy_(demonstration)
+        if self._reads_demonstrations:
+            if demonstration is None:
+                self._demo.zero_()
+            else:
+                self._demo.copy_(demonstration)
         a = actions.view(b, 1)
         if self.teacher is not None:  # kickstarting's pi_pair(s): softmax of Q_1(a1) + Q_2(a2) over tau
             logits = self.teacher.combine(robot_values)
@@ -232,16 +309,14 @@ class FastLearner(Learner):
         y = self._td_target(rewards, next_obs, terminated, a)
         self._loss(y, a)
         sparse = self._loss_gradient(a)
-        self._backward_pass(x[:b], actions, sparse)
+        self._backward_pass(x, actions, sparse)
         self._optimizer_step()
-        if self.behaviour is not None:
-            self.behaviour.update(obs, actions)
 
     def _check_batch(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, next_obs: torch.Tensor,
         terminated: torch.Tensor, demonstration: torch.Tensor | None,
-    ) -> int:  # fmt: skip
-        """The batch size, after checking every shape and the actions' dtype."""
+    ) -> None:  # fmt: skip
+        """Check every shape and the actions' dtype."""
         b = obs.shape[0]
         if obs.shape != (b, self.n_inputs) or next_obs.shape != obs.shape:
             raise ValueError(
@@ -256,7 +331,6 @@ class FastLearner(Learner):
             raise ValueError(f"actions must be int64, got {actions.dtype}")
         if demonstration is not None and demonstration.shape != (b,):
             raise ValueError(f"demonstration must be ({b},), got {demonstration.shape}")
-        return b
 
     def _forward_pass(
         self, obs: torch.Tensor, next_obs: torch.Tensor, robot_values: torch.Tensor | None,
@@ -264,8 +338,8 @@ class FastLearner(Learner):
     ) -> torch.Tensor:  # fmt: skip
         """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
         learning on [s'; s]); a residual Q_multi adds the prior P to each (R's Q-values become P + R;
-        ``_r`` keeps R(s, .) for the L2 term). Returns the online net's input."""
-        s, b = self.settings, obs.shape[0]
+        ``_r`` keeps R(s, .) for the L2 term). Returns the online net's input of the rows of s."""
+        s = self.settings
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
         self._forward(self._wt, self._wt_value, x, self._act, self._v, self._a_mean)
         x_target = torch.cat((next_obs, obs), out=self._x_target) if s.advantage_alpha > 0.0 else next_obs
@@ -274,16 +348,17 @@ class FastLearner(Learner):
             self._a_mean_target,
         )  # fmt: skip
         if self.prior is not None:
-            p, p_next = self.prior.combine(robot_values), self.prior.combine(next_robot_values)
-            q, q_target = self._act[-1], self._act_target[-1]
-            self._r.copy_(q[:b])
-            q[:b].add_(p)
-            q_target[:b].add_(p_next)
+            self._combine_prior(robot_values, next_robot_values)
+            if s.residual_l2 > 0.0:
+                self._r.copy_(self._q)
             if s.double_dqn:
-                q[b:].add_(p_next)
+                self._act[-1].add_(self._p)  # the rows [s; s'] of both
+            else:
+                self._q.add_(self._p_s)
+            self._q_target.add_(self._p_next)
             if s.advantage_alpha > 0.0:
-                q_target[b:].add_(p)
-        return x
+                self._q_target_s.add_(self._p_s)
+        return self._x_s if s.double_dqn else obs
 
     def _td_target(
         self, rewards: torch.Tensor, next_obs: torch.Tensor, terminated: torch.Tensor, a: torch.Tensor
@@ -291,9 +366,8 @@ class FastLearner(Learner):
         """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
         (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1 is
         eq. 4; advantage learning subtracts alpha_AL (max_b Q_target(s, b) - Q_target(s, a))."""
-        s, b = self.settings, self._batch_size
-        q_target = self._act_target[-1][:b]
-        q_next_online = self._act[-1][b:] if s.double_dqn else None
+        s = self.settings
+        q_target, q_next_online = self._q_target, self._q_next_online
         if self.behaviour is not None:
             banned = self.behaviour.allowed(next_obs).logical_not_()
             if s.double_dqn:
@@ -308,7 +382,7 @@ class FastLearner(Learner):
         torch.logical_not(terminated, out=self._not_done)
         y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
         if s.advantage_alpha > 0.0:
-            q_target_s = self._act_target[-1][b:]
+            q_target_s = self._q_target_s
             torch.amax(q_target_s, dim=1, keepdim=True, out=self._gap_sa_col)
             self._gap_sa_col.sub_(q_target_s.gather(1, a))
             y.sub_(self._gap_sa, alpha=s.advantage_alpha)
@@ -322,11 +396,11 @@ class FastLearner(Learner):
         torch.gather(q, 1, a, out=self._q_sa_col)
         q_sa, dq_sa = self._q_sa, self._dq_sa
         if s.loss == "mse":
-            torch.ops.aten.mse_loss_backward.grad_input(self._one, q_sa, y, _MEAN, grad_input=dq_sa)
+            _MSE_BACKWARD(self._one, q_sa, y, _MEAN, grad_input=dq_sa)
             torch.dot(dq_sa, dq_sa, out=stat[0])  # dq_sa = 2 td / b
         else:
-            torch.ops.aten.huber_loss_backward.out(self._one, q_sa, y, _MEAN, s.huber_delta, grad_input=dq_sa)
-            stat[0].copy_(F.huber_loss(q_sa, y, reduction="sum", delta=s.huber_delta))
+            _HUBER_BACKWARD(self._one, q_sa, y, _MEAN, s.huber_delta, grad_input=dq_sa)
+            stat[0].copy_(_HUBER(q_sa, y, _SUM, s.huber_delta))
         torch.sum(q_sa, dim=0, out=stat[1])
         torch.amax(q, out=stat[2])
         torch.amax(q, dim=1, keepdim=True, out=self._q_best)
@@ -398,7 +472,7 @@ class FastLearner(Learner):
                 torch.mm(g, w, out=g_in)
             if i == 0 and self.dueling:
                 g_in.addmm_(self._dv, w_v)
-            torch.ops.aten.threshold_backward.grad_input(g_in, h_in, 0.0, grad_input=g_in)
+            _RELU_BACKWARD(g_in, h_in, 0.0, grad_input=g_in)
 
     def _optimizer_step(self) -> None:
         """The global gradient norm (pre-clip, logged) and clip_grad_norm_'s scaling, the statistics into
@@ -406,8 +480,9 @@ class FastLearner(Learner):
         ``torch.optim.Adam(fused=True)``."""
         s, grad = self.settings, self._grad
         norm = torch.linalg.vector_norm(grad, out=self._stat[3])
-        if s.grad_clip is not None:
-            grad.mul_(torch.clamp(s.grad_clip / (norm + 1e-6), max=1.0))
+        if s.grad_clip is not None:  # clamp(max_norm / (norm + 1e-6), max=1): the reciprocal times max_norm
+            coef = torch.add(norm, 1e-6, out=self._clip_coef)
+            grad.mul_(coef.reciprocal_().mul_(s.grad_clip).clamp_(max=1.0))
         self._stat_sum.addcmul_(self._stat_step, self._stat_scale)
         self._n_updates += 1
         self._adam_step.add_(1)
