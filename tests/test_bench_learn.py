@@ -1,21 +1,50 @@
-"""Smoke test of the DQN update benchmark (no timing assertions)."""
+"""Smoke test of the DQN update benchmark on the workflow's networks (no timing assertions)."""
 
-from paper_repro.bench.learn import bench_learn, format_report
+import torch
+
+from paper_repro.bench.learn import CONFIG, ROOT, _products, bench_learn, format_report, workflow_networks
+from paper_repro.config import load_config
 
 KEYS = (
+    "ms_per_update",
+    "floor_ms",
+    "reference_ms",
     "updates_per_s",
     "floor_updates_per_s",
     "reference_updates_per_s",
     "ratio_to_floor",
     "speedup_vs_reference",
 )
+# config/extensions.yaml: experiment -> (role, inputs, hidden sizes, actions, learners per iteration)
+NETWORKS = {
+    "single_region": ("Q_single", 36, [256, 256, 256], 6, 1),
+    "multi_region_reuse": ("Q_multi", 72, [64, 64], 36, 1),
+    "multi_region_reuse_residual_centred_l2": ("Q_multi remedy", 72, [64, 64], 36, 1),
+    "multi_iql": ("IQL", 36, [64, 64], 6, 2),
+}
 
 
-def test_bench_learn_smoke() -> None:
+def test_bench_learn_times_the_workflows_networks() -> None:
     result = bench_learn(seconds=0.05, threads=1)  # one thread: robust on a busy machine
-    assert result["device"] == "cpu" and result["torch_threads"] == 1
-    for net in ("single", "multi", "multi_huber_double_clip"):
+    assert result["device"] == "cpu" and result["torch_threads"] == 1 and result["config"] == CONFIG
+    assert list(result["networks"]) == list(NETWORKS)
+    for name, (role, n_inputs, hidden, n_actions, learners) in NETWORKS.items():
+        r = result["networks"][name]
+        assert (r["role"], r["n_inputs"], r["hidden"], r["n_actions"], r["learners"]) == (
+            role, n_inputs, hidden, n_actions, learners,
+        )  # fmt: skip
+        assert r["batch"] == 512 and r["learner_keys"]["double_dqn"] is True
         for key in KEYS:
-            assert result[net][key] > 0, (net, key)
+            assert r[key] > 0, (name, key)
+    assert result["networks"]["multi_region_reuse_residual_centred_l2"]["learner_keys"]["residual_l2"] == 1.0
     report = format_report(result)
-    assert "single" in report and "multi" in report
+    assert all(f"{name} ({role})" in report for name, (role, *_) in NETWORKS.items())
+
+
+def test_the_floor_counts_every_product_of_an_iteration() -> None:
+    """Double DQN: three forwards per layer, every layer's weight gradient and all but the first layer's
+    input gradient; IQL's iteration has both robots' learners."""
+    networks = workflow_networks(load_config(ROOT / CONFIG))
+    single, iql = networks["single_region"][1], networks["multi_iql"][1]
+    assert len(_products(single, torch.device("cpu"))) == 3 * 4 + 4 + 3
+    assert len(_products(iql, torch.device("cpu"))) == 2 * (3 * 3 + 3 + 2)

@@ -1,37 +1,85 @@
-"""Benchmark of the DQN update (eq. 4, Table 2: batch 512) against its matmul floor and the reference.
+"""Benchmark of the DQN update on the workflow's own networks, each against its matmul floor and the
+reference update, measured side by side in one run.
+
+The networks are those the workflow trains, read from its config (``config/extensions.yaml`` through
+``paper_repro.config`` and its tables, ``paper_repro.workflow_tables``): Q_multi of the paper's method
+(Table 5's, ``multi_region_reuse``: 72 inputs, 2 x 64, 36 joint actions) and of each remedy (today
+``multi_region_reuse_residual_centred_l2``: the same shape, a residual P + R with its centred L2 term),
+the Q_single they reuse (their ``q_single_source``, ``single_region``: 36 inputs, 3 x 256, 6 actions)
+and IQL's per-robot network (Table 4's ``multi_iql``: 36 inputs, 2 x 64, 6 actions), each with its own
+learner keys (Huber loss, double DQN, clipping, n-step targets, the remedy's terms) and batch size; a
+network whose shape and learner keys repeat one before it is timed once.
+
+Each update runs as the workflow runs it: ``learn.dqn.make_learners`` builds the experiment's learners
+(``update: fast``; the same learners with ``update: reference`` for the reference update), and every
+update gets one batch sampled once from a ``ReplayMemory`` of random transitions (the tensors the loop
+feeds: bool terminals and demonstrations and, for a residual Q_multi, the robots' Q_single values that
+its pair computes as the loop stores them, here from a Q_single of random weights). A gradient iteration
+of IQL updates each robot's learner: its times (the floor too) are those of the whole iteration, both
+learners.
 
 The *floor* of an update is the sum of the times of its own matrix products, each timed alone at its
-shape: the online-net forward on s, the target-net forward on s' (plus the online-net forward on s'
-for double DQN), and the backward products (weight gradients of every layer, input gradients of every
-layer but the first).
+shape (``torch.mm`` of random operands into a preallocated output): for every layer of the Q-network,
+the online-net forward on s, the target-net forward on s' (plus the online-net forward on s' for double
+DQN), the weight gradient dL/dW = g^T h and, for every layer but the first, the input gradient dL/dh = g W.
+What an update does beyond the floor (bias adds, ReLU and its backward, the TD target, the loss, the
+terms of the learner keys, the logged statistics, clipping, Adam) is elementwise or per-row work, and
+``ratio_to_floor`` (fast / floor) is what it costs: no update of this network can take less than its
+floor, and an update that spent nothing beyond its products would be at 1. The floor is the dense
+update's: the last layer's input gradient counts as its product even where the fast update gathers rows
+of W instead (where dL/dQ is nonzero only in the action column: no term beyond the TD error's, as for
+all of today's networks but the remedy, whose L2 term reaches every action). A prior P adds no product
+(its values are stored with the transitions); discrete BCQ's G and a dueling head have products the
+floor does not count, so a network with either is refused.
+
+Timing: each function (every network's fast update, reference update and products) gets its share of
+``seconds`` per network; their timing blocks are interleaved over the rounds, so that all of them see
+the same machine load, and each time is the median over the rounds. One torch thread by default (what
+training uses); with one thread on the CPU the clock is that thread's CPU time (on a machine shared
+with other work, wall time would also count the time given to others, more of it in the long blocks
+of the updates than in the short ones of the products), otherwise wall time.
+
+Output (:func:`bench_learn`; ``python -m paper_repro bench learn --json``): ``device``,
+``torch_threads``, ``config``, ``clock`` (``thread_time`` or ``perf_counter``) and ``networks``: per
+experiment ``role``, ``n_inputs``, ``hidden``, ``n_actions``, ``learners`` (per gradient iteration),
+``batch``, ``learner_keys`` (every learner key of the experiment), ``ms_per_update``, ``floor_ms``,
+``reference_ms``, ``ratio_to_floor`` (fast / floor), ``speedup_vs_reference`` (reference / fast) and the
+three rates ``updates_per_s``, ``floor_updates_per_s``, ``reference_updates_per_s``.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
+import numpy as np
 import torch
 
-from paper_repro.learn.fast_update import FastLearner
-from paper_repro.learn.networks import QNetwork, reference_optimizer
-from paper_repro.learn.reference_update import reference_update
-from paper_repro.learn.settings import UpdateSettings
+from paper_repro import rules
+from paper_repro.config import Experiment, load_config, resolve
+from paper_repro.learn.dqn import Learners, make_learners, network_shape
+from paper_repro.learn.networks import QNetwork
+from paper_repro.learn.replay import ReplayMemory
+from paper_repro.learn.settings import LearnerSettings
+from paper_repro.workflow_tables import tables_of
 
-BATCH = 512
-HIDDEN = (64, 64)
-NETS = {"single": (6, 6), "multi": (36, 36)}  # (n_inputs, n_actions)
-# eq. 4 with Table 2 (gamma 0.999, lr 0.001, squared TD error, no double DQN, no clipping, one-step target)
-EQ4 = UpdateSettings(gamma=0.999, lr=1e-3, loss="mse", double_dqn=False, grad_clip=None, n_step=1)
-VARIANT = dataclasses.replace(EQ4, loss="huber", double_dqn=True, grad_clip=1.0)
+ROOT = Path(__file__).resolve().parents[2]  # the project: what a relative config path starts from
+CONFIG = "config/extensions.yaml"
+REPLAY_ROWS = 4  # batches of random transitions in the memory the batch is sampled from
 
 
 def _sync(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)
+
+
+def _clock(device: torch.device) -> Callable[[], float]:
+    """The clock of the timings: on the CPU with one torch thread, that thread's CPU time (all of the work
+    runs on it, and time the machine gives to other processes is not counted); otherwise wall time."""
+    return time.thread_time if device.type == "cpu" and torch.get_num_threads() == 1 else time.perf_counter
 
 
 def _median_seconds(
@@ -40,14 +88,15 @@ def _median_seconds(
     """Seconds per call of each ``fn``: the median over ``rounds`` timing blocks, the blocks of all
     functions interleaved (so that they see the same machine load). ``fns``: name -> (fn, seconds to
     spend on it), after a warm-up of a tenth of that."""
+    clock = _clock(device)
     calls = {}
     for name, (fn, budget) in fns.items():
         fn()
         _sync(device)
-        start = time.perf_counter()
+        start = clock()
         fn()
         _sync(device)
-        once = max(time.perf_counter() - start, 1e-7)
+        once = max(clock() - start, 1e-7)
         for _ in range(int(0.1 * budget / once)):
             fn()
         calls[name] = max(1, int(budget / rounds / once))
@@ -55,104 +104,185 @@ def _median_seconds(
     for _ in range(rounds):
         for name, (fn, _) in fns.items():
             _sync(device)
-            start = time.perf_counter()
+            start = clock()
             for _ in range(calls[name]):
                 fn()
             _sync(device)
-            times[name].append((time.perf_counter() - start) / calls[name])
+            times[name].append((clock() - start) / calls[name])
     return {name: statistics.median(t) for name, t in times.items()}
 
 
-def _matmul_shapes(
-    n_inputs: int, n_actions: int, settings: UpdateSettings, batch: int
-) -> list[tuple[int, int, int]]:
-    """(m, k, n) of every matrix product of one update (see the module docstring)."""
-    sizes = (n_inputs, *HIDDEN, n_actions)
-    layers = list(zip(sizes[:-1], sizes[1:], strict=True))
-    forwards = 3 if settings.double_dqn else 2
-    shapes = [(batch, fan_in, fan_out) for fan_in, fan_out in layers] * forwards
-    shapes += [(fan_out, batch, fan_in) for fan_in, fan_out in layers]  # dL/dW = g^T h
-    shapes += [(batch, fan_out, fan_in) for fan_in, fan_out in layers[1:]]  # dL/dh = g W
-    return shapes
-
-
-def _bench_net(
-    n_inputs: int, n_actions: int, settings: UpdateSettings, device: torch.device, seconds: float
-) -> dict[str, float]:
-    """Fast update, reference update and floor of one net; a third of ``seconds`` for each."""
-    gen = torch.Generator().manual_seed(0)
-    batch = (
-        torch.randn(BATCH, n_inputs, generator=gen).to(device),
-        torch.randint(0, n_actions, (BATCH,), generator=gen).to(device),
-        torch.randn(BATCH, generator=gen).to(device),
-        torch.randn(BATCH, n_inputs, generator=gen).to(device),
-        (torch.rand(BATCH, generator=gen) < 0.05).to(device),
-    )
-    learner = FastLearner(n_inputs, n_actions, HIDDEN, settings, device)
-    online = QNetwork(n_inputs, n_actions, HIDDEN).to(device)
-    target = copy.deepcopy(online)
-    optimizer = reference_optimizer(online, settings)
-    fns: dict[str, tuple[Callable[[], object], float]] = {
-        "fast": (lambda: learner.update(*batch), seconds / 3),
-        # reference_update returns floats (a host sync per call), as a plain training loop logs them.
-        "reference": (lambda: reference_update(online, target, optimizer, batch, settings), seconds / 3),
+def workflow_networks(config: dict, where: str = CONFIG) -> dict[str, tuple[str, Experiment]]:
+    """The networks the bench times: experiment name -> (role, experiment) of a loaded workflow config's
+    Q_single (the reuse's ``q_single_source``), Q_multi of the paper's method (``tables.table5``) and of
+    each remedy (``tables.remedies``), and Table 4's IQL, each where its shape or learner keys differ
+    from those before it; ``where`` names the config in an error."""
+    tables = tables_of(config)
+    q_multi = resolve(config, tables.table5, where)
+    iql = [name for name in tables.table4 if resolve(config, name, where).learner == "iql"]
+    roles = {
+        q_multi.q_single_source: "Q_single",
+        tables.table5: "Q_multi",
+        **dict.fromkeys(tables.remedies, "Q_multi remedy"),
+        **dict.fromkeys(iql, "IQL"),
     }
-    shapes = _matmul_shapes(n_inputs, n_actions, settings, BATCH)
-    for i, (m, k, n) in enumerate(shapes):
+    out: dict[str, tuple[str, Experiment]] = {}
+    seen = set()
+    for name, role in roles.items():
+        e = resolve(config, name, where)
+        if e.dueling or e.bcq_threshold > 0.0:
+            raise ValueError(f"{name}: the floor counts no dueling head and no discrete BCQ network")
+        net = (_shape(e), e.residual_prior, e.batch_size, *_learner_keys(e).values())
+        if net not in seen:
+            seen.add(net)
+            out[name] = (role, e)
+    return out
+
+
+def _shape(e: Experiment) -> tuple[int, tuple[int, ...], int, int]:
+    """(inputs, hidden sizes, actions, learners per gradient iteration) of the experiment's Q-networks."""
+    n_inputs, n_actions, n_learners = network_shape(e)
+    return n_inputs, tuple(e.hidden), n_actions, n_learners
+
+
+def _learner_keys(e: Experiment) -> dict:
+    return {f.name: getattr(e, f.name) for f in dataclasses.fields(LearnerSettings)}
+
+
+def _q_single(config: dict, e: Experiment) -> tuple[QNetwork, int] | None:
+    """A Q_single of the architecture of the experiment's ``q_single_source`` in ``config`` (random
+    weights) and its frame count, for policy reuse; ``None`` without."""
+    if not e.policy_reuse:
+        return None
+    source = resolve(config, e.q_single_source)
+    n_inputs = source.frames * rules.frame_size(source.state)
+    return QNetwork(n_inputs, rules.NUM_ACTIONS, tuple(source.hidden)), source.frames
+
+
+def _batch(made: Learners, n_actions: int, batch: int, device: torch.device) -> tuple[torch.Tensor, ...]:
+    """One batch sampled from a memory of random transitions (the robots' Q_single values by the pair)."""
+    rng = np.random.default_rng(0)
+    n = REPLAY_ROWS * batch
+    obs, next_obs = (rng.standard_normal((n, made.n_inputs), dtype=np.float32) for _ in range(2))
+    values = made.pair.robot_values_size if made.pair is not None else 0
+    replay = ReplayMemory(n, made.n_inputs, device=device, robot_values_dim=values)
+    pair_values: tuple[np.ndarray, ...] = ()
+    if made.pair is not None:
+        with torch.no_grad():
+            both = made.pair.robot_values(torch.from_numpy(np.concatenate([obs, next_obs])).to(device))
+        pair_values = tuple(both.cpu().numpy().reshape(2, n, values))
+    replay.add(
+        obs, rng.integers(0, n_actions, n), rng.standard_normal(n, dtype=np.float32), next_obs,
+        rng.random(n) < 0.05, rng.random(n) < 0.5, *pair_values,
+    )  # fmt: skip
+    return replay.sample(batch, rng)
+
+
+def _products(e: Experiment, device: torch.device) -> dict[str, Callable[[], object]]:
+    """The matrix products of one gradient iteration (module docstring), each a call into its own
+    preallocated output."""
+    n_inputs, hidden, n_actions, n_learners = _shape(e)
+    sizes = (n_inputs, *hidden, n_actions)
+    layers = list(zip(sizes[:-1], sizes[1:], strict=True))
+    forwards = 3 if e.double_dqn else 2
+    shapes = [(e.batch_size, fan_in, fan_out) for fan_in, fan_out in layers] * forwards
+    shapes += [(fan_out, e.batch_size, fan_in) for fan_in, fan_out in layers]  # dL/dW = g^T h
+    shapes += [(e.batch_size, fan_out, fan_in) for fan_in, fan_out in layers[1:]]  # dL/dh = g W
+    fns = {}
+    for i, (m, k, n) in enumerate(shapes * n_learners):
         a, b = torch.randn(m, k, device=device), torch.randn(k, n, device=device)
         out = torch.empty(m, n, device=device)
-        fns[f"mm{i}"] = (lambda a=a, b=b, out=out: torch.mm(a, b, out=out), seconds / 3 / len(shapes))
-    t = _median_seconds(fns, device)
-    learner.pop_stats()
-    fast, ref = t["fast"], t["reference"]
-    floor = sum(t[f"mm{i}"] for i in range(len(shapes)))
-    return {
-        "ms_per_update": 1e3 * fast,
-        "floor_ms": 1e3 * floor,
-        "reference_ms": 1e3 * ref,
-        "updates_per_s": 1.0 / fast,
-        "floor_updates_per_s": 1.0 / floor,
-        "reference_updates_per_s": 1.0 / ref,
-        "ratio_to_floor": fast / floor,
-        "speedup_vs_reference": ref / fast,
-    }
+        fns[f"mm{i}"] = lambda a=a, b=b, out=out: torch.mm(a, b, out=out)
+    return fns
 
 
-def bench_learn(device: str = "cpu", seconds: float = 2.0, threads: int | None = None) -> dict:
-    """Time the fast update, its matmul floor and the reference update (batch 512, hidden 64-64).
+def _iteration(e: Experiment, config: dict, device: torch.device) -> Callable[[], None]:
+    """One gradient iteration of the experiment's learners (``e.update``) on one fixed batch each."""
+    made = make_learners(e, device, _q_single(config, e))
+    batches = [_batch(made, learner.n_actions, e.batch_size, device) for learner in made.learners]
 
-    ``seconds``: about the time spent per net (three nets). ``threads``: torch intra-op threads for the
-    run (default: leave the current setting). Returns ``{"device", "torch_threads", "batch", "single":
-    {...}, "multi": {...}, "multi_huber_double_clip": {...}}``, each net with ``updates_per_s``,
-    ``floor_updates_per_s``, ``reference_updates_per_s``, ``ratio_to_floor``, ``speedup_vs_reference``
-    and the same times in ms.
-    """
+    def iteration() -> None:
+        for learner, batch in zip(made.learners, batches, strict=True):
+            learner.update(*batch)
+
+    return iteration
+
+
+def bench_learn(
+    device: str = "cpu", seconds: float = 2.0, threads: int | None = None, config: str = CONFIG
+) -> dict:
+    """Time, side by side, the fast update, its matmul floor and the reference update of every network
+    of :func:`workflow_networks` (module docstring: what each is, and the result's keys).
+
+    ``seconds``: about the time spent per network (a third on each of the three). ``threads``: torch
+    intra-op threads for the run (default: leave the current setting). ``config``: the workflow config,
+    relative to the project root or absolute."""
     dev = torch.device(device)
     previous = torch.get_num_threads()
     if threads is not None:
         torch.set_num_threads(threads)
     try:
-        result: dict = {"device": str(dev), "torch_threads": torch.get_num_threads(), "batch": BATCH}
-        for name, (n_inputs, n_actions) in NETS.items():
-            result[name] = _bench_net(n_inputs, n_actions, EQ4, dev, seconds)
-        result["multi_huber_double_clip"] = _bench_net(*NETS["multi"], VARIANT, dev, seconds)
+        torch.manual_seed(0)
+        loaded = load_config(ROOT / config)
+        networks = workflow_networks(loaded, config)
+        fns: dict[str, tuple[Callable[[], object], float]] = {}
+        products: dict[str, list[str]] = {}
+        for name, (_, e) in networks.items():
+            reference = dataclasses.replace(e, update="reference")
+            fns[f"{name}/fast"] = (_iteration(e, loaded, dev), seconds / 3)
+            fns[f"{name}/reference"] = (_iteration(reference, loaded, dev), seconds / 3)
+            mms = _products(e, dev)
+            products[name] = [f"{name}/{k}" for k in mms]
+            fns.update({f"{name}/{k}": (fn, seconds / 3 / len(mms)) for k, fn in mms.items()})
+        t = _median_seconds(fns, dev)
+        result: dict = {"device": str(dev), "torch_threads": torch.get_num_threads(), "config": config}
+        result["clock"] = _clock(dev).__name__
+        result["networks"] = {
+            name: _row(role, e, t[f"{name}/fast"], sum(t[k] for k in products[name]), t[f"{name}/reference"])
+            for name, (role, e) in networks.items()
+        }
     finally:
         torch.set_num_threads(previous)
     return result
 
 
+def _row(role: str, e: Experiment, fast: float, floor: float, reference: float) -> dict:
+    """A network's entry of the result (times in s in, ms out)."""
+    n_inputs, hidden, n_actions, n_learners = _shape(e)
+    return {
+        "role": role,
+        "n_inputs": n_inputs,
+        "hidden": list(hidden),
+        "n_actions": n_actions,
+        "learners": n_learners,
+        "batch": e.batch_size,
+        "learner_keys": _learner_keys(e),
+        "ms_per_update": 1e3 * fast,
+        "floor_ms": 1e3 * floor,
+        "reference_ms": 1e3 * reference,
+        "updates_per_s": 1.0 / fast,
+        "floor_updates_per_s": 1.0 / floor,
+        "reference_updates_per_s": 1.0 / reference,
+        "ratio_to_floor": fast / floor,
+        "speedup_vs_reference": reference / fast,
+    }
+
+
 def format_report(result: dict) -> str:
     """Human-readable lines of a :func:`bench_learn` result."""
     lines = [
-        f"DQN update benchmark: device {result['device']}, torch threads {result['torch_threads']}, "
-        f"batch {result.get('batch', BATCH)}, hidden {'-'.join(map(str, HIDDEN))}",
-        f"{'net':<26}{'fast ms':>9}{'floor ms':>10}{'ref ms':>9}{'fast/floor':>12}{'ref/fast':>10}"
-        f"{'updates/s':>11}",
+        f"DQN update benchmark: the networks of {result['config']}, device {result['device']}, "
+        f"torch threads {result['torch_threads']}, clock {result['clock']}",
+        f"{'network':<56}{'shape':>18}{'batch':>7}{'fast ms':>9}{'floor ms':>10}{'ref ms':>9}"
+        f"{'fast/floor':>12}{'ref/fast':>10}",
     ]
-    for name, r in result.items():
-        if isinstance(r, dict):
-            lines.append(
-                f"{name:<26}{r['ms_per_update']:>9.3f}{r['floor_ms']:>10.3f}{r['reference_ms']:>9.3f}"
-                f"{r['ratio_to_floor']:>11.2f}x{r['speedup_vs_reference']:>9.2f}x{r['updates_per_s']:>11.0f}"
-            )
+    for name, r in result["networks"].items():
+        shape = "-".join(map(str, (r["n_inputs"], *r["hidden"], r["n_actions"])))
+        shape += f" x{r['learners']}" if r["learners"] > 1 else ""
+        label = f"{name} ({r['role']})"
+        lines.append(
+            f"{label:<56}{shape:>18}{r['batch']:>7}{r['ms_per_update']:>9.3f}"
+            f"{r['floor_ms']:>10.3f}{r['reference_ms']:>9.3f}{r['ratio_to_floor']:>11.2f}x"
+            f"{r['speedup_vs_reference']:>9.2f}x"
+        )
     return "\n".join(lines)
