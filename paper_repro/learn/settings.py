@@ -211,8 +211,9 @@ class TrainingSettings(LearnerSettings):
     paper: "just started" then differs from "stuck")."""
     floor_friction: str
     """How the floor holds the pallet (``scene/pallet.py``): ``axes``, MuJoCo's friction on each planar
-    joint (the runs of the earlier default; a square, not a circle: two robots cannot push the heavy pallet along a
-    world diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic cone."""
+    joint (the runs of the earlier default; a square, not a circle: two robots cannot push the heavy pallet
+    along a world diagonal), or ``isotropic``, Coulomb's friction through a floor contact in an elliptic
+    cone."""
 
 
 @dataclass(frozen=True, kw_only=True)
