@@ -1,5 +1,6 @@
-"""The fast DQN update (eq. 4) equals the plain autograd reference; statistics, checkpoints, the shared
-learner interface."""
+"""The fast DQN update (eq. 4 and the workflow's terms) equals the plain autograd reference; the terms
+beyond it run on the reference (each written once); statistics, checkpoints, the shared learner
+interface."""
 
 import copy
 import dataclasses
@@ -23,6 +24,7 @@ from paper_repro.learn.networks import (
 )
 from paper_repro.learn.reference_update import ReferenceLearner, reference_update
 from paper_repro.learn.settings import UpdateSettings
+from paper_repro.learn.updates import learner_class
 
 N_IN, N_ACT, BATCH = 36, 36, 64
 # Eq. 4 with Table 2 (no Huber loss, double DQN, clipping, n-step returns): what each test below changes
@@ -68,26 +70,13 @@ def assert_nets_close(fast: torch.nn.Module, ref: torch.nn.Module) -> None:
 
 
 @pytest.mark.parametrize(
-    ("loss", "double_dqn", "grad_clip", "alpha", "advantage_alpha", "dueling"),
-    list(
-        itertools.product(("mse", "huber"), (False, True), (None, 0.1), (0.0, 0.5), (0.0, 0.9), (False, True))
-    ),
+    ("loss", "double_dqn", "grad_clip"), list(itertools.product(("mse", "huber"), (False, True), (None, 0.1)))
 )
-def test_fast_update_equals_reference(
-    loss: str, double_dqn: bool, grad_clip: float | None, alpha: float, advantage_alpha: float, dueling: bool
-) -> None:
-    """Every combination of loss, target, clipping, the CQL(H) term (alpha > 0), the advantage-learning
-    target and the dueling head."""
-    settings = eq4(
-        loss=loss,
-        double_dqn=double_dqn,
-        grad_clip=grad_clip,
-        huber_delta=2.0,
-        conservative_alpha=alpha,
-        advantage_alpha=advantage_alpha,
-    )
+def test_fast_update_equals_reference(loss: str, double_dqn: bool, grad_clip: float | None) -> None:
+    """Every combination of loss, target and clipping."""
+    settings = eq4(loss=loss, double_dqn=double_dqn, grad_clip=grad_clip, huber_delta=2.0)
     torch.manual_seed(0)
-    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(1)
     for step in range(6):
@@ -108,10 +97,10 @@ def test_fast_update_equals_reference(
 
 @pytest.mark.parametrize("n_step", [2, 5])
 def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
-    """The bootstrap discount gamma^n (advantage learning and a dueling head beside it)."""
-    settings = eq4(gamma=0.9, n_step=n_step, double_dqn=True, advantage_alpha=0.5)
+    """The bootstrap discount gamma^n."""
+    settings = eq4(gamma=0.9, n_step=n_step, double_dqn=True)
     torch.manual_seed(22)
-    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=True)
+    learner = FastLearner(N_IN, N_ACT, settings=settings)
     online, target, optimizer = reference_copy(learner, settings)
     gen = torch.Generator().manual_seed(23)
     for _ in range(4):
@@ -131,37 +120,51 @@ def test_fast_update_equals_reference_with_n_step_returns(n_step: int) -> None:
     assert losses[0] == pytest.approx(losses[1], rel=1e-6)
 
 
-@pytest.mark.parametrize(
-    ("conservative_data", "margin_weight", "bcq_threshold", "double_dqn", "dueling"),
-    list(itertools.product(["all", "demonstrations"], [0.0, 0.5], [0.0, 0.3], [False, True], [False, True])),
-)
-def test_fast_update_equals_reference_with_demonstrations(
-    conservative_data: str, margin_weight: float, bcq_threshold: float, double_dqn: bool, dueling: bool
-) -> None:
-    """The remedies of policy reuse on a batch that flags demonstrations: the CQL(H) term on all rows or
-    on the demonstrations, DQfD's large margin, discrete BCQ's restricted target."""
-    settings = eq4(
-        double_dqn=double_dqn, conservative_alpha=0.7, conservative_data=conservative_data,
-        demo_margin_weight=margin_weight, demo_margin=0.4, bcq_threshold=bcq_threshold, grad_clip=5.0,
-    )  # fmt: skip
-    torch.manual_seed(30)
-    learner = FastLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
-    online, target, optimizer = reference_copy(learner, settings)
-    behaviour = copy.deepcopy(learner.behaviour)
-    gen = torch.Generator().manual_seed(31)
-    for step in range(5):
-        if step == 2:
-            learner.sync_target()
-            target.load_state_dict(online.state_dict())
-        batch = (*make_batch(gen), torch.rand(BATCH, generator=gen) < 0.5)
-        ref_stats = reference_update(online, target, optimizer, batch, settings, behaviour)
-        learner.update(*batch)
-        stats = learner.pop_stats()
-        for key, value in ref_stats.items():
-            assert stats[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
-        assert_nets_close(learner.online, online)
-    if behaviour is not None:
-        assert_nets_close(learner.behaviour.net, behaviour.net)
+BEYOND_THE_FAST_UPDATE = {  # each term the screens tried beyond the workflow's tables, and its key
+    "conservative_alpha": (eq4(conservative_alpha=0.7), False),
+    "conservative_data": (eq4(conservative_alpha=0.7, conservative_data="demonstrations"), False),
+    "demo_margin_weight": (eq4(demo_margin_weight=0.5), False),
+    "bcq_threshold": (eq4(bcq_threshold=0.3), False),
+    "advantage_alpha": (eq4(advantage_alpha=0.5), False),
+    "kickstart_weight": (eq4(kickstart_weight=0.05), False),
+    "dueling": (EQ4, True),
+}
+
+
+@pytest.mark.parametrize("term", BEYOND_THE_FAST_UPDATE)
+def test_a_term_beyond_the_fast_update_runs_on_the_reference(term: str) -> None:
+    """``update: fast`` runs an experiment with a term the hand-written update does not implement on the
+    reference update, where the term is written (once); the fast learner itself refuses it, naming it."""
+    settings, dueling = BEYOND_THE_FAST_UPDATE[term]
+    assert learner_class("fast", settings, dueling) is ReferenceLearner
+    assert learner_class("reference", settings, dueling) is ReferenceLearner
+    assert FastLearner.unimplemented(settings, dueling)[-1] == term
+    if term != "kickstart_weight":  # a teacher is checked before the update is built
+        with pytest.raises(ValueError, match=f"does not implement .*{term}: use update: reference"):
+            FastLearner(N_IN, N_ACT, settings=settings, dueling=dueling)
+
+
+def test_the_workflows_terms_run_on_the_fast_update() -> None:
+    for settings in (UpdateSettings(), EQ4, eq4(residual_l2=1.0, residual_l2_centred=True)):
+        assert learner_class("fast", settings) is FastLearner
+    with pytest.raises(ValueError, match="update must be one of"):
+        learner_class("quick", EQ4)
+
+
+def test_the_conservative_term_keeps_the_untaken_actions_below_the_taken_ones() -> None:
+    """CQL(H) (Kumar et al. 2020) on the reference: trained on the same batches, the gap between
+    logsumexp_a Q(s, a) and Q(s, a_data) shrinks with the term and not without it."""
+    gen = torch.Generator().manual_seed(30)
+    obs, actions, rewards, next_obs, terminated = make_batch(gen, batch=32)
+    gaps = []
+    for alpha in (0.0, 1.0):
+        torch.manual_seed(31)
+        learner = ReferenceLearner(N_IN, N_ACT, settings=eq4(lr=1e-2, conservative_alpha=alpha))
+        for _ in range(100):
+            learner.update(obs, actions, rewards.clamp(-1, 1), next_obs, torch.ones(32, dtype=torch.bool))
+        q = learner.q_values(obs)
+        gaps.append((torch.logsumexp(q, dim=1) - q.gather(1, actions[:, None]).squeeze(1)).mean().item())
+    assert gaps[1] < gaps[0] - 1.0
 
 
 def pair_prior(kind: str = "advantages", seed: int = 50) -> PairPrior:
@@ -190,32 +193,26 @@ def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tu
 
 
 @pytest.mark.parametrize(
-    ("pull", "double_dqn", "advantage_alpha", "dueling", "margin_weight"),
-    list(
-        itertools.product(
-            [(0.0, False), (0.5, False), (0.5, True)], [False, True], [0.0, 0.5], [False, True], [0.0, 0.5]
-        )
-    ),
+    ("pull", "double_dqn"), list(itertools.product([(0.0, False), (0.5, False), (0.5, True)], [False, True]))
 )
 def test_fast_update_equals_reference_with_a_residual_q_multi(
-    pull: tuple[float, bool], double_dqn: bool, advantage_alpha: float, dueling: bool, margin_weight: float
+    pull: tuple[float, bool], double_dqn: bool
 ) -> None:
-    """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax, advantage
-    learning, the margin), the L2 term on R (``pull``: its weight and whether it is centred); both learners
+    """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax), the L2
+    term on R (``pull``: its weight and whether it is centred); both learners
     start from R = 0 and stay equal. Adam's epsilon is 1e-6: R's output layer starts at zero, so in the
     second step some first-layer gradients are float noise (1e-9 against 1e-5), and Adam's division by
     their own RMS would turn the two paths' rounding into visible differences."""
     residual_l2, centred = pull
     settings = eq4(
-        residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn,
-        advantage_alpha=advantage_alpha, demo_margin_weight=margin_weight, demo_margin=0.4, grad_clip=5.0,
+        residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn, grad_clip=5.0,
         adam_eps=1e-6,
     )  # fmt: skip
     prior = pair_prior()
     learners = []
     for kind in (FastLearner, ReferenceLearner):
         torch.manual_seed(51)
-        learners.append(kind(N_IN, N_ACT, settings=settings, dueling=dueling, prior=prior))
+        learners.append(kind(N_IN, N_ACT, settings=settings, prior=prior))
     fast, reference = learners
     gen = torch.Generator().manual_seed(52)
     for step in range(5):
@@ -284,7 +281,7 @@ def test_a_residual_learner_starts_at_its_prior() -> None:
     with torch.no_grad():
         q = prior.q_single(obs.view(256, 2, 3, 6)[:, :, 1:].reshape(512, 12)).view(256, 2, 6)
     pair = q[:, 0].argmax(dim=1) * 6 + q[:, 1].argmax(dim=1)
-    for kind, dueling in itertools.product((FastLearner, ReferenceLearner), (False, True)):
+    for kind, dueling in ((FastLearner, False), (ReferenceLearner, False), (ReferenceLearner, True)):
         learner = kind(N_IN, N_ACT, settings=eq4(), dueling=dueling, prior=prior)
         policy = learner.policy_network()
         assert isinstance(policy, ResidualQNetwork)
@@ -353,29 +350,6 @@ def test_the_centred_l2_term_pulls_only_how_r_ranks_the_actions() -> None:
         eq4(residual_l2_centred=True)
 
 
-@pytest.mark.parametrize(
-    ("residual", "dueling", "scale"), list(itertools.product([False, True], [False, True], [1.0, 0.3]))
-)
-def test_fast_update_equals_reference_with_kickstarting(residual: bool, dueling: bool, scale: float) -> None:
-    """Kickstarting's KL term towards the pair's joint softmax, on a plain and on a residual Q_multi, at two
-    values of its annealing."""
-    settings = eq4(kickstart_weight=0.05, kickstart_temperature=0.5, double_dqn=True, grad_clip=5.0)
-    teacher = pair_prior("sum", seed=57)
-    # the prior of the mean: with the sum or the advantages softmax(P / tau) is the teacher's at R = 0, and
-    # the term's gradient round-off (which Adam's first steps magnify differently in the two paths)
-    prior = PairPrior(teacher.q_single, 2, 3, 6, "mean") if residual else None
-    learners = []
-    for kind in (FastLearner, ReferenceLearner):
-        torch.manual_seed(58)
-        learner = kind(N_IN, N_ACT, settings=settings, dueling=dueling, prior=prior, teacher=teacher)
-        learner.kickstart_scale = scale
-        learners.append(learner)
-    fast, reference = learners
-    gen = torch.Generator().manual_seed(59)
-    for _ in range(4):
-        assert_same_update(fast, reference, with_robot_values(make_batch(gen), teacher, gen))
-
-
 def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
     """On the KL term alone (terminal zero rewards, the TD loss keeps Q(s, a) near 0), softmax(Q / tau)
     approaches the pair's product of softmaxes and the greedy joint action becomes the pair's; at scale 0
@@ -387,7 +361,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
     rewards, terminated = torch.zeros(32), torch.ones(32, dtype=torch.bool)
     batch = with_robot_values((obs, actions, rewards, next_obs, terminated), teacher, gen)
     torch.manual_seed(62)
-    learner = FastLearner(N_IN, N_ACT, settings=settings, teacher=teacher)
+    learner = ReferenceLearner(N_IN, N_ACT, settings=settings, teacher=teacher)
     with torch.no_grad():
         q1, q2 = teacher.q_single(obs.view(32, 2, 3, 6)[:, :, 1:].reshape(64, 12)).view(32, 2, 6).unbind(1)
     pair = (torch.softmax(q1 / 0.5, 1)[:, :, None] * torch.softmax(q2 / 0.5, 1)[:, None, :]).flatten(1)
@@ -404,7 +378,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
     nets = []
     for teacher_or_none, scale in ((teacher, 0.0), (None, 1.0)):
         torch.manual_seed(63)
-        plain = FastLearner(
+        plain = ReferenceLearner(
             N_IN,
             N_ACT,
             settings=eq4(kickstart_weight=1.0 if teacher_or_none else 0.0),
@@ -415,7 +389,7 @@ def test_kickstarting_pulls_q_multi_to_the_pairs_softmax() -> None:
         nets.append(plain.online)
     assert_nets_close(*nets)
     with pytest.raises(ValueError, match="kickstart_weight > 0 needs a teacher"):
-        FastLearner(N_IN, N_ACT, settings=eq4(kickstart_weight=1.0))
+        ReferenceLearner(N_IN, N_ACT, settings=eq4(kickstart_weight=1.0))
 
 
 def test_demonstration_terms_vanish_without_demonstrations() -> None:
@@ -428,7 +402,7 @@ def test_demonstration_terms_vanish_without_demonstrations() -> None:
         eq4(conservative_alpha=1.0, conservative_data="demonstrations", demo_margin_weight=1.0),
     ):
         torch.manual_seed(33)
-        learner = FastLearner(N_IN, N_ACT, settings=settings)
+        learner = ReferenceLearner(N_IN, N_ACT, settings=settings)
         learner.update(*batch, torch.zeros(BATCH, dtype=torch.bool))
         nets.append(learner.online)
     assert_nets_close(*nets)
@@ -439,7 +413,7 @@ def test_large_margin_lifts_the_demonstrated_action() -> None:
     the margin above every other action of its state (DQfD, Hester et al. 2018)."""
     settings = eq4(lr=1e-2, demo_margin_weight=1.0, demo_margin=0.5)
     torch.manual_seed(34)
-    learner = FastLearner(N_IN, N_ACT, settings=settings)
+    learner = ReferenceLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(35)
     obs, actions, _, next_obs, _ = make_batch(gen, batch=16)
     rewards, terminated = torch.zeros(16), torch.ones(16, dtype=torch.bool)
@@ -455,7 +429,7 @@ def test_behaviour_cloning_allows_what_the_memory_did() -> None:
     """G of discrete BCQ trained on one action per state allows that action and bans the rest."""
     settings = eq4(lr=1e-2, bcq_threshold=0.3)
     torch.manual_seed(36)
-    learner = FastLearner(N_IN, N_ACT, settings=settings)
+    learner = ReferenceLearner(N_IN, N_ACT, settings=settings)
     gen = torch.Generator().manual_seed(37)
     obs, actions, rewards, next_obs, terminated = make_batch(gen, batch=16)
     assert learner.behaviour.allowed(obs).float().mean() > 0.5  # untrained: close to uniform
@@ -484,19 +458,15 @@ def test_regress_fits_the_targets_and_syncs_the_target_net() -> None:
         learner.regress(obs, q_targets[:, :5], steps=1, batch_size=4, rng=np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("bcq", [False, True])
-def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
+def test_reference_learner_equals_the_fast_one() -> None:
     """``update: reference`` (autograd, torch.optim.Adam) and ``update: fast``: the same initial weights
     from the same torch seed, the same weights and statistics after the same batches, and a state_dict
     that resumes the reference learner exactly."""
-    settings = eq4(
-        gamma=0.97, n_step=5, loss="huber", double_dqn=True, grad_clip=10.0, conservative_alpha=0.5,
-        conservative_data="demonstrations", demo_margin_weight=0.5, bcq_threshold=0.3 if bcq else 0.0,
-    )  # fmt: skip
+    settings = eq4(gamma=0.97, n_step=5, loss="huber", double_dqn=True, grad_clip=10.0)
     learners = []
     for kind in (FastLearner, ReferenceLearner):
         torch.manual_seed(40)
-        learners.append(kind(N_IN, N_ACT, settings=settings, dueling=True))
+        learners.append(kind(N_IN, N_ACT, settings=settings))
     fast, reference = learners
     assert_nets_close(fast.online, reference.online)
     gen = torch.Generator().manual_seed(41)
@@ -510,7 +480,7 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
         assert fast_stats[key] == pytest.approx(reference_stats[key], rel=1e-5, abs=1e-6), key
     assert reference_stats["updates"] == 4
     assert_nets_close(fast.online, reference.online)
-    resumed = ReferenceLearner(N_IN, N_ACT, settings=settings, dueling=True)
+    resumed = ReferenceLearner(N_IN, N_ACT, settings=settings)
     resumed.load_state_dict(copy.deepcopy(reference.state_dict()))
     for batch in batches[4:]:
         reference.update(*batch), resumed.update(*batch)
@@ -520,9 +490,9 @@ def test_reference_learner_equals_the_fast_one(bcq: bool) -> None:
 
 def test_fast_update_refuses_a_variant_it_does_not_implement(monkeypatch) -> None:
     """A setting the hand-written update does not know is an error naming it (the reference runs it)."""
-    monkeypatch.setattr(FastLearner, "IMPLEMENTS", FastLearner.IMPLEMENTS - {"demo_margin_weight"})
-    settings = eq4(demo_margin_weight=1.0)
-    with pytest.raises(ValueError, match="does not implement demo_margin_weight: use update: reference"):
+    monkeypatch.setattr(FastLearner, "IMPLEMENTS", FastLearner.IMPLEMENTS - {"n_step"})
+    settings = eq4(n_step=3)
+    with pytest.raises(ValueError, match="does not implement n_step: use update: reference"):
         FastLearner(N_IN, N_ACT, settings=settings)
     FastLearner(N_IN, N_ACT, settings=UpdateSettings())  # at its default the setting changes nothing
     ReferenceLearner(N_IN, N_ACT, settings=settings)
@@ -594,7 +564,9 @@ def test_load_state_dict_rejects_other_architecture() -> None:
     with pytest.raises(ValueError, match="arch"):
         FastLearner(N_IN, N_ACT, hidden=(32, 32)).load_state_dict(sd)
     with pytest.raises(ValueError, match="arch"):
-        FastLearner(N_IN, N_ACT, dueling=True).load_state_dict(sd)
+        ReferenceLearner(N_IN, N_ACT, dueling=True).load_state_dict(
+            ReferenceLearner(N_IN, N_ACT).state_dict()
+        )
 
 
 def hand_built(dueling: bool) -> QNetwork:
@@ -622,7 +594,7 @@ def test_action_gap_of_a_hand_built_network(dueling: bool) -> None:
     expected = torch.tensor([1.0, 3.0, 2.5, 0.0, 0.0, 0.0]) + (2.0 - 6.5 / 6 if dueling else 0.0)
     torch.testing.assert_close(q, expected.expand(8, 6))
     torch.testing.assert_close(action_gaps(q), torch.full((8,), 0.5))
-    learner = FastLearner(N_IN, 6, hidden=(4,), dueling=dueling)
+    learner = learner_class("fast", EQ4, dueling)(N_IN, 6, hidden=(4,), settings=EQ4, dueling=dueling)
     learner.online.load_state_dict(net.state_dict())
     learner.sync_target()
     actions = torch.zeros(8, dtype=torch.int64)
@@ -720,12 +692,12 @@ def test_update_rejects_bad_shapes() -> None:
         learner.update(obs, actions.int(), rewards, next_obs, terminated)
 
 
-@pytest.mark.parametrize(("hidden", "dueling"), itertools.product([(), (16,), (32, 16, 8)], [False, True]))
-def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...], dueling: bool) -> None:
+@pytest.mark.parametrize("hidden", [(), (16,), (32, 16, 8)])
+def test_other_architectures_and_batch_sizes(hidden: tuple[int, ...]) -> None:
     settings = eq4(double_dqn=True)
     torch.manual_seed(15)
-    learner = FastLearner(N_IN, N_ACT, hidden=hidden, settings=settings, dueling=dueling)
-    online = QNetwork(N_IN, N_ACT, hidden, dueling=dueling)
+    learner = FastLearner(N_IN, N_ACT, hidden=hidden, settings=settings)
+    online = QNetwork(N_IN, N_ACT, hidden)
     online.load_state_dict(learner.online.state_dict())
     target = copy.deepcopy(online)
     optimizer = reference_optimizer(online, settings)

@@ -34,7 +34,7 @@ from paper_repro.learn.policy import (
 )
 from paper_repro.learn.replay import ReplayMemory
 from paper_repro.learn.settings import TrainingSettings, UpdateSettings
-from paper_repro.learn.updates import LEARNERS
+from paper_repro.learn.updates import learner_class
 from paper_repro.scene.settings import SceneSettings
 from paper_repro.sim import BatchedTransport
 
@@ -122,12 +122,12 @@ def make_learners(
     count (policy reuse), which a residual prior or a teacher is built on."""
     n_inputs, n_actions, n_learners = network_shape(e)
     settings = UpdateSettings.from_experiment(e)
-    learner_class = LEARNERS[e.update]  # the hand-written update, or the autograd one (tested equal)
+    learner = learner_class(e.update, settings, e.dueling)  # hand-written, or autograd (tested equal)
     prior = _pair_prior(e, q_single, e.residual_prior, "residual_prior", device)
     teaching = "sum" if e.kickstart_weight > 0 else "none"
     teacher = _pair_prior(e, q_single, teaching, "kickstart_weight", device)
     options = {"device": device, "dueling": e.dueling, "prior": prior, "teacher": teacher}
-    learners = [learner_class(n_inputs, n_actions, e.hidden, settings, **options) for _ in range(n_learners)]
+    learners = [learner(n_inputs, n_actions, e.hidden, settings, **options) for _ in range(n_learners)]
     return Learners(learners, n_inputs, prior if prior is not None else teacher)
 
 

@@ -1,10 +1,14 @@
 """The fast DQN update (``update: fast``, the default): :class:`FastLearner`.
 
-The arithmetic of ``learn.reference_update.reference_update`` (eq. 4 and every variant) written out by hand
-(forward and backward without autograd) into buffers allocated once, exploiting that dL/dQ(s, .) is
-nonzero only in the action column; all parameters of a network are views into one flat tensor, so
-gradient clipping is two vector ops and Adam is the single fused kernel of
-``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance).
+The arithmetic of ``learn.reference_update.reference_update`` for what the workflow's tables train (eq. 4
+with MSE or Huber, double DQN, n-step returns, gradient clipping, and a residual Q_multi on the frozen
+pair with its L2 term) written out by hand (forward and backward without autograd) into buffers allocated
+once, exploiting that dL/dQ(s, .) is nonzero only in the action column; all parameters of a network are
+views into one flat tensor, so gradient clipping is two vector ops and Adam is the single fused kernel of
+``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance). The terms the
+screens tried beyond them (advantage learning, a dueling head, CQL(H), the large margin, discrete BCQ,
+kickstarting) are written once, in the reference: ``learn.updates.learner_class`` runs an experiment
+that sets one on the reference update.
 
 Speed (CPU, one torch thread, batch 512: ``paper_repro.bench.learn`` on the workflow's networks, side
 by side): Q_single (36-256-256-256-6) about 1.1x the time of the update's own matrix products alone, the
@@ -27,6 +31,7 @@ from torch import nn
 
 from paper_repro.learn.learner import UPDATE_STATS, Learner
 from paper_repro.learn.networks import QNetwork
+from paper_repro.learn.settings import UpdateSettings
 
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
 _MEAN, _SUM = 1, 2  # aten loss reduction codes for 'mean' and 'sum'
@@ -60,26 +65,32 @@ class FastLearner(Learner):
     and Adam are a few vector ops; the logging statistics accumulate on the device, so :meth:`update`
     never waits for the device. Works on any torch device (CPU tuned).
 
-    ``IMPLEMENTS``: the settings this update knows. A variant added to ``reference_update`` (and to
-    ``learn.settings``) first is refused here until it is written out too: use ``update: reference``.
+    ``IMPLEMENTS``: the settings this update knows (the workflow's tables'); any other set away from its
+    default (a term of ``reference_update`` only), a dueling head or a teacher is refused here:
+    ``learn.updates.learner_class`` runs such an experiment on the reference update.
     """
 
     IMPLEMENTS = frozenset(
         {
-            "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "conservative_alpha",
-            "advantage_alpha", "n_step", "conservative_data", "demo_margin_weight", "demo_margin",
-            "bcq_threshold", "residual_l2", "residual_l2_centred", "kickstart_weight",
-            "kickstart_temperature", "adam_betas", "adam_eps",
+            "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "n_step", "residual_l2",
+            "residual_l2_centred", "adam_betas", "adam_eps",
         }
     )  # fmt: skip
     STATE_KEYS = ("online", "target", "exp_avg", "exp_avg_sq", "step", "stat_sum")
 
-    def _build(self) -> None:
-        unknown = [
+    @classmethod
+    def unimplemented(cls, settings: UpdateSettings, dueling: bool = False) -> list[str]:
+        """What of ``settings`` (and a dueling head) this update does not implement: the learner keys off
+        their defaults that are not in :data:`IMPLEMENTS`, and ``dueling``."""
+        keys = [
             f.name
-            for f in dataclasses.fields(self.settings)
-            if f.name not in self.IMPLEMENTS and getattr(self.settings, f.name) != f.default
+            for f in dataclasses.fields(settings)
+            if f.name not in cls.IMPLEMENTS and getattr(settings, f.name) != f.default
         ]
+        return [*keys, "dueling"] if dueling else keys
+
+    def _build(self) -> None:
+        unknown = self.unimplemented(self.settings, self.dueling)
         if unknown:
             raise ValueError(
                 f"the fast update does not implement {', '.join(unknown)}: use update: reference"
@@ -93,19 +104,14 @@ class FastLearner(Learner):
         self._stat = list(self._stat_step)  # 0-dim views, written with out=
         self._stat_sum = torch.zeros(len(UPDATE_STATS), **f32)
         self._clip_coef = torch.zeros((), **f32)  # clip_grad_norm_'s max_norm / (norm + 1e-6), at most 1
-        s = self.settings
-        # the terms that read which transitions are demonstrations (the others never copy the flags)
-        self._reads_demonstrations = s.demo_margin_weight > 0.0 or (
-            s.conservative_alpha > 0.0 and s.conservative_data == "demonstrations"
-        )
         self._batch_size = -1
 
     def _flat_networks(self) -> None:
-        """The online and target nets with their parameters in flat buffers (and the gradient's, Adam's),
-        then G: the construction order of the reference learner (the same initial weights)."""
+        """The online and target nets with their parameters in flat buffers (and the gradient's, Adam's):
+        the construction order of the reference learner (the same initial weights)."""
         f32 = {"dtype": torch.float32, "device": self.device}
         # Flat layout: [W_0 | b_0 | W_1 | b_1 | ... (| w_V | b_V)], each block 64-byte aligned.
-        online = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling)  # on the CPU: same init
+        online = QNetwork(self.n_inputs, self.n_actions, self.hidden)  # on the CPU: the same init
         self._offsets: list[tuple[int, int]] = []
         size = 0
         for layer in online.linear_blocks():
@@ -118,21 +124,17 @@ class FastLearner(Learner):
         self._adam_step = torch.zeros((), **f32)  # Adam step count (a tensor, as torch.optim keeps it)
         self.online = online.to(self.device)
         _bind_flat(self.online, self._theta, self._offsets)
-        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden).to(self.device)
         _bind_flat(self.target, self._theta_target, self._offsets)
         self.sync_target()
-        self.behaviour = self._new_behaviour()
+        self.behaviour = None  # discrete BCQ's G: the reference update's
 
     def _parameter_views(self) -> None:
-        """Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db); the
-        value output's (dueling) split off from the layers'."""
-        self._w, self._w_value = self._split(self._views(self._theta))
+        """Plain-tensor views used by the update: (W, b) per layer, W^T for the forward, (dW, db)."""
+        self._w = self._views(self._theta)
         self._wt = [(w.t(), b) for w, b in self._w]
-        target_w, target_value = self._split(self._views(self._theta_target))
-        self._wt_target = [(w.t(), b) for w, b in target_w]
-        self._wt_value = None if self._w_value is None else (self._w_value[0].t(), self._w_value[1])
-        self._wt_value_target = None if target_value is None else (target_value[0].t(), target_value[1])
-        self._dw, self._dw_value = self._split(self._views(self._grad))
+        self._wt_target = [(w.t(), b) for w, b in self._views(self._theta_target)]
+        self._dw = self._views(self._grad)
 
     def _views(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """(weight (out, in), bias (out,)) views of every Linear block in a flat buffer."""
@@ -142,50 +144,35 @@ class FastLearner(Learner):
             out.append((w, flat[b_off : b_off + layer.bias.numel()]))
         return out
 
-    def _split(self, views: list) -> tuple[list, tuple | None]:
-        """The layers' views and the value output's (None without a dueling head)."""
-        return (views[:-1], views[-1]) if self.dueling else (views, None)
-
     def _alloc(self, b: int) -> None:
         """Allocate the work buffers for batch size ``b`` and the views the update walks through."""
         f32 = {"dtype": torch.float32, "device": self.device}
         s = self.settings
         rows = 2 * b if s.double_dqn else b  # the online net runs on [s; s'] for double DQN
-        rows_target = 2 * b if s.advantage_alpha > 0.0 else b  # the target net on [s'; s] for AL
         widths = (*self.hidden, self.n_actions)
         self._x = torch.empty(rows, self.n_inputs, **f32)
-        self._x_target = torch.empty(rows_target, self.n_inputs, **f32)
         self._act = [torch.empty(rows, w, **f32) for w in widths]  # online net: post-ReLU, then Q
-        self._act_target = [torch.empty(rows_target, w, **f32) for w in widths]
-        self._v, self._v_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
-        self._a_mean, self._a_mean_target = torch.empty(rows, 1, **f32), torch.empty(rows_target, 1, **f32)
+        self._act_target = [torch.empty(b, w, **f32) for w in widths]
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
-        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa, self._gap_sa, self._demo = (
-            torch.empty(b, **f32) for _ in range(7)
+        self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa = (
+            torch.empty(b, **f32) for _ in range(5)
         )
-        self._covered = torch.empty(b, 1, **f32)  # CQL(H) weight of each row, alpha / b or 0
-        self._best_margin = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         # the action gap: best Q(s, .), the best action, Q without it, and its best (the second best)
         self._q_best, self._q_second = torch.empty(b, 1, **f32), torch.empty(b, 1, **f32)
         self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         self._q_masked = torch.empty(b, self.n_actions, **f32)
-        self._dv = torch.empty(b, 1, **f32)
         self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
         self._r_mean = torch.empty(b, 1, **f32)  # mean_a R(s, a), for the centred L2 term
-        self._pair, self._student = (
-            torch.empty(b, self.n_actions, **f32),
-            torch.empty(b, self.n_actions, **f32),
-        )
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
         self._q = self._act[-1][:b]
         self._q_next_online = self._act[-1][b:]  # double DQN: the online net's Q(s', .)
-        self._q_target, self._q_target_s = self._act_target[-1][:b], self._act_target[-1][b:]
+        self._q_target = self._act_target[-1]
         self._x_s = self._x[:b]
         self._alloc_prior(b)
-        self._q_next_col, self._q_sa_col, self._dq_sa_col, self._gap_sa_col, self._demo_col = (
-            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa, self._gap_sa, self._demo)
+        self._q_next_col, self._q_sa_col, self._dq_sa_col = (
+            t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
         )
         # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
         # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
@@ -239,9 +226,8 @@ class FastLearner(Learner):
         torch.add(self._joint, self._offset, out=self._p)
 
     @staticmethod
-    def _forward(weights: list, value: tuple | None, x: torch.Tensor, acts: list, v, a_mean) -> None:
-        """MLP forward into the activation buffers (ReLU in place; none after the last layer); with a
-        dueling head Q = V + A - mean A in the last buffer (``v``, ``a_mean``: its work buffers)."""
+    def _forward(weights: list, x: torch.Tensor, acts: list) -> None:
+        """MLP forward into the activation buffers (ReLU in place; none after the last layer)."""
         h = x
         for (w_t, b), out in zip(weights, acts, strict=True):
             torch.addmm(b, h, w_t, out=out)
@@ -249,10 +235,6 @@ class FastLearner(Learner):
                 break
             out.relu_()
             h = out
-        if value is not None:
-            torch.addmm(value[1], h, value[0], out=v)
-            torch.mean(acts[-1], dim=1, keepdim=True, out=a_mean)
-            acts[-1].sub_(a_mean).add_(v)
 
     def update(
         self,
@@ -269,44 +251,29 @@ class FastLearner(Learner):
 
         obs, next_obs float32 (B, n_inputs); actions int64 (B,); rewards float32 (B,); terminated bool or
         float32 (B,) (nonzero: terminal, no bootstrap); demonstration bool or float32 (B,) (nonzero:
-        Q_single chose the action; ``None``: no row); robot_values, next_robot_values float32 (B, R * 6):
-        Q_single of each robot on s and s', which a prior or a teacher needs. The loss is the batch mean
-        of the squared TD error (or of its Huber loss) plus the terms of the settings; same result as
+        Q_single chose the action; none of this update's terms reads it); robot_values, next_robot_values
+        float32 (B, R * 6): Q_single of each robot on s and s', which a prior needs. The loss is the batch
+        mean of the squared TD error (or of its Huber loss) plus the terms of the settings; same result as
         ``reference_update``.
         """
         self._check_batch(obs, actions, rewards, next_obs, terminated, demonstration)
-        if (self.prior is not None or self.teacher is not None) and (
-            robot_values is None or next_robot_values is None
-        ):
-            raise ValueError("a prior or a teacher needs the batch's robot_values and next_robot_values")
-        self._step(
-            obs, actions, rewards, next_obs, terminated, demonstration, robot_values, next_robot_values
-        )
-        if self.behaviour is not None:
-            self.behaviour.update(obs, actions)
+        if self.prior is not None and (robot_values is None or next_robot_values is None):
+            raise ValueError("a prior needs the batch's robot_values and next_robot_values")
+        self._step(obs, actions, rewards, next_obs, terminated, robot_values, next_robot_values)
 
     @torch.inference_mode()
     def _step(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, next_obs: torch.Tensor,
-        terminated: torch.Tensor, demonstration: torch.Tensor | None, robot_values: torch.Tensor | None,
-        next_robot_values: torch.Tensor | None,
+        terminated: torch.Tensor, robot_values: torch.Tensor | None, next_robot_values: torch.Tensor | None,
     ) -> None:  # fmt: skip
         """The step of :meth:`update` on a checked batch, in inference mode: no op of it pays for autograd's
         bookkeeping (the same kernels; the work buffers, allocated here, are inference tensors)."""
         b = obs.shape[0]
         if b != self._batch_size:
             self._alloc(b)
-        if self._reads_demonstrations:
-            if demonstration is None:
-                self._demo.zero_()
-            else:
-                self._demo.copy_(demonstration)
         a = actions.view(b, 1)
-        if self.teacher is not None:  # kickstarting's pi_pair(s): softmax of Q_1(a1) + Q_2(a2) over tau
-            logits = self.teacher.combine(robot_values)
-            torch.softmax(logits / self.settings.kickstart_temperature, dim=1, out=self._pair)
         x = self._forward_pass(obs, next_obs, robot_values, next_robot_values)
-        y = self._td_target(rewards, next_obs, terminated, a)
+        y = self._td_target(rewards, terminated)
         self._loss(y, a)
         sparse = self._loss_gradient(a)
         self._backward_pass(x, actions, sparse)
@@ -336,17 +303,13 @@ class FastLearner(Learner):
         self, obs: torch.Tensor, next_obs: torch.Tensor, robot_values: torch.Tensor | None,
         next_robot_values: torch.Tensor | None,
     ) -> torch.Tensor:  # fmt: skip
-        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s' (for advantage
-        learning on [s'; s]); a residual Q_multi adds the prior P to each (R's Q-values become P + R;
-        ``_r`` keeps R(s, .) for the L2 term). Returns the online net's input of the rows of s."""
+        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s'; a residual Q_multi
+        adds the prior P to each (R's Q-values become P + R; ``_r`` keeps R(s, .) for the L2 term). Returns
+        the online net's input of the rows of s."""
         s = self.settings
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
-        self._forward(self._wt, self._wt_value, x, self._act, self._v, self._a_mean)
-        x_target = torch.cat((next_obs, obs), out=self._x_target) if s.advantage_alpha > 0.0 else next_obs
-        self._forward(
-            self._wt_target, self._wt_value_target, x_target, self._act_target, self._v_target,
-            self._a_mean_target,
-        )  # fmt: skip
+        self._forward(self._wt, x, self._act)
+        self._forward(self._wt_target, next_obs, self._act_target)
         if self.prior is not None:
             self._combine_prior(robot_values, next_robot_values)
             if s.residual_l2 > 0.0:
@@ -356,37 +319,19 @@ class FastLearner(Learner):
             else:
                 self._q.add_(self._p_s)
             self._q_target.add_(self._p_next)
-            if s.advantage_alpha > 0.0:
-                self._q_target_s.add_(self._p_s)
         return self._x_s if s.double_dqn else obs
 
-    def _td_target(
-        self, rewards: torch.Tensor, next_obs: torch.Tensor, terminated: torch.Tensor, a: torch.Tensor
-    ) -> torch.Tensor:
-        """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net
-        (BCQ: among the actions G allows); n > 1: the batch holds n-step returns (learn.nstep), n = 1 is
-        eq. 4; advantage learning subtracts alpha_AL (max_b Q_target(s, b) - Q_target(s, a))."""
+    def _td_target(self, rewards: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net; n > 1:
+        the batch holds n-step returns (learn.nstep), n = 1 is eq. 4."""
         s = self.settings
-        q_target, q_next_online = self._q_target, self._q_next_online
-        if self.behaviour is not None:
-            banned = self.behaviour.allowed(next_obs).logical_not_()
-            if s.double_dqn:
-                q_next_online = q_next_online.masked_fill(banned, -math.inf)
-            else:
-                q_target = q_target.masked_fill(banned, -math.inf)
         if s.double_dqn:
-            torch.argmax(q_next_online, dim=1, keepdim=True, out=self._best)
-            torch.gather(q_target, 1, self._best, out=self._q_next_col)
+            torch.argmax(self._q_next_online, dim=1, keepdim=True, out=self._best)
+            torch.gather(self._q_target, 1, self._best, out=self._q_next_col)
         else:
-            torch.amax(q_target, dim=1, keepdim=True, out=self._q_next_col)
+            torch.amax(self._q_target, dim=1, keepdim=True, out=self._q_next_col)
         torch.logical_not(terminated, out=self._not_done)
-        y = torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
-        if s.advantage_alpha > 0.0:
-            q_target_s = self._q_target_s
-            torch.amax(q_target_s, dim=1, keepdim=True, out=self._gap_sa_col)
-            self._gap_sa_col.sub_(q_target_s.gather(1, a))
-            y.sub_(self._gap_sa, alpha=s.advantage_alpha)
-        return y
+        return torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
 
     def _loss(self, y: torch.Tensor, a: torch.Tensor) -> None:
         """dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), the loss itself, and the
@@ -410,68 +355,34 @@ class FastLearner(Learner):
         torch.sum(self._q_best.sub_(self._q_second), dim=(0, 1), out=stat[4])
 
     def _loss_gradient(self, a: torch.Tensor) -> bool:
-        """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; the CQL(H) term adds alpha / b
-        times softmax(Q(s, .)) - onehot(a) to every row it covers; the large-margin loss lambda / b
-        (onehot(a*) - onehot(a)) to each demonstration's, a* = argmax_a [Q(s, a) + l (a != a_E)]; a
-        dueling head turns it into dL/dA = dL/dQ - mean_a dL/dQ (and dL/dV = sum_a dL/dQ). A residual
-        Q_multi's L2 term adds 2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant;
-        centred: R(s, .) - mean_a R(s, a), the deviations summing to zero over a);
-        kickstarting lambda_K scale / (b tau) (softmax(Q(s, .) / tau) - pi_pair(s)). Returns whether it is
-        nonzero only in column a (the sparse backward)."""
-        s, q, b = self.settings, self._q, self._batch_size
-        conservative, margin = s.conservative_alpha > 0.0, s.demo_margin_weight > 0.0
-        pull_to_zero, kickstart = s.residual_l2 > 0.0, s.kickstart_weight > 0.0
+        """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; a residual Q_multi's L2 term adds
+        2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant; centred: R(s, .) - mean_a
+        R(s, a), the deviations summing to zero over a). Returns whether it is nonzero only in column a
+        (the sparse backward)."""
+        s, b = self.settings, self._batch_size
         g_q = self._backward[0][0]
-        if conservative:
-            covered = self._covered
-            if s.conservative_data == "demonstrations":
-                torch.mul(self._demo_col, s.conservative_alpha / b, out=covered)
-            else:
-                covered.fill_(s.conservative_alpha / b)
-            torch.softmax(q, dim=1, out=g_q).mul_(covered)
-            g_q.scatter_add_(1, a, self._dq_sa_col - covered)
-        else:
-            g_q.zero_().scatter_(1, a, self._dq_sa_col)
-        if margin:
-            q_margin = self._q_masked  # free again after the action gap
-            q_margin.copy_(q).add_(s.demo_margin).scatter_(1, a, self._q_sa_col)
-            torch.argmax(q_margin, dim=1, keepdim=True, out=self._best_margin)
-            weight = self._demo_col * (s.demo_margin_weight / b)
-            g_q.scatter_add_(1, self._best_margin, weight).scatter_add_(1, a, weight.neg_())
-        if pull_to_zero:
+        g_q.zero_().scatter_(1, a, self._dq_sa_col)
+        if s.residual_l2 > 0.0:
             if s.residual_l2_centred:
                 torch.mean(self._r, dim=1, keepdim=True, out=self._r_mean)
                 self._r.sub_(self._r_mean)
             g_q.add_(self._r, alpha=2.0 * s.residual_l2 / (b * self.n_actions))
-        if kickstart:
-            tau = s.kickstart_temperature
-            torch.softmax(q / tau, dim=1, out=self._student).sub_(self._pair)
-            g_q.add_(self._student, alpha=s.kickstart_weight * self.kickstart_scale / (b * tau))
-        if self.dueling:
-            torch.sum(g_q, dim=1, keepdim=True, out=self._dv)
-            g_q.sub_(self._dv, alpha=1.0 / self.n_actions)
-        return not (conservative or margin or pull_to_zero or kickstart or self.dueling)
+        return not s.residual_l2 > 0.0
 
     def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
         """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.
         With a sparse dL/dQ the last layer's input gradient dL/dQ @ W is the row W[a] times dq_sa
-        (exactly); a dueling head's input gradient gains dL/dV w_V."""
+        (exactly)."""
         for i, (g, g_t, h_in, dw, db, w, g_in) in enumerate(self._backward):
             h = obs if h_in is None else h_in
             torch.mm(g_t, h, out=dw)
             torch.sum(g, dim=0, out=db)
-            if i == 0 and self.dueling:
-                (dw_v, db_v), w_v = self._dw_value, self._w_value[0]
-                torch.mm(self._dv.t(), h, out=dw_v)
-                torch.sum(self._dv, dim=0, out=db_v)
             if g_in is None:
                 break
             if i == 0 and sparse:
                 torch.index_select(w, 0, actions, out=g_in).mul_(self._dq_sa_col)
             else:
                 torch.mm(g, w, out=g_in)
-            if i == 0 and self.dueling:
-                g_in.addmm_(self._dv, w_v)
             _RELU_BACKWARD(g_in, h_in, 0.0, grad_input=g_in)
 
     def _optimizer_step(self) -> None:

@@ -6,9 +6,10 @@ Two implementations of one gradient step (eq. 4 and the variants beyond the pape
 * ``reference`` -- :class:`~paper_repro.learn.reference_update.ReferenceLearner`: the obvious
   CleanRL-style update (autograd, ``torch.optim.Adam``, ``F.mse_loss`` / ``F.huber_loss``,
   ``clip_grad_norm_``). It is the specification: every variant lands there first.
-* ``fast`` (the default) -- :class:`~paper_repro.learn.fast_update.FastLearner`: the same arithmetic
-  written out by hand into buffers allocated once, 2.5-3x faster; tested equal to the reference (float32
-  tolerance).
+* ``fast`` (the default) -- :class:`~paper_repro.learn.fast_update.FastLearner`: the same arithmetic for
+  the terms the workflow's tables train, written out by hand into buffers allocated once (1.2-1.3x faster
+  on Q_single's 3 x 256, 2.6-3.1x on the 64-wide Q_multi: ``bench learn``); tested equal to the reference
+  (float32 tolerance). An experiment with another term runs the reference (``learn.updates.learner_class``).
 
 :class:`Learner` is their common part: the one constructor (the subclass builds the online net, the target
 net and discrete BCQ's G in that order, so both start from the same weights for a given torch seed),
@@ -17,7 +18,7 @@ check, the Q-values without gradient and the fit of the online net to given Q-va
 a residual Q_multi's frozen prior P (``prior``: the online and target nets are then R, whose output
 layer starts at zero, and the policy is P + R), and kickstarting's teacher (``teacher``, its term scaled
 by ``kickstart_scale``, which the training loop anneals).
-``learn.updates.LEARNERS`` maps the key to the class.
+``learn.updates.learner_class`` maps the key to the class.
 """
 
 from __future__ import annotations

@@ -35,9 +35,10 @@ lambda_K * scale * mean_batch KL(softmax(T(s, .) / tau) || softmax(Q(s, .) / tau
 robots' softmaxes being the softmax of the sum; ``scale`` anneals it (psi).
 
 :func:`reference_update` is the obvious CleanRL-style update (autograd, ``torch.optim.Adam``,
-``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``): every variant lands here first.
-:class:`ReferenceLearner` trains with it (``update: reference``); ``learn.fast_update.FastLearner`` is
-the same arithmetic written out by hand (``update: fast``, tested equal).
+``F.mse_loss`` / ``F.huber_loss``, ``clip_grad_norm_``): the one place where each term is written.
+:class:`ReferenceLearner` trains with it (``update: reference``, and ``update: fast`` for an experiment
+with a term the fast update does not implement); ``learn.fast_update.FastLearner`` is the arithmetic of
+the workflow's tables' terms written out by hand (``update: fast``, tested equal).
 """
 
 from __future__ import annotations
@@ -157,7 +158,9 @@ class ReferenceLearner(Learner):
     """The learner of ``update: reference``: online and target :class:`QNetwork`, ``torch.optim.Adam``
     and one :func:`reference_update` (autograd) per step: the specification, for every variant first.
     Same interface, same initial weights for a given torch seed and, to float32 round-off, the same
-    results as ``FastLearner`` (tested); 2.5-3x slower (``bench learn``)."""
+    results as ``FastLearner`` where that implements the terms (tested); 1.2-1.3x slower on Q_single's
+    3 x 256, 2.6-3.1x on the 64-wide Q_multi (``bench learn``), and the only update of the screens'
+    terms."""
 
     STATE_KEYS = ("online", "target", "optimizer", "stat_sum")
 

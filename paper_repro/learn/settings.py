@@ -190,8 +190,10 @@ class TrainingSettings(LearnerSettings):
     output layer starts at zero, so that its greedy policy starts as the pair's."""
     update: str
     """Which implementation of the gradient step runs: ``fast`` (``learn.fast_update.FastLearner``,
-    hand-written, 2.5-3x faster) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd and
-    ``torch.optim.Adam``, where every variant lands first); tested equal."""
+    hand-written for the terms the workflow's tables train, 1.2-1.3x faster on Q_single and 2.6-3.1x on the
+    64-wide Q_multi; an experiment with another term, a screen's, runs the reference:
+    ``learn.updates.learner_class``) or ``reference`` (``learn.reference_update.ReferenceLearner``: autograd
+    and ``torch.optim.Adam``, where every term is written once); tested equal."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
     action_noise: float
