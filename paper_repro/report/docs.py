@@ -644,6 +644,29 @@ def learner_keys_block() -> str:
     return "\n".join(["| key | default (`LearnerSettings`) | meaning |", "| --- | --- | --- |", *rows])
 
 
+def bench_learn_block(root: Path) -> str:
+    """The update benchmark on the workflow's networks (data/reference/bench/learn.json, written by
+    ``python -m paper_repro bench learn --json``): each network's fast update, its matmul floor and the
+    reference update, measured side by side in one run."""
+    result = _json(root / "data" / "reference" / "bench" / "learn.json")
+    lines = [
+        f"Device {result['device']}, {result['torch_threads']} torch thread(s), clock {result['clock']}.",
+        "",
+        "| network | role | shape | batch | fast, ms | floor, ms | fast / floor | reference, ms "
+        "| reference / fast |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, r in result["networks"].items():
+        shape = " - ".join(map(str, (r["n_inputs"], *r["hidden"], r["n_actions"])))
+        shape += f" (x {r['learners']})" if r["learners"] > 1 else ""
+        lines.append(
+            f"| {name} | {r['role']} | {shape} | {r['batch']} | {r['ms_per_update']:.2f} "
+            f"| {r['floor_ms']:.2f} | {r['ratio_to_floor']:.2f} | {r['reference_ms']:.2f} "
+            f"| {r['speedup_vs_reference']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -672,6 +695,7 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "prior_scale": lambda: prior_scale_block(root),
         "old_scene_conservative": lambda: old_scene_conservative_block(root),
         "experiment_keys": lambda: experiment_keys_block(root),
+        "bench_learn": lambda: bench_learn_block(root),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
