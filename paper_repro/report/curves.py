@@ -22,11 +22,10 @@ def plot_run(run: str | Path) -> Path:
     if not has_run_file(run, "episodes.csv"):
         raise FileNotFoundError(f"{run / 'episodes.csv'} does not exist: is {run} a training run directory?")
     episodes = pd.read_csv(run_file(run, "episodes.csv")).sort_values("episode")
-    tables = {
-        name: pd.read_csv(run_file(run, name)) if has_run_file(run, name) else pd.DataFrame()
+    updates, evals = (
+        pd.read_csv(run_file(run, name)) if has_run_file(run, name) else pd.DataFrame()
         for name in ("updates.csv", "evals.csv")
-    }
-    updates, evals = tables["updates.csv"], tables["evals.csv"]
+    )
     window = max(1, min(SMOOTHING, len(episodes) // 5))
 
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=False, constrained_layout=True)
