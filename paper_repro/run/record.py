@@ -119,9 +119,11 @@ def trace_episodes(
     num_robots: int | None = None,
 ) -> list[Trajectory]:
     """Episodes ``k`` (in the given order) of ``evaluate_run(run, episodes=total, noise=noise,
-    epsilon=epsilon, pallet_mass=pallet_mass, num_robots=num_robots)``: the whole batch of ``total`` fixed
-    test starts is simulated, as the evaluation does, and the requested envs' poses are kept after every
-    step."""
+    epsilon=epsilon, pallet_mass=pallet_mass, num_robots=num_robots)``, with the requested envs' poses kept
+    after every step. With noise or exploration the whole batch of ``total`` fixed test starts is
+    simulated, as the evaluation does (their random streams are drawn for the whole batch); a greedy policy
+    without noise draws nothing, each episode depends on its own start only, and only the requested ones
+    are simulated (tested equal to the whole batch's)."""
     rules.check_non_negative("noise", noise)
     total = _check_total(total)
     episodes = _check_episodes(episodes, total)
@@ -130,16 +132,19 @@ def trace_episodes(
     setup = evaluation_setup(run, total, epsilon, pallet_mass, num_robots)
     policy, starts = setup.policy, setup.starts
     wanted = sorted(set(episodes))
-    robots = {k: [starts[0][k].copy()] for k in wanted}
-    pallet = {k: [starts[1][k].copy()] for k in wanted}
+    simulated = wanted if noise == 0.0 and policy.epsilon == 0.0 else list(range(total))
+    starts = (starts[0][simulated], starts[1][simulated])
+    rows_of = {k: simulated.index(k) for k in wanted}  # each requested episode's env in the batch
+    robots = {k: [starts[0][i].copy()] for k, i in rows_of.items()}
+    pallet = {k: [starts[1][i].copy()] for k, i in rows_of.items()}
     rewards: dict[int, list[float]] = {k: [] for k in wanted}
 
     def on_step(reward: np.ndarray, info: dict, running: np.ndarray) -> None:
-        for k in wanted:
-            if running[k]:
-                robots[k].append(info["robot_poses"][k].copy())
-                pallet[k].append(info["pallet_pose"][k].copy())
-                rewards[k].append(float(reward[k]))
+        for k, i in rows_of.items():
+            if running[i]:
+                robots[k].append(info["robot_poses"][i].copy())
+                pallet[k].append(info["pallet_pose"][i].copy())
+                rewards[k].append(float(reward[i]))
 
     scene = setup.scene.replace(action_noise=noise)
     rows = evaluate_policy(policy, scene, starts, seed=TEST_SEED, nthread=nthread, on_step=on_step)
@@ -152,11 +157,11 @@ def trace_episodes(
             robot_poses=np.stack(robots[k]),
             pallet_pose=np.stack(pallet[k]),
             reward=np.array(rewards[k]),
-            success=bool(rows[k]["success"]),
+            success=bool(rows[i]["success"]),
             noise=float(noise),
             epsilon=float(policy.epsilon),
         )
-        for k in wanted
+        for k, i in rows_of.items()
     }
     return [traces[k] for k in episodes]
 
