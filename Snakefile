@@ -24,7 +24,7 @@ include: "workflow/rules/common.smk"
 rule all:
     input:
         "figures/REPORT.md",
-        anatomies(),  # the failures' anatomy of every evaluated network
+        analyses(),  # the failures' anatomy of every evaluated network, and the two-robot ones' cooperation
 
 
 include: "workflow/rules/train.smk"

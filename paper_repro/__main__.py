@@ -14,6 +14,7 @@ python -m paper_repro probe-pallet [--json]
 python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval]
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
+python -m paper_repro cooperation --run DIR --episodes 200 [--pair] --out FILE.json
 """
 
 from __future__ import annotations
@@ -231,10 +232,11 @@ def _probe_pallet(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``: the analysis of ``--run`` into
-    ``--out``; prints the result without its per-episode rows."""
+    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``, ``cooperation``: the analysis of
+    ``--run`` into ``--out``; prints the result without its per-episode rows."""
     from paper_repro.analysis import write_json
     from paper_repro.analysis.anatomy import anatomy
+    from paper_repro.analysis.cooperation import cooperation
     from paper_repro.analysis.pair_geometry import pair_geometry
     from paper_repro.analysis.prior_scale import prior_scale
     from paper_repro.analysis.stuck_q import stuck_q
@@ -246,8 +248,9 @@ def _analyze(args: argparse.Namespace) -> int:
         "stuck-q": stuck_q,
         "prior-scale": prior_scale,
         "pair-geometry": pair_geometry,
+        "cooperation": cooperation,
     }
-    options = {"pair": args.pair} if args.command == "anatomy" else {}
+    options = {"pair": args.pair} if args.command in ("anatomy", "cooperation") else {}
     result = analyses[args.command](args.run, args.episodes, nthread=args.threads, **options)
     write_json(args.out, result)
     print(
@@ -457,6 +460,7 @@ ANALYSES = {
     "stuck-q": "a one-robot network's Q(s, .) where its robot ends still, beside what staying is worth",
     "prior-scale": "the n-step TD error of each residual prior P built on a one-robot run's Q_single",
     "pair-geometry": "where Q_single's two robots stand at the end of their failed heavy-pallet episodes",
+    "cooperation": "where two robots push over every test episode: one face, adjacent, opposite, alone",
 }
 
 
@@ -468,7 +472,7 @@ def _add_analyses(commands: argparse._SubParsersAction) -> None:
         analysis.add_argument(
             "--episodes", type=_positive_int, default=200, help="fixed test starts played (default: 200)"
         )
-        if name == "anatomy":
+        if name in ("anatomy", "cooperation"):
             analysis.add_argument(
                 "--pair", action="store_true",
                 help="a one-robot run's Q_single on each of two robots, the heavy pallet "

@@ -11,6 +11,14 @@ import torch
 from paper_repro.__main__ import main
 from paper_repro.analysis import write_json
 from paper_repro.analysis.anatomy import anatomy, still_last_100
+from paper_repro.analysis.cooperation import (
+    RELATIONS,
+    cooperation,
+    episode_cooperation,
+    face_of,
+    push_to_goal_angle,
+    relation,
+)
 from paper_repro.analysis.pair_geometry import end_geometry, pair_geometry, robot_label
 from paper_repro.analysis.prior_scale import prior_scale, td_errors
 from paper_repro.analysis.stuck_q import stuck_q, stuck_state
@@ -221,3 +229,44 @@ def test_write_json_replaces_the_file_whole(tmp_path):
     write_json(path, {"y": [1, 2]})
     assert path.read_text() == '{\n  "y": [\n    1,\n    2\n  ]\n}\n'
     assert [p.name for p in path.parent.iterdir()] == ["b.json"]
+
+
+def test_cooperation_labels_faces_and_relations_on_hand_built_poses():
+    """The pallet at the origin, yaw 0 (its 1.2 m side along x), the goal at (5, 0): a robot 0.2 m behind
+    the -x face pushes along +x, straight at the goal (0 degrees); 0.5 m off any face it is away."""
+    pallet = np.array([0.0, 0.0, 0.0])
+    behind, front, side = np.array([-0.8, 0.0]), np.array([0.8, 0.0]), np.array([0.0, -0.6])
+    assert [face_of(xy, pallet) for xy in (front, behind, side)] == [0, 1, 3]
+    assert face_of(np.array([-1.1, 0.0]), pallet) == -1
+    assert push_to_goal_angle(1, pallet) == pytest.approx(0.0)
+    assert push_to_goal_angle(3, pallet) == pytest.approx(90.0)
+    assert push_to_goal_angle(0, pallet) == pytest.approx(180.0)
+    turned = np.array([0.0, 0.0, np.pi / 2])  # the pallet turned: its -x face now looks along -y
+    assert face_of(np.array([0.0, -0.8]), turned) == 1
+    assert [relation(f) for f in ((1, 1), (1, 3), (1, 0), (2, -1), (-1, -1))] == list(RELATIONS)
+
+
+def test_an_episodes_cooperation_counts_its_steps():
+    """Two robots behind the pallet for 3 steps, then one leaves for 1 step: 3 / 4 at one face, 1 / 4 alone,
+    the last step alone, the pushes together straight at the goal."""
+    pallet_pose = np.zeros((5, 3))
+    pallet_pose[:, 0] = np.linspace(0.0, 0.4, 5)  # it moves 0.4 m towards the goal
+    robot_poses = np.zeros((5, 2, 3))
+    robot_poses[:, :, 0] = pallet_pose[:, :1] - 0.8
+    robot_poses[:, 0, 1], robot_poses[:, 1, 1] = 0.2, -0.2
+    robot_poses[4, 1, :2] = [-3.0, 2.0]  # the second robot leaves at the last step
+    row = episode_cooperation(robot_poses, pallet_pose)
+    assert row["time_one_face"] == pytest.approx(0.75) and row["time_alone"] == pytest.approx(0.25)
+    assert row["end"] == "alone" and row["angle_to_goal_together"] == pytest.approx(0.0)
+    assert row["pallet_moved"] == pytest.approx(0.4)
+
+
+def test_cooperation_of_the_pair_counts_the_evaluations_failures(run, tmp_path):
+    failures = _failures(run, tmp_path, pallet_mass=0.3, num_robots=2)
+    result = cooperation(run, EPISODES, pair=True, nthread=1)
+    assert result["failures"]["episodes"] == len(failures) == sum(result["failures"]["end"].values())
+    assert [r["episode"] for r in result["episodes"]] == list(range(EPISODES))
+    for r in result["episodes"]:
+        assert sum(r[f"time_{k}"] for k in RELATIONS) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="cooperation needs two robots"):
+        cooperation(run, 2, nthread=1)

@@ -27,6 +27,8 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "report": 1,
     "anatomy": 38,  # the failures' anatomy of every trained network
     "anatomy_q_single_each": 3,  # and of each seed's Q_single on each robot
+    "cooperation": 23,  # where the two robots push, every two-robot network
+    "cooperation_q_single_each": 3,
     "all": 1,
 }
 SCREEN_JOBS = {  # config screening: 50 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
@@ -146,8 +148,8 @@ def test_reference_source_reads_the_committed_evaluations_and_evaluates_only_wha
     assert result.returncode == 0, result.stdout + result.stderr
     planned = _planned(result.stdout)
     assert "train" not in planned and "data/runs/" not in result.stdout
-    # Every evaluation (and anatomy) the tables and REPORT.md read is committed: none is made again.
-    assert not any(rule.startswith(("evaluate", "anatomy")) for rule in planned)
+    # Every evaluation and analysis the tables and REPORT.md read is committed: none is made again.
+    assert not any(rule.startswith(("evaluate", "anatomy", "cooperation")) for rule in planned)
     assert "data/eval/" not in result.stdout
     assert planned["record"] == PAPER_JOBS["record"] and planned["report"] == 1
     # Without some committed evaluations: one job per network that lacks any, from its committed model.pt.

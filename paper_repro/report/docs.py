@@ -22,6 +22,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from paper_repro.analysis.cooperation import RELATIONS
 from paper_repro.config import Experiment, load_config
 from paper_repro.learn.settings import LearnerSettings, TrainingSettings
 from paper_repro.report import paper_values as pv
@@ -534,7 +535,7 @@ def _label(e: str) -> str:
     if e in pv.REMEDIES:
         return f"region + reuse with {pv.REMEDIES[e]} (ours, the remedy)"
     label = pv.SHORT.get(e, pv.LABELS.get(e, e))
-    return label[0].lower() + label[1:]
+    return label[0].lower() + label[1:] if label[1:2].islower() else label  # not an acronym (IQL, DQN)
 
 
 def headline_block(source: Source) -> str:
@@ -667,6 +668,46 @@ def bench_learn_block(root: Path) -> str:
     return "\n".join(lines)
 
 
+def _shares(shares: dict) -> str:
+    return " / ".join("-" if shares[r] is None else f"{shares[r]:.2f}" for r in RELATIONS)
+
+
+def _degrees(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}"
+
+
+def cooperation_block(source: Source) -> str:
+    """Where the two robots push (``analysis.cooperation``) for every two-robot network of Table 4 and the
+    pair: per run, its failures by the relation they end in and the median share of their steps in each,
+    its successes' median shares, and the median angle between a push together and the goal."""
+    runs = [
+        (e, s, source.reference / e / f"seed{s}" / "cooperation_noise0.json")
+        for e in source.tables.table4_rows
+        for s in source.seeds(e)
+    ]
+    pair = source.reference / Q_SINGLE_EACH
+    runs += [
+        (f"{Q_SINGLE_EACH} (the pair)", s, pair / f"seed{s}_cooperation_noise0.json")
+        for s in source.seeds("single_region")
+    ]
+    order = " / ".join(RELATIONS)
+    lines = [
+        f"| network | seed | failures | failures ending ({order}) | failures' median share of steps "
+        f"({order}) | successes | successes' median share of steps ({order}) | angle to the goal together, "
+        "failures / successes (median, degrees) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for e, s, path in (run for run in runs if run[2].exists()):
+        fail, win = (_json(path)[kind] for kind in ("failures", "successes"))
+        ends = " / ".join(str(fail["end"][r]) for r in RELATIONS)
+        angles = " / ".join(_degrees(x["median_angle_to_goal_together"]) for x in (fail, win))
+        lines.append(
+            f"| {e} | {s} | {fail['episodes']} | {ends} | {_shares(fail['median_time'])} "
+            f"| {win['episodes']} | {_shares(win['median_time'])} | {angles} |"
+        )
+    return "\n".join(lines)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -696,6 +737,7 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "old_scene_conservative": lambda: old_scene_conservative_block(root),
         "experiment_keys": lambda: experiment_keys_block(root),
         "bench_learn": lambda: bench_learn_block(root),
+        "cooperation": lambda: cooperation_block(now),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(

@@ -10,8 +10,9 @@ The stored form holds the run's files (no checkpoint) with
 
 ``evaluations`` (the workflow's ``data/eval``) adds the run's evaluations
 ``{evaluations}/{experiment}/seed{seed}_{policy}.json`` / ``.csv`` as ``eval_{policy}.json`` /
-``eval_{policy}.csv.gz``, and its failures' anatomy ``seed{seed}_anatomy_noise0.json`` as
-``anatomy_noise0.json``: the names the committed runs give them (and the workflow's reference mode reads).
+``eval_{policy}.csv.gz``, and its analyses ``seed{seed}_{anatomy,cooperation}_noise0.json`` as
+``{anatomy,cooperation}_noise0.json``: the names the committed runs give them (and the workflow's
+reference mode reads).
 """
 
 from __future__ import annotations
@@ -40,6 +41,9 @@ class Link:
 
 Stored = bytes | Link
 """What a stored file holds: its bytes (compressed for a ``.csv.gz``), or the sibling it links to."""
+
+
+ANALYSES = ("anatomy_", "cooperation_")  # the analyses of its greedy test episodes (paper_repro.analysis)
 
 
 def is_per_episode_table(path: Path) -> bool:
@@ -135,7 +139,7 @@ def _evaluations_of(run: Path, evaluations: Path) -> dict[str, Stored]:
         if path.suffix not in (".json", ".csv"):
             continue
         stem = path.name.removeprefix(prefix)
-        name = stem if stem.startswith("anatomy_") else "eval_" + stem
+        name = stem if stem.startswith(ANALYSES) else "eval_" + stem
         if path.suffix == ".csv":
             found[name + COMPRESSED] = compress(path.read_bytes())
         else:

@@ -237,23 +237,29 @@ def table5_evals() -> list:
     return table_evals(TABLE5, SIGMAS) + q_single_evals(Q_SINGLE_EACH, SIGMAS)
 
 
-def anatomy_json(name, seed) -> str:
-    """The failures' anatomy of a network's greedy test episodes (a run of ``name``, or Q_SINGLE_EACH: the
-    seed's Q_single on each robot); in reference mode the committed one where it exists (beside the run's
-    evaluations; REFERENCE_DIR/{Q_SINGLE_EACH}/, named as in data/eval)."""
-    output = f"data/eval/{name}/seed{seed}_anatomy_noise0.json"
+def analysis_json(analysis, name, seed) -> str:
+    """An analysis (``anatomy``, ``cooperation``) of a network's greedy test episodes (a run of ``name``, or
+    Q_SINGLE_EACH: the seed's Q_single on each robot); in reference mode the committed one where it exists
+    (beside the run's evaluations; REFERENCE_DIR/{Q_SINGLE_EACH}/, named as in data/eval)."""
+    output = f"data/eval/{name}/seed{seed}_{analysis}_noise0.json"
     committed = (
         f"{REFERENCE_DIR}/{output.removeprefix('data/eval/')}"
         if name == Q_SINGLE_EACH
-        else f"{REFERENCE_DIR}/{name}/seed{seed}/anatomy_noise0.json"
+        else f"{REFERENCE_DIR}/{name}/seed{seed}/{analysis}_noise0.json"
     )
     return committed if REFERENCE and Path(committed).exists() else output
 
 
-def anatomies() -> list:
-    """The anatomy of every evaluated network: each run of Tables 3 and 4, and Q_single on each robot."""
-    runs = [anatomy_json(e, s) for e in TABLE3 + TABLE4 for s in seeds_of(e)]
-    return runs + [anatomy_json(Q_SINGLE_EACH, s) for s in seeds_of(Q_SINGLE_SOURCE)]
+TWO_ROBOT_EXPERIMENTS = [e for e in TABLE4 if EXPERIMENTS[e].num_robots == 2]
+
+
+def analyses() -> list:
+    """The failures' anatomy of every evaluated network (each run of Tables 3 and 4, and Q_single on each
+    robot) and, of every two-robot one, where its robots push (cooperation)."""
+    runs = [analysis_json("anatomy", e, s) for e in TABLE3 + TABLE4 for s in seeds_of(e)]
+    runs += [analysis_json("anatomy", Q_SINGLE_EACH, s) for s in seeds_of(Q_SINGLE_SOURCE)]
+    runs += [analysis_json("cooperation", e, s) for e in TWO_ROBOT_EXPERIMENTS for s in seeds_of(e)]
+    return runs + [analysis_json("cooperation", Q_SINGLE_EACH, s) for s in seeds_of(Q_SINGLE_SOURCE)]
 
 
 def run_models(experiments) -> list:

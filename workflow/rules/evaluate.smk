@@ -133,3 +133,45 @@ use rule anatomy as anatomy_q_single_each with:
         f"logs/anatomy/{Q_SINGLE_EACH}_seed{{seed}}.log",
     benchmark:
         f"benchmarks/anatomy/{Q_SINGLE_EACH}_seed{{seed}}.tsv"
+
+
+rule cooperation:
+    """Whether a two-robot network's robots push together (paper_repro.analysis.cooperation): over every
+    greedy test episode, how long they stay at one face, adjacent or opposite faces, or one alone, and the
+    angle of their pushes to the goal, its failures and successes apart."""
+    wildcard_constraints:
+        experiment=experiment_pattern(TWO_ROBOT_EXPERIMENTS),
+        seed=r"\d+",
+    input:
+        model=model_of,
+    output:
+        "data/eval/{experiment}/seed{seed}_cooperation_noise0.json",
+    params:
+        pair="",
+    log:
+        "logs/cooperation/{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/cooperation/{experiment}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime([(0, None)]),
+    shell:
+        "python -m paper_repro cooperation --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "{params.pair} --out {output} > {log} 2>&1"
+
+
+use rule cooperation as cooperation_q_single_each with:
+    # The same for Table 4's baseline: the seed's Q_single on each of two robots, the heavy pallet.
+    wildcard_constraints:
+        seed=r"\d+",
+    input:
+        model=q_single_model,
+    output:
+        f"data/eval/{Q_SINGLE_EACH}/seed{{seed}}_cooperation_noise0.json",
+    params:
+        pair="--pair",
+    log:
+        f"logs/cooperation/{Q_SINGLE_EACH}_seed{{seed}}.log",
+    benchmark:
+        f"benchmarks/cooperation/{Q_SINGLE_EACH}_seed{{seed}}.tsv"
