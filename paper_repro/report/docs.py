@@ -110,6 +110,14 @@ def table5_block(source: Source) -> str:
     return tables.markdown(tables.table5(evals)).strip()
 
 
+def best_validation(run: Path) -> tuple[float, int]:
+    """A run's best whole-arena validation success (evals.csv) and its episode, the latest among equals:
+    the network model_best.pt holds."""
+    evals = pd.read_csv(run / "evals.csv")
+    top = evals["whole_success"].max()
+    return float(top), int(evals.loc[evals["whole_success"] == top, "episode"].max())
+
+
 def final_vs_best_block(source: Source, experiments: Iterable[str]) -> str:
     """Per run: the final network (model.pt) and the best validated one (model_best.pt) on the test starts."""
     lines = [
@@ -122,9 +130,7 @@ def final_vs_best_block(source: Source, experiments: Iterable[str]) -> str:
             run = source.reference / e / f"seed{s}"
             final, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
             best = _json(run / "eval_best_noise0.json")
-            evals = pd.read_csv(run / "evals.csv")
-            top = evals["whole_success"].max()
-            episode = int(evals.loc[evals["whole_success"] == top, "episode"].max())  # latest among equals
+            top, episode = best_validation(run)
             gap = final["q_statistics"]["action_gap_median"]
             lines.append(
                 f"| {e} | {s} | {final['success_rate']:.3f} | {eps['success_rate']:.3f} "
@@ -514,9 +520,7 @@ def old_scene_conservative_block(root: Path) -> str:
     for e in order:
         for run in sorted((archived / e).glob("seed*")):
             greedy, eps = _json(run / "eval_noise0.json"), _json(run / "eval_noise0_eps0.05.json")
-            evals = pd.read_csv(run / "evals.csv")
-            top = evals["whole_success"].max()
-            episode = int(evals.loc[evals["whole_success"] == top, "episode"].max())  # latest among equals
+            top, episode = best_validation(run)
             t = _json(run / "timing.json")
             simulation, updates = (100 * t[k] / t["total"] for k in ("simulation", "updates"))
             other = 100 - simulation - updates
