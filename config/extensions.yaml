@@ -65,6 +65,14 @@ experiments:
   multi_region_reuse_residual_centred_l2:
     inherit: multi_region_reuse_residual_l2
     residual_l2_centred: true  # the pull on R's ranking of the actions only, its state value free
+  # Beyond the paper: the remedy trained under eq. 8's noise (action-robust RL, Tessler et al. 2019),
+  # where the pair breaks the deadlocks it meets greedy (docs/cooperation.md).
+  multi_region_reuse_residual_centred_l2_train_noise:
+    inherit: multi_region_reuse_residual_centred_l2
+    action_noise: 0.5
+  multi_region_reuse_residual_centred_l2_train_noise_levels:
+    inherit: multi_region_reuse_residual_centred_l2
+    action_noise: [0.0, 0.5, 1.0]  # each training episode draws its sigma from these
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.

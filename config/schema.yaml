@@ -127,7 +127,11 @@ $defs:
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}
       update: {enum: [fast, reference], description: "the gradient step: hand-written (fast) or autograd and torch.optim.Adam (reference); tested equal"}
       replay_warmup: {type: integer, minimum: 0, description: transitions stored before updates start}
-      action_noise: {type: number, minimum: 0, description: eq. 8 sigma during training}
+      action_noise:
+        description: "eq. 8 sigma during training; several: each training episode draws its own from them"
+        oneOf:
+          - {type: number, minimum: 0}
+          - {type: array, items: {type: number, minimum: 0}, minItems: 1}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       wall_penalty_scale: {type: number, minimum: 0, description: "the factor on eq. 7's wall penalties (1: as printed)"}
       state: {enum: [paper, last_action, walls, last_action_walls], description: "each robot's frame: eq. 5 (paper), and its previous action one-hot and/or its distances to the four walls (beyond the paper)"}

@@ -57,6 +57,8 @@ class Experiment(TrainingSettings):
         """Plain-JSON view (the form stored in ``config.json`` and ``model.pt``)."""
         out = dataclasses.asdict(self)
         out["hidden"] = list(self.hidden)
+        if isinstance(self.action_noise, tuple):
+            out["action_noise"] = list(self.action_noise)
         return out
 
     @classmethod
@@ -77,6 +79,8 @@ class Experiment(TrainingSettings):
         values = dict(values)
         name = values.pop("name")
         _validate(values, _schema()["$defs"]["experiment"], where)
+        if isinstance(values["action_noise"], list):
+            values["action_noise"] = tuple(values["action_noise"])
         return cls(name=name, **{**values, "hidden": tuple(values["hidden"])})
 
     def replace(self, **changes: Any) -> Experiment:

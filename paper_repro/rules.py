@@ -7,6 +7,7 @@ Everything here works on arrays of planar poses ``(x, y, yaw)``: robots ``(..., 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -115,6 +116,18 @@ def check_non_negative(name: str, value: float) -> float:
     if not np.isfinite(value) or value < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
+
+
+def check_action_noise(action_noise: float | Sequence[float]) -> float | tuple[float, ...]:
+    """Eq. 8's sigma: one number >= 0, or (beyond the paper) several, from which each episode draws its
+    own (``draw_action_noise``)."""
+    if isinstance(action_noise, str | bytes) or np.ndim(action_noise) not in (0, 1):
+        raise ValueError(f"action_noise must be a number >= 0 or a list of them, got {action_noise!r}")
+    if np.ndim(action_noise) == 0:
+        return check_non_negative("action_noise", action_noise)
+    if len(action_noise) == 0:
+        raise ValueError("action_noise must be a number >= 0 or a non-empty list of them, got []")
+    return tuple(check_non_negative("action_noise", sigma) for sigma in action_noise)
 
 
 def check_stage(stage: int | np.ndarray, num_stages: int = NUM_STAGES) -> np.ndarray:
@@ -341,13 +354,27 @@ def action_velocities(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def add_action_noise(
-    v: np.ndarray, w: np.ndarray, sigma: float, rng: NormalSampler
+    v: np.ndarray, w: np.ndarray, sigma: float | np.ndarray, rng: NormalSampler
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 8: add N(0, sigma) independently to v and to w of every robot."""
-    if sigma == 0.0:
+    """Eq. 8: add N(0, sigma) independently to v and to w of every robot; ``sigma`` one number, or one per
+    env ``(E,)`` for ``v`` and ``w`` of shape ``(E, R)`` (every draw is made then, one of sigma 0 adds 0)."""
+    sigma = np.asarray(sigma, dtype=float)
+    if not sigma.any():
         return v, w
-    noise = rng.normal(0.0, sigma, size=(2, *np.shape(v)))
+    scale = sigma.reshape(sigma.shape + (1,) * (np.ndim(v) - sigma.ndim))
+    noise = rng.normal(0.0, scale, size=(2, *np.shape(v)))
     return v + noise[0], w + noise[1]
+
+
+def draw_action_noise(
+    action_noise: float | tuple[float, ...], rng: np.random.Generator, size: int
+) -> np.ndarray:
+    """Eq. 8's sigma of ``size`` new episodes ``(size,)``: ``action_noise`` itself when one number (nothing
+    drawn), else each drawn uniformly from its values (beyond the paper: training under noise of several
+    levels, Tessler et al. 2019)."""
+    if np.ndim(action_noise) == 0:
+        return np.full(size, float(action_noise))
+    return rng.choice(np.asarray(action_noise, dtype=float), size=size)
 
 
 # --- Region-growing spawn (Sec. 6.1, Fig. 2b) -----------------------------------------------------------

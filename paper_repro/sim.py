@@ -81,6 +81,7 @@ class BatchedTransport:
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
         self._last_actions = np.full((self.num_envs, self.num_robots), rules.NO_ACTION, dtype=np.int64)
+        self._action_noise = np.zeros(self.num_envs)  # each env's eq. 8 sigma, drawn by its episode's start
 
     def reseed(self, seed: int | Sequence[int]) -> None:
         """The random streams of the spawns and the action noise: one for the whole batch (an int), or one
@@ -95,10 +96,18 @@ class BatchedTransport:
         self._spawn_rngs = [np.random.default_rng(spawn) for spawn, _ in streams]
         self._noise_rngs = [np.random.default_rng(noise) for _, noise in streams]
 
-    def set_action_noise(self, sigma: float) -> None:
+    def set_action_noise(self, sigma: float | tuple[float, ...]) -> None:
         """Eq. 8 sigma of the steps from now on (the one setting the compiled model does not depend on:
-        an evaluation sweeps it over one build)."""
+        an evaluation sweeps it over one build); several values: each episode that starts from now on
+        draws its own."""
         self.settings = self.settings.replace(action_noise=sigma)
+        if np.ndim(self.settings.action_noise) == 0:
+            self._action_noise[:] = self.settings.action_noise
+
+    @property
+    def action_noise(self) -> np.ndarray:
+        """Each env's eq. 8 sigma in its current episode ``(E,)``."""
+        return self._action_noise.copy()
 
     # --- poses -------------------------------------------------------------------------------------
     def _poses_of(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -130,6 +139,16 @@ class BatchedTransport:
         self._steps[idx] = 0
         self._needs_reset[idx] = False
         self._last_actions[idx] = rules.NO_ACTION
+        self._draw_action_noise(idx)
+
+    def _draw_action_noise(self, idx: np.ndarray) -> None:
+        """Each new episode's sigma, from the noise stream of the batch or of its env."""
+        noise = self.settings.action_noise
+        if not self._per_env:
+            self._action_noise[idx] = rules.draw_action_noise(noise, self._noise_rngs[0], idx.size)
+        else:
+            for i in idx:
+                self._action_noise[i] = rules.draw_action_noise(noise, self._noise_rngs[i], 1)[0]
 
     # --- episodes ----------------------------------------------------------------------------------
     def set_stage(self, stage: int | np.ndarray) -> None:
@@ -168,13 +187,13 @@ class BatchedTransport:
         when ``None``): an env's stream then follows its own episodes only."""
         v, w = rules.action_velocities(actions)
         if not self._per_env:
-            v, w = rules.add_action_noise(v, w, self.settings.action_noise, self._noise_rngs[0])
+            v, w = rules.add_action_noise(v, w, self._action_noise[: len(actions)], self._noise_rngs[0])
         else:
             moving = np.ones(len(actions), dtype=bool) if moving is None else moving
             v, w = v.copy(), w.copy()
             for k in np.flatnonzero(moving):
                 v[k : k + 1], w[k : k + 1] = rules.add_action_noise(
-                    v[k : k + 1], w[k : k + 1], self.settings.action_noise, self._noise_rngs[k]
+                    v[k : k + 1], w[k : k + 1], self._action_noise[k], self._noise_rngs[k]
                 )
         ctrl = np.zeros((len(actions), self.model.nu))
         ctrl[:, self._drive] = v
@@ -258,6 +277,7 @@ class BatchedTransport:
             "steps": self._steps.copy(),
             "needs_reset": self._needs_reset.copy(),
             "last_actions": self._last_actions.copy(),
+            "action_noise": self._action_noise.copy(),
             "stage": self._stage.copy(),
             "per_env_streams": self._per_env,
             "spawn_rngs": [rng.bit_generator.state for rng in self._spawn_rngs],
@@ -276,6 +296,12 @@ class BatchedTransport:
             self._last_actions[...] = state["last_actions"]
         elif rules.has_last_action(self.settings.state):  # a checkpoint from before the key
             raise ValueError("simulator state lacks the robots' previous actions (last_actions)")
+        if "action_noise" in state:
+            self._action_noise[...] = state["action_noise"]
+        elif np.ndim(self.settings.action_noise) == 0:  # a checkpoint from before per-episode sigmas
+            self._action_noise[:] = self.settings.action_noise
+        else:
+            raise ValueError("simulator state lacks each env's eq. 8 sigma (action_noise)")
         self._stage[...] = state["stage"]
         if state["per_env_streams"] != self._per_env or len(state["spawn_rngs"]) != len(self._spawn_rngs):
             raise ValueError("simulator state has another number of random streams (seed: int or per env)")

@@ -166,3 +166,14 @@ def test_overrides_are_validated():
         load_experiment("config/paper.yaml", "single_region", {"episodes": 0})
     with pytest.raises(ConfigError, match="unknown override key"):
         load_experiment("config/paper.yaml", "single_region", {"episodez": 3})
+
+
+def test_action_noise_of_several_values_round_trips(tmp_path):
+    doc = _paper()
+    doc["experiments"]["single_none"]["action_noise"] = [0, 0.5, 1]
+    experiment = load_experiment(_write(tmp_path, doc), "single_none")
+    assert experiment.action_noise == (0, 0.5, 1)
+    assert Experiment.from_dict(experiment.to_dict()) == experiment
+    doc["experiments"]["single_none"]["action_noise"] = []
+    with pytest.raises(ConfigError, match="experiments.single_none.action_noise"):
+        load_config(_write(tmp_path, doc))

@@ -222,3 +222,35 @@ def test_bad_input_names_the_argument():
         rules.check_num_robots(3)
     with pytest.raises(ValueError, match="action_noise must be"):
         rules.check_non_negative("action_noise", -0.1)
+
+
+def test_action_noise_of_one_sigma_per_env_draws_as_one_sigma():
+    v, w = rules.action_velocities(np.zeros((4, 2), dtype=int))
+    one = rules.add_action_noise(v, w, 0.5, np.random.default_rng(1))
+    per_env = rules.add_action_noise(v, w, np.full(4, 0.5), np.random.default_rng(1))
+    np.testing.assert_array_equal(one, per_env)
+    mixed_v, mixed_w = rules.add_action_noise(v, w, np.array([0.0, 0.5, 0.0, 1.0]), np.random.default_rng(1))
+    np.testing.assert_array_equal(mixed_v[[0, 2]], v[[0, 2]])  # sigma 0 adds nothing
+    np.testing.assert_array_equal(mixed_v[1], one[0][1])  # the same draws, scaled by each env's sigma
+    np.testing.assert_allclose(mixed_w[3] - w[3], 2.0 * (one[1][3] - w[3]))
+
+
+def test_draw_action_noise_of_one_value_or_several():
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    np.testing.assert_array_equal(rules.draw_action_noise(0.5, rng, 3), [0.5, 0.5, 0.5])
+    assert rng.bit_generator.state == state  # one value draws nothing
+    drawn = rules.draw_action_noise((0.0, 0.5, 1.0), rng, 3000)
+    assert set(np.unique(drawn)) == {0.0, 0.5, 1.0}
+    assert np.bincount((drawn * 2).astype(int)) / 3000 == pytest.approx([1 / 3] * 3, abs=0.03)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [(-0.5, ">= 0"), ([], "non-empty"), ([0.5, -1.0], ">= 0"), ("0.5", "a number >= 0 or a list"),
+     ([[0.5]], "a number >= 0 or a list")],
+)  # fmt: skip
+def test_check_action_noise_names_the_value(value, message):
+    with pytest.raises(ValueError, match=f"action_noise must be .*{message}"):
+        rules.check_action_noise(value)
+    assert rules.check_action_noise([0, 0.5]) == (0.0, 0.5) and rules.check_action_noise(1) == 1.0

@@ -149,3 +149,18 @@ def test_scene_settings_of_every_experiment_are_its_scene_keys():
         settings.replace(max_steps=0)
     sim.set_action_noise(0.5)  # the one setting that changes on a built simulator
     assert sim.settings == settings.replace(action_noise=0.5)
+
+
+def test_each_composer_episode_draws_its_sigma_from_several():
+    env = scene.load(SceneSettings(action_noise=(0.0, 2.0)), seed=0)
+    drawn = set()
+    for _ in range(12):
+        env.reset()
+        drawn.add(env.task.action_noise)
+    assert drawn == {0.0, 2.0}
+    env = scene.load(SceneSettings(action_noise=(0.0,)), seed=0)  # sigma 0 drawn: a straight line
+    env.reset()
+    env.task.set_poses(env.physics, [[1.0, 0.0, 0.0]], [4.0, -2.0, 0.0])
+    for _ in range(5):
+        env.step(np.array([0]))
+    assert env.task.poses(env.physics)[0][0, 1] == pytest.approx(0.0, abs=1e-9)

@@ -183,3 +183,27 @@ def test_inactive_envs_stay_frozen():
     assert reward[1] == 0 and info["steps"].tolist() == [1, 0, 1]
     with pytest.raises(ValueError, match="active must have shape"):
         sim.step(np.zeros((3, 1), dtype=int), active=np.ones(2, dtype=bool))
+
+
+def test_each_episode_draws_its_sigma_from_several():
+    settings = SceneSettings(num_robots=2, pallet_mass=0.3, max_steps=4, action_noise=(0.0, 1.0))
+    sim = BatchedTransport(12, settings, seed=5, nthread=1)
+    quiet = BatchedTransport(12, settings.replace(action_noise=0.0), seed=5, nthread=1)
+    np.testing.assert_array_equal(sim.reset(stage=2), quiet.reset(stage=2))  # the same spawns
+    sigma = sim.action_noise
+    assert set(sigma) == {0.0, 1.0}
+    actions = np.zeros((12, 2), dtype=int)
+    for _ in range(3):
+        sim.step(actions)
+        quiet.step(actions)
+    still = sigma == 0.0  # an episode of sigma 0 moves as without noise, the others do not
+    np.testing.assert_array_equal(sim.poses()[0][still], quiet.poses()[0][still])
+    assert not np.isclose(sim.poses()[0][~still], quiet.poses()[0][~still]).all(axis=(1, 2)).any()
+    saved = sim.state_dict()
+    sim.step(actions)  # the episodes end (T = 4) ...
+    sim.step(actions)  # ... and the next ones draw their sigma again
+    assert not np.array_equal(sim.action_noise, sigma)
+    sim.load_state_dict(saved)
+    np.testing.assert_array_equal(sim.action_noise, sigma)
+    sim.set_action_noise(0.5)  # one value: every env at once (an evaluation's sweep)
+    np.testing.assert_array_equal(sim.action_noise, np.full(12, 0.5))

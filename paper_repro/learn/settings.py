@@ -196,8 +196,10 @@ class TrainingSettings(LearnerSettings):
     and ``torch.optim.Adam``, where every term is written once); tested equal."""
     replay_warmup: int
     """Transitions stored before the first gradient step (0: learn from the first episode)."""
-    action_noise: float
-    """Eq. 8 sigma on v and w during training (0 in the paper)."""
+    action_noise: float | tuple[float, ...]
+    """Eq. 8 sigma on v and w during training (0 in the paper); several values (beyond the paper, training
+    under noise: Tessler et al. 2019, action-robust RL): each training episode draws its sigma from them,
+    uniformly. The validations during training run in the same noise."""
     wall_penalty: str
     """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
     wall_penalty_scale: float

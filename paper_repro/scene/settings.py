@@ -42,8 +42,9 @@ class SceneSettings:
     """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
     pallet_mass: float = 0.1
     """The paper's pallet mass in kg, 0.1 (light) or 0.3 (heavy): ``scene.pallet.PALLETS``."""
-    action_noise: float = 0.0
-    """Eq. 8 sigma on v and w (0: no noise)."""
+    action_noise: float | tuple[float, ...] = 0.0
+    """Eq. 8 sigma on v and w (0: no noise); several values (beyond the paper): each episode draws its
+    sigma from them, uniformly (``rules.draw_action_noise``)."""
     control_period: float = DEFAULT_CONTROL_PERIOD
     """Seconds per control step, a multiple of the physics step."""
     max_steps: int = DEFAULT_MAX_STEPS
@@ -64,7 +65,7 @@ class SceneSettings:
     def __post_init__(self) -> None:
         rules.check_num_robots(self.num_robots)
         pallet_physics(self.pallet_mass)
-        rules.check_non_negative("action_noise", self.action_noise)
+        object.__setattr__(self, "action_noise", rules.check_action_noise(self.action_noise))
         check_control_period(self.control_period)
         if (
             isinstance(self.max_steps, bool)

@@ -46,6 +46,7 @@ class TransportTask(composer.Task):
 
         self._index_cache = None
         self._last_actions = np.full(self.num_robots, rules.NO_ACTION, dtype=np.int64)
+        self._action_noise = 0.0  # drawn by each episode's start
         self._task_observables = {"state": observable.Generic(self.observation)}
         self._task_observables["state"].enabled = True
         self._reset_episode_counters()
@@ -120,6 +121,11 @@ class TransportTask(composer.Task):
         self._last_actions = np.full(self.num_robots, rules.NO_ACTION, dtype=np.int64)
 
     @property
+    def action_noise(self) -> float:
+        """Eq. 8 sigma of this episode (``settings.action_noise``, or the one drawn from its values)."""
+        return self._action_noise
+
+    @property
     def last_actions(self) -> np.ndarray:
         """Each robot's action of the last control step, ``(R,)`` (``rules.NO_ACTION`` before the first)."""
         return self._last_actions.copy()
@@ -141,6 +147,7 @@ class TransportTask(composer.Task):
         rng = np.random.default_rng(random_state.randint(2**32, dtype=np.uint64))
         robots, pallet = rules.sample_spawn(rng, 1, self.num_robots, self._stage)
         self.set_poses(physics, robots[0], pallet[0])
+        self._action_noise = float(rules.draw_action_noise(self.settings.action_noise, rng, 1)[0])
         self._reset_episode_counters()
 
     def action_spec(self, physics: mjcf.Physics) -> specs.BoundedArray:
@@ -158,7 +165,7 @@ class TransportTask(composer.Task):
         action = rules.check_actions(action, (self.num_robots,))
         self._last_actions = action.copy()
         v, w = rules.action_velocities(action)
-        v, w = rules.add_action_noise(v, w, self.settings.action_noise, random_state)  # eq. 8
+        v, w = rules.add_action_noise(v, w, self.action_noise, random_state)  # eq. 8
         drive, turn = self.actuator_indices(physics)
         physics.data.ctrl[drive] = v
         physics.data.ctrl[turn] = w
