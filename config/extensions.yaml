@@ -73,6 +73,11 @@ experiments:
   multi_region_reuse_residual_centred_l2_train_noise_levels:
     inherit: multi_region_reuse_residual_centred_l2
     action_noise: [0.0, 0.5, 1.0]  # each training episode draws its sigma from these
+  # Beyond the paper: what cooperation needs in R's state, the pallet's yaw relative to each robot and
+  # where its partner is and faces; P keeps each robot's Q_single on its own part of each frame.
+  multi_region_reuse_residual_centred_l2_pallet_yaw_partner:
+    inherit: multi_region_reuse_residual_centred_l2
+    state: last_action_pallet_yaw_partner
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.

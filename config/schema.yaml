@@ -134,7 +134,9 @@ $defs:
           - {type: array, items: {type: number, minimum: 0}, minItems: 1}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       wall_penalty_scale: {type: number, minimum: 0, description: "the factor on eq. 7's wall penalties (1: as printed)"}
-      state: {enum: [paper, last_action, walls, last_action_walls], description: "each robot's frame: eq. 5 (paper), and its previous action one-hot and/or its distances to the four walls (beyond the paper)"}
+      state:
+        enum: [paper, last_action, walls, last_action_walls, last_action_pallet_yaw, last_action_partner, last_action_pallet_yaw_partner]
+        description: "each robot's frame: eq. 5 (paper), and beyond the paper its previous action one-hot, its distances to the four walls, the pallet's yaw, its partner (rules.STATE_PARTS)"
       start_frames: {enum: [repeat, zeros], description: "a new episode's older frames: its first frame repeated, or zeros"}
       floor_friction: {enum: [axes, isotropic], description: "how the floor holds the pallet: friction on each planar joint (a square) or Coulomb's through a floor contact (a circle)"}
       eval_every: {type: integer, minimum: 1, description: finished episodes between greedy evaluations}

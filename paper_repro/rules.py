@@ -63,11 +63,21 @@ SPAWN_MAX_TRIES = 10_000
 NUM_ROBOTS_ALLOWED = (1, 2)
 
 # --- What a robot's frame holds (the state of the Q-network input; eq. 5 and beyond) -------------------
-# "paper": eq. 5 as printed. Beyond the paper: "last_action" appends the robot's previous action as a
-# one-hot (R2D2, Kapturowski et al. 2019; zeros in an episode's first frame), "walls" the robot's
-# distances to the four walls along its own axes (``wall_distances``), "last_action_walls" both, in that
-# order: [eq. 5 (6), previous action (6), walls (4)].
-STATES = ("paper", "last_action", "walls", "last_action_walls")
+# "paper": eq. 5 as printed. Beyond the paper, each state appends parts to eq. 5, in this order:
+# "last_action", the robot's previous action as a one-hot (R2D2, Kapturowski et al. 2019; zeros in an
+# episode's first frame); "walls", its distances to the four walls along its own axes
+# (``wall_distances``); "pallet_yaw", the pallet's yaw relative to its heading (``pallet_yaw``);
+# "partner", where its partner is and which way it faces (``partner``: what cooperation needs to see).
+STATE_PARTS = {
+    "paper": (),
+    "last_action": ("last_action",),
+    "walls": ("walls",),
+    "last_action_walls": ("last_action", "walls"),
+    "last_action_pallet_yaw": ("last_action", "pallet_yaw"),
+    "last_action_partner": ("last_action", "partner"),
+    "last_action_pallet_yaw_partner": ("last_action", "pallet_yaw", "partner"),
+}
+STATES = tuple(STATE_PARTS)
 DEFAULT_STATE = "paper"
 NO_ACTION = -1  # the previous action of a robot in its episode's first frame
 WALL_RANGE = 3.5  # m: wall distances are clipped here, the range of the Waffle's LDS-01 (360-degree LiDAR)
@@ -206,9 +216,14 @@ def rectangles_overlap(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> 
 
 # --- State (eq. 5) -------------------------------------------------------------------------------------
 def _relative(robot_poses: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
-    """``[d, cos(theta), sin(theta)]`` ``(..., R, 3)`` of a target seen from each robot, theta being the
-    angle from the robot heading to the target."""
-    delta = target_xy[..., None, :] - robot_poses[..., :2]
+    """``[d, cos(theta), sin(theta)]`` ``(..., R, 3)`` of a target ``(..., 2)`` seen from each robot, theta
+    being the angle from the robot heading to the target."""
+    return _seen_from(robot_poses, target_xy[..., None, :])
+
+
+def _seen_from(robot_poses: np.ndarray, targets_xy: np.ndarray) -> np.ndarray:
+    """``[d, cos(theta), sin(theta)]`` ``(..., R, 3)`` of each robot's own target ``(..., R, 2)``."""
+    delta = targets_xy - robot_poses[..., :2]
     distance = np.linalg.norm(delta, axis=-1)
     theta = np.arctan2(delta[..., 1], delta[..., 0]) - robot_poses[..., 2]
     return np.stack([distance, np.cos(theta), np.sin(theta)], axis=-1)
@@ -224,31 +239,74 @@ def observation(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
 
 
 def has_last_action(state: str) -> bool:
-    return check_state(state) in ("last_action", "last_action_walls")
+    return "last_action" in STATE_PARTS[check_state(state)]
 
 
-def has_walls(state: str) -> bool:
-    return check_state(state) in ("walls", "last_action_walls")
+def has_partner(state: str) -> bool:
+    """Whether ``state`` shows each robot its partner (a scene of two or more robots)."""
+    return "partner" in STATE_PARTS[check_state(state)]
+
+
+def reads_prefix(inner: str, state: str) -> bool:
+    """Whether every frame of ``state`` starts with the frame of ``inner`` (its parts first, in order): a
+    Q_single trained on ``inner`` then reads the first ``frame_size(inner)`` numbers of each frame."""
+    parts = STATE_PARTS[check_state(inner)]
+    return STATE_PARTS[check_state(state)][: len(parts)] == parts
 
 
 def frame_size(state: str = DEFAULT_STATE) -> int:
-    """Numbers in one robot's frame of ``state``: 6 (eq. 5), + 6 (previous action), + 4 (walls); the
-    layout is ``frame_bounds``'."""
+    """Numbers in one robot's frame of ``state``: 6 (eq. 5), + 6 (previous action), + 4 (walls), + 2
+    (pallet yaw), + 5 (partner); the layout is ``frame_bounds``'."""
     return frame_bounds(state)[0].size
 
 
 def frame_bounds(state: str = DEFAULT_STATE) -> tuple[np.ndarray, np.ndarray]:
-    """The range ``(low, high)`` of one frame of ``state``: eq. 5's distances up to the arena's diagonal
-    (and 10 cm of contact give), cosines and sines in [-1, 1], the one-hot in [0, 1], walls in
-    [0, WALL_RANGE]."""
+    """The range ``(low, high)`` of one frame of ``state``: distances up to the arena's diagonal (and 10 cm
+    of contact give), cosines and sines in [-1, 1], the one-hot in [0, 1], walls in [0, WALL_RANGE]."""
     diagonal = np.hypot(np.ptp(ARENA_X), np.ptp(ARENA_Y)) + 0.1
+    bounds = {
+        "last_action": ([0.0] * NUM_ACTIONS, [1.0] * NUM_ACTIONS),
+        "walls": ([0.0] * 4, [WALL_RANGE] * 4),
+        "pallet_yaw": ([-1.0] * 2, [1.0] * 2),
+        "partner": ([0.0] + [-1.0] * 4, [diagonal] + [1.0] * 4),
+    }
     low = [0.0, -1.0, -1.0, 0.0, -1.0, -1.0]
     high = [diagonal, 1.0, 1.0, diagonal, 1.0, 1.0]
-    if has_last_action(state):
-        low, high = low + [0.0] * NUM_ACTIONS, high + [1.0] * NUM_ACTIONS
-    if has_walls(state):
-        low, high = low + [0.0] * 4, high + [WALL_RANGE] * 4
+    for part in STATE_PARTS[check_state(state)]:
+        low, high = low + bounds[part][0], high + bounds[part][1]
     return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
+
+
+def pallet_yaw(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """The pallet's yaw relative to each robot's heading ``(..., R, 2)``: ``[cos 2 phi, sin 2 phi]``, phi
+    the pallet's yaw minus the robot's; twice the angle, as the footprint is the same turned by 180
+    degrees (which face a robot is at, and which way the pallet's long side runs, from its own axes)."""
+    phi = np.asarray(pallet_pose, dtype=float)[..., None, 2] - np.asarray(robot_poses, dtype=float)[..., 2]
+    return np.stack([np.cos(2.0 * phi), np.sin(2.0 * phi)], axis=-1)
+
+
+def partner_index(robot_poses: np.ndarray) -> np.ndarray:
+    """Each robot's partner ``(..., R)``: the nearest other robot (with two robots, the other one)."""
+    xy = np.asarray(robot_poses, dtype=float)[..., :2]
+    num_robots = xy.shape[-2]
+    if num_robots < 2:
+        raise ValueError("a robot's partner needs two or more robots")
+    distance = np.linalg.norm(xy[..., :, None, :] - xy[..., None, :, :], axis=-1)
+    distance[..., np.arange(num_robots), np.arange(num_robots)] = np.inf
+    return np.argmin(distance, axis=-1)
+
+
+def partner(robot_poses: np.ndarray) -> np.ndarray:
+    """Each robot's partner (``partner_index``) seen from it ``(..., R, 5)``: ``[d, cos, sin]`` of the angle
+    from its heading to the partner's pose (as eq. 5 sees the pallet), then ``[cos, sin]`` of the
+    partner's heading minus its own."""
+    robot_poses = np.asarray(robot_poses, dtype=float)
+    other = np.take_along_axis(robot_poses, partner_index(robot_poses)[..., None], axis=-2)
+    heading = other[..., 2] - robot_poses[..., 2]
+    return np.concatenate(
+        [_seen_from(robot_poses, other[..., :2]), np.stack([np.cos(heading), np.sin(heading)], axis=-1)],
+        axis=-1,
+    )
 
 
 def wall_distances(robot_poses: np.ndarray) -> np.ndarray:
@@ -282,15 +340,21 @@ def frame(
     state: str = DEFAULT_STATE,
 ) -> np.ndarray:
     """Every robot's frame of ``state`` ``(..., R, frame_size(state))``: eq. 5 (``observation``), then the
-    previous action one-hot (``last_actions (..., R)``, ``NO_ACTION`` in an episode's first frame) and the
-    wall distances (``wall_distances``) where ``state`` has them. ``state="paper"`` is eq. 5 itself."""
+    parts ``state`` has, in ``STATE_PARTS``' order: the previous action one-hot (``last_actions (..., R)``,
+    ``NO_ACTION`` in an episode's first frame), the wall distances (``wall_distances``), the pallet's yaw
+    (``pallet_yaw``), the partner (``partner``). ``state="paper"`` is eq. 5 itself."""
     parts = [observation(robot_poses, pallet_pose)]
-    if has_last_action(state):
-        if last_actions is None:
-            raise ValueError(f"state {state!r} needs the robots' previous actions")
-        parts.append(last_action_one_hot(np.broadcast_to(last_actions, parts[0].shape[:-1])))
-    if has_walls(state):
-        parts.append(wall_distances(robot_poses))
+    for part in STATE_PARTS[check_state(state)]:
+        if part == "last_action":
+            if last_actions is None:
+                raise ValueError(f"state {state!r} needs the robots' previous actions")
+            parts.append(last_action_one_hot(np.broadcast_to(last_actions, parts[0].shape[:-1])))
+        elif part == "walls":
+            parts.append(wall_distances(robot_poses))
+        elif part == "pallet_yaw":
+            parts.append(pallet_yaw(robot_poses, pallet_pose))
+        else:
+            parts.append(partner(robot_poses))
     return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 

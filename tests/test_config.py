@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from paper_repro import rules
 from paper_repro.config import (
     ConfigError,
     Experiment,
@@ -177,3 +178,9 @@ def test_action_noise_of_several_values_round_trips(tmp_path):
     doc["experiments"]["single_none"]["action_noise"] = []
     with pytest.raises(ConfigError, match="experiments.single_none.action_noise"):
         load_config(_write(tmp_path, doc))
+
+
+def test_the_schema_lists_every_state():
+    with open("config/schema.yaml") as f:
+        schema = yaml.safe_load(f)
+    assert tuple(schema["$defs"]["partial_experiment"]["properties"]["state"]["enum"]) == rules.STATES

@@ -29,6 +29,8 @@ def test_batched_equals_composer_over_300_steps_with_contacts(
     case, wall_penalty, wall_penalty_scale, state, floor_friction
 ):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
+    if rules.has_partner(state) and num_robots == 1:
+        pytest.skip("a state that shows the partner needs two robots")
     actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
     settings = SceneSettings(

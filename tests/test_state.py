@@ -4,6 +4,7 @@ the stored model, policy reuse, the evaluation and the envs."""
 
 import numpy as np
 import pytest
+import torch
 
 import paper_repro
 from paper_repro import rules
@@ -13,7 +14,7 @@ from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.policy import FrameStack, QPolicy, greedy, load_model
 from paper_repro.run.evaluate import evaluate_run, evaluation_setup
 from paper_repro.run.train import load_q_single, train
-from paper_repro.scene.settings import SceneSettings
+from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 from paper_repro.sim import BatchedTransport
 
 TINY = {"episodes": 4, "max_steps": 20, "iterations": 5, "num_envs": 2, "batch_size": 16}
@@ -53,7 +54,7 @@ def test_wall_distances_clip_and_broadcast():
 
 
 def test_frame_sizes_and_layout():
-    assert [rules.frame_size(s) for s in rules.STATES] == [6, 12, 10, 16]
+    assert [rules.frame_size(s) for s in rules.STATES] == [6, 12, 10, 16, 14, 17, 19]
     robots = np.array([[[5.5, 0.0, 0.0], [2.0, 1.0, 0.3]]])
     pallet = np.array([[3.0, 0.0, 0.2]])
     last = np.array([[2, rules.NO_ACTION]])
@@ -74,6 +75,50 @@ def test_frame_sizes_and_layout():
         rules.frame_size("lidar")
     with pytest.raises(ValueError, match="start_frames must be one of"):
         FrameStack(1, 1, 3, start_frames="ones")
+
+
+def test_pallet_yaw_and_partner_on_hand_built_poses():
+    # robot 0 at the origin facing east, robot 1 at (1, 1) facing north; the pallet turned by 45 degrees
+    robots = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, np.pi / 2]])
+    half = np.sqrt(0.5)
+    np.testing.assert_allclose(
+        rules.pallet_yaw(robots, np.array([3.0, 0.0, np.pi / 4])), [[0.0, 1.0], [0.0, -1.0]], atol=1e-12
+    )  # 2 x 45 degrees from robot 0; 2 x (45 - 90) from robot 1
+    np.testing.assert_allclose(  # the footprint turned by 180 degrees is the same footprint
+        rules.pallet_yaw(robots, np.array([3.0, 0.0, np.pi])),
+        rules.pallet_yaw(robots, np.zeros(3)),
+        atol=1e-12,
+    )
+    seen = rules.partner(robots)
+    # robot 0 sees robot 1 sqrt(2) away at 45 degrees to its left, turned by +90 degrees
+    np.testing.assert_allclose(seen[0], [np.sqrt(2), half, half, 0.0, 1.0], atol=1e-12)
+    # robot 1 (facing north) sees robot 0 behind it to its left (at 135 degrees), turned by -90 degrees
+    np.testing.assert_allclose(seen[1], [np.sqrt(2), -half, half, 0.0, -1.0], atol=1e-12)
+    three = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.5, 0.0, np.pi]])
+    np.testing.assert_array_equal(rules.partner_index(three), [2, 2, 0])  # the nearest other robot
+    assert rules.partner(three)[1, 0] == pytest.approx(2.5)
+    with pytest.raises(ValueError, match="needs two or more robots"):
+        rules.partner(robots[:1])
+
+
+def test_the_cooperation_parts_come_after_the_robots_own():
+    robots = np.array([[[5.5, 0.0, 0.0], [2.0, 1.0, 0.3]]])
+    pallet = np.array([[3.0, 0.0, 0.2]])
+    last = np.array([[2, 4]])
+    full = rules.frame(robots, pallet, last, "last_action_pallet_yaw_partner")
+    assert full.shape == (1, 2, 19)
+    np.testing.assert_array_equal(full[..., :12], rules.frame(robots, pallet, last, "last_action"))
+    np.testing.assert_array_equal(full[..., 12:14], rules.pallet_yaw(robots, pallet))
+    np.testing.assert_array_equal(full[..., 14:], rules.partner(robots))
+    np.testing.assert_array_equal(
+        rules.frame(robots, pallet, last, "last_action_partner")[..., 12:], full[..., 14:]
+    )
+    assert rules.reads_prefix("last_action", "last_action_pallet_yaw_partner")
+    assert rules.reads_prefix("paper", "walls") and rules.reads_prefix("walls", "walls")
+    assert not rules.reads_prefix("walls", "last_action_partner")
+    assert not rules.reads_prefix("last_action_partner", "last_action")
+    with pytest.raises(ValueError, match="num_robots must be >= 2"):
+        SceneSettings(state="last_action_partner")
 
 
 @pytest.mark.parametrize("state", rules.STATES)
@@ -177,19 +222,22 @@ def test_qpolicy_defaults_are_eq5():
 @pytest.mark.parametrize("state", rules.STATES)
 def test_env_observation_spaces_follow_the_state(state):
     size = rules.frame_size(state)
-    env = TransportEnv(SceneSettings(state=state), frames=3, start_frames="zeros")
+    # one robot, or (a state that shows the partner) two whose joint action 3 is (0, 3) and 1 is (0, 1)
+    one = SceneSettings(state=state) if not rules.has_partner(state) else TWO_ROBOTS.replace(state=state)
+    robots = one.num_robots
+    env = TransportEnv(one, frames=3, start_frames="zeros")
     obs, _ = env.reset(seed=0)
-    assert env.observation_space.shape == (3 * size,) and env.observation_space.contains(obs)
+    assert env.observation_space.shape == (robots * 3 * size,) and env.observation_space.contains(obs)
     assert not obs[: 2 * size].any()  # zeros before the first frame
     for action in (3, 1):
         obs, *_ = env.step(action)
         assert env.observation_space.contains(obs)
     if rules.has_last_action(state):
-        frames = obs.reshape(3, size)  # oldest first: the first frame, after action 3, after action 1
+        frames = obs.reshape(robots, 3, size)[-1]  # oldest first: the first frame, after 3, after 1
         np.testing.assert_array_equal(frames[:, 6:12], [np.zeros(6), np.eye(6)[3], np.eye(6)[1]])
     env.close()
-    vec = TransportVectorEnv(2, SceneSettings(state=state), frames=2, nthread=1)
-    assert vec.single_observation_space.shape == (2 * size,)
+    vec = TransportVectorEnv(2, one, frames=2, nthread=1)
+    assert vec.single_observation_space.shape == (robots * 2 * size,)
     vec.close()
     two = TransportParallelEnv(SceneSettings(num_robots=2, pallet_mass=0.3, state=state))
     observations, _ = two.reset(seed=0)
@@ -243,3 +291,37 @@ def test_q_multi_iql_and_policy_reuse_read_the_bigger_frames(last_action_run, tm
     np.testing.assert_array_equal(obs[..., 6:12], np.eye(6)[actions])
     run = train(reuse, 0, tmp_path / "reuse", device="cpu", quiet=True, nthread=1, reuse_from=last_action_run)
     assert load_model(run)[1]["n_inputs"] == 2 * 3 * 12
+
+
+def test_a_residual_q_multi_sees_the_partner_where_its_pair_reads_its_own_frames(last_action_run, tmp_path):
+    state = "last_action_pallet_yaw_partner"
+    reuse = load_experiment(
+        "config/extensions.yaml", "multi_region_reuse_residual_centred_l2",
+        TINY | {"state": state, "start_frames": "zeros"},
+    )  # fmt: skip
+    q_single = load_q_single(last_action_run, reuse)  # a Q_single of eq. 5 and its previous action
+    training = DQNTraining(reuse, 0, nthread=1, q_single=q_single)
+    training.start_episodes()
+    training.sim.step(np.zeros((2, 2), dtype=int))
+    obs = training.sim.observe()
+    training.frames.push(obs)
+    assert training.frames.history.shape == (2, 2, 3, 19)
+    own = training.frames.history[..., :12].reshape(4, -1)  # each robot's frames as Q_single saw them
+    actions, _ = training.act(np.zeros(2), np.ones(2))  # psi 1: Q_single acts on its own part
+    np.testing.assert_array_equal(actions.reshape(-1), greedy(q_single[0], own, "cpu"))
+    (learner,) = training.learners
+    joint = torch.from_numpy(training.frames.joint())
+    with torch.no_grad():
+        single = q_single[0](torch.from_numpy(own)).reshape(2, 12)
+        np.testing.assert_allclose(training.pair.robot_values(joint), single, rtol=1e-6)
+        assert learner.online.n_inputs == 2 * 3 * 19  # R reads every frame whole
+    run = train(
+        reuse, 0, tmp_path / "partner", device="cpu", quiet=True, nthread=1, reuse_from=last_action_run
+    )
+    (net,), stored = load_model(run)
+    assert stored["experiment"]["state"] == state and net.prior.single_frame_size == 12
+    summary = evaluate_run(run, episodes=2, out=tmp_path / "e.json", nthread=1)
+    assert summary["episodes"] == 2
+    walls = reuse.replace(state="walls")
+    with pytest.raises(ValueError, match="Q_single was trained with state 'last_action'"):
+        load_q_single(last_action_run, walls)

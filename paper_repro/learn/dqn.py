@@ -144,8 +144,9 @@ def _pair_prior(
         raise ValueError(f"experiment {e.name}: a residual Q_multi takes no q_single_init_steps")
     if not isinstance(q_single[0], QNetwork):
         raise ValueError(f"experiment {e.name}: {key} needs a plain Q-network as Q_single")
-    frame_size = rules.frame_size(e.state)
-    return PairPrior(q_single[0], e.num_robots, e.frames, frame_size, kind).to(device)
+    net, frames = q_single
+    frame_size, single_frame_size = rules.frame_size(e.state), net.n_inputs // frames
+    return PairPrior(net, e.num_robots, e.frames, frame_size, kind, single_frame_size).to(device)
 
 
 class DQNTraining:
@@ -188,6 +189,8 @@ class DQNTraining:
         # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
         self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
         self.q_single_frames = 0 if q_single is None else q_single[1]
+        # the first numbers of each frame, those of Q_single's state (rules.reads_prefix)
+        self.q_single_frame_size = 0 if q_single is None else q_single[0].n_inputs // q_single[1]
         if e.q_single_init_steps > 0 and (q_single is None or self.independent):
             raise ValueError(
                 f"experiment {e.name}: q_single_init_steps needs policy reuse and the joint Q_multi (dqn)"
@@ -260,7 +263,8 @@ class DQNTraining:
             use_single = self.stats.steps < np.round(psi * self.experiment.max_steps)
         else:
             use_single = self.act_rng.random(len(actions)) < psi
-        own = self.frames.history[:, :, -self.q_single_frames :].reshape(actions.size, -1)
+        own = self.frames.history[:, :, -self.q_single_frames :, : self.q_single_frame_size]
+        own = own.reshape(actions.size, -1)
         single = greedy(self.q_single, own, self.device).reshape(actions.shape)
         demonstration = use_single.copy()
         if self.experiment.reuse_epsilon > 0:  # off by default: the random stream of Algorithm 2 as printed
@@ -386,7 +390,7 @@ class DQNTraining:
         (learner,), (replay,) = self.learners, self.replays
         obs = torch.from_numpy(replay.contents()[0]).to(self.device)
         own = obs.view(len(obs), e.num_robots, e.frames, self.frames.frame_size)[
-            :, :, -self.q_single_frames :
+            :, :, -self.q_single_frames :, : self.q_single_frame_size
         ]
         with torch.no_grad():
             q1, q2 = self.q_single(own[:, 0].flatten(1)), self.q_single(own[:, 1].flatten(1))

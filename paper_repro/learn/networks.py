@@ -114,20 +114,32 @@ class PairPrior(nn.Module):
       learnt value plus the robots' advantages; on the pair's own episodes its value is near zero:
       docs/residual_q_multi.md).
 
-    Every kind is greedy where the pair is (argmax_a1 Q_1, argmax_a2 Q_2). No parameter trains."""
+    Every kind is greedy where the pair is (argmax_a1 Q_1, argmax_a2 Q_2). No parameter trains.
+    ``single_frame_size``: the numbers of each frame Q_single reads, the first of each (its state's parts:
+    ``rules.reads_prefix``; ``None``: the whole frame), where R reads every frame whole."""
 
-    def __init__(self, q_single: QNetwork, num_robots: int, frames: int, frame_size: int, kind: str) -> None:
+    def __init__(
+        self,
+        q_single: QNetwork,
+        num_robots: int,
+        frames: int,
+        frame_size: int,
+        kind: str,
+        single_frame_size: int | None = None,
+    ) -> None:
         super().__init__()
         if kind not in PRIORS:
             raise ValueError(f"the prior's kind must be one of {PRIORS}, got {kind!r}")
-        single_frames, rest = divmod(q_single.n_inputs, frame_size)
-        if rest or not 0 < single_frames <= frames:
+        single_frame_size = frame_size if single_frame_size is None else single_frame_size
+        single_frames, rest = divmod(q_single.n_inputs, single_frame_size)
+        if rest or not 0 < single_frames <= frames or single_frame_size > frame_size:
             raise ValueError(
-                f"Q_single reads {q_single.n_inputs} inputs: not 1 to {frames} frames of {frame_size}"
+                f"Q_single reads {q_single.n_inputs} inputs: not 1 to {frames} frames of the first "
+                f"{single_frame_size} of {frame_size} numbers"
             )
         self.q_single = q_single.requires_grad_(False)
         self.num_robots, self.frames, self.frame_size, self.kind = num_robots, frames, frame_size, kind
-        self.single_frames = single_frames
+        self.single_frames, self.single_frame_size = single_frames, single_frame_size
 
     @property
     def n_inputs(self) -> int:
@@ -144,6 +156,7 @@ class PairPrior(nn.Module):
         return {
             "kind": self.kind, "num_robots": self.num_robots, "frames": self.frames,
             "frame_size": self.frame_size, "q_single": [q.n_inputs, q.n_actions, hidden, q.dueling],
+            "single_frame_size": self.single_frame_size,
         }  # fmt: skip
 
     @classmethod
@@ -151,7 +164,10 @@ class PairPrior(nn.Module):
         """A prior of the architecture :meth:`arch` returned, its Q_single's weights to be loaded."""
         n_inputs, n_actions, hidden, dueling = arch["q_single"]
         q_single = QNetwork(n_inputs, n_actions, tuple(hidden), dueling)
-        return cls(q_single, arch["num_robots"], arch["frames"], arch["frame_size"], arch["kind"])
+        return cls(
+            q_single, arch["num_robots"], arch["frames"], arch["frame_size"], arch["kind"],
+            arch.get("single_frame_size"),  # absent from a model stored before frames grew beyond Q_single's
+        )  # fmt: skip
 
     @property
     def robot_values_size(self) -> int:
@@ -164,8 +180,10 @@ class PairPrior(nn.Module):
         1's first): what the replay memory keeps beside each state, so that an update combines them
         (:meth:`combine`) instead of running Q_single on every sampled state."""
         b = obs.shape[0]
-        own = obs.view(b, self.num_robots, self.frames, self.frame_size)[:, :, -self.single_frames :]
-        flat = own.reshape(b * self.num_robots, self.single_frames * self.frame_size)
+        own = obs.view(b, self.num_robots, self.frames, self.frame_size)[
+            :, :, -self.single_frames :, : self.single_frame_size
+        ]
+        flat = own.reshape(b * self.num_robots, self.single_frames * self.single_frame_size)
         return self.q_single(flat).view(b, self.robot_values_size)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:

@@ -209,7 +209,10 @@ class TrainingSettings(LearnerSettings):
     """What each robot's frame holds (``rules.frame``): ``paper``, eq. 5's 6 numbers; beyond the paper,
     ``last_action``: and the robot's previous action one-hot (6; zeros in an episode's first frame, as R2D2
     feeds it), ``walls``: and its distances to the four walls ahead, left, behind and right along its own
-    axes (4, clipped at 3.5 m, the LDS range), ``last_action_walls``: both."""
+    axes (4, clipped at 3.5 m, the LDS range), ``last_action_walls``: both; for what learns cooperation,
+    ``last_action_pallet_yaw``: and the pallet's yaw relative to its heading (2), ``last_action_partner``:
+    and where its partner is and which way it faces (5), ``last_action_pallet_yaw_partner``: both
+    (``rules.STATE_PARTS``; a Q_single of ``last_action`` reads the first 12 numbers of each frame)."""
     start_frames: str
     """The older frames of a new episode's frame stack: ``repeat`` its first frame, or ``zeros`` (beyond the
     paper: "just started" then differs from "stuck")."""

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from paper_repro import rules
 from paper_repro.config import ConfigError, Experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.episodes import EPISODE_FIELDS
@@ -216,8 +217,13 @@ def load_q_single(run: str | Path, experiment: Experiment) -> tuple[QFunction, i
             f"--reuse-from {run}: Q_single was trained at control_period {single['control_period']} s, "
             f"this experiment steps at {experiment.control_period} s"
         )
-    for key in ("state", "start_frames"):  # Q_single reads each robot's own frames of Q_multi's stack
-        if single[key] != getattr(experiment, key):
+    # Q_single reads each robot's own frames of Q_multi's stack: the start of each (the parts of its
+    # state), after the same start of an episode
+    for key, fits in (
+        ("state", rules.reads_prefix(single["state"], experiment.state)),
+        ("start_frames", single["start_frames"] == experiment.start_frames),
+    ):
+        if not fits:
             raise ValueError(
                 f"--reuse-from {run}: Q_single was trained with {key} {single[key]!r}, this experiment "
                 f"{experiment.name} has {key} {getattr(experiment, key)!r}"

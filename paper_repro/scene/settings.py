@@ -54,9 +54,9 @@ class SceneSettings:
     wall_penalty_scale: float = rules.DEFAULT_WALL_PENALTY_SCALE
     """The factor on eq. 7's wall penalties (1: as printed; ``rules.DEFAULT_WALL_PENALTY_SCALE``)."""
     state: str = rules.DEFAULT_STATE
-    """What each robot's frame holds (``rules.STATES``, ``rules.frame``): ``paper`` (eq. 5),
-    ``last_action`` (and the previous action one-hot), ``walls`` (and the distances to the four walls),
-    ``last_action_walls`` (both)."""
+    """What each robot's frame holds (``rules.STATE_PARTS``, ``rules.frame``): ``paper`` (eq. 5), and
+    beyond it the previous action one-hot, the distances to the four walls, the pallet's yaw, the
+    partner."""
     floor_friction: str = DEFAULT_FLOOR_FRICTION
     """How the floor holds the pallet (``scene.pallet.FLOOR_FRICTIONS``): ``axes`` (per-joint friction,
     the runs of the earlier default) or ``isotropic`` (Coulomb's, through a floor contact; config/paper.yaml's
@@ -76,6 +76,8 @@ class SceneSettings:
         rules.check_wall_penalty(self.wall_penalty)
         rules.check_non_negative("wall_penalty_scale", self.wall_penalty_scale)
         rules.check_state(self.state)
+        if rules.has_partner(self.state) and self.num_robots < 2:
+            raise ValueError(f"state {self.state!r} shows each robot its partner: num_robots must be >= 2")
         check_floor_friction(self.floor_friction)
 
     @classmethod
