@@ -67,9 +67,6 @@ experiments:
     residual_l2_centred: true  # the pull on R's ranking of the actions only, its state value free
   # Beyond the paper: the remedy trained under eq. 8's noise (action-robust RL, Tessler et al. 2019),
   # where the pair breaks the deadlocks it meets greedy (docs/cooperation.md).
-  multi_region_reuse_residual_centred_l2_train_noise:
-    inherit: multi_region_reuse_residual_centred_l2
-    action_noise: 0.5
   multi_region_reuse_residual_centred_l2_train_noise_levels:
     inherit: multi_region_reuse_residual_centred_l2
     action_noise: [0.0, 0.5, 1.0]  # each training episode draws its sigma from these
@@ -217,9 +214,10 @@ experiments:
 # (workflow/rules/screening.smk): `snakemake --cores 2 screening` trains, evaluates and tables every screen
 # (data/screens/, figures/screens/), `snakemake --cores 2 screen_state` one of them, and `--config
 # source=reference` tables the committed runs without training. A screen's experiments resolve on the
-# calibrated default they were screened on, `default` (it preceded today's: docs/archive/eq5_state_axes_floor.md);
-# a policy-reuse run's Q_single is the same seed's run of its q_single_source, in the screen that lists it
-# or, listed by none, in its own screen.
+# calibrated default they were screened on, `default` (it preceded today's: docs/archive/eq5_state_axes_floor.md),
+# or, `on_current_default`, on today's; a policy-reuse run's Q_single is the same seed's run of its
+# q_single_source, in the screen on the same default that lists it, else (on today's default) the
+# workflow's own run, else in its own screen. `noise`: eq. 8 sigmas a screen's runs are also evaluated at.
 screening:
   default:                   # eq. 5's state, eq. 7 as printed, the per-axis floor, a 64 x 64 Q_single, M = 2000
     defaults: {state: paper, wall_penalty: replace, floor_friction: axes}
@@ -259,6 +257,13 @@ screening:
         - {name: multi_region_reuse_margin_last_action_add_deep_isotropic, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_l2_last_action_add_deep_isotropic, seeds: [0, 1]}
+    cooperation:             # two robots on today's default: what makes them push together (docs/cooperation.md)
+      dir: screening_cooperation
+      on_current_default: true
+      noise: [0.5, 1]
+      experiments:
+        - {name: multi_region_reuse_residual_centred_l2_pallet_yaw_partner, seeds: [0]}
+        - {name: multi_region_reuse_residual_centred_l2_train_noise_levels, seeds: [0]}
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

@@ -42,6 +42,8 @@ properties:
           required: [dir, experiments]
           properties:
             dir: {type: string, pattern: "^[A-Za-z0-9_]+$", description: "the screen's directory under data/reference/ (committed) and data/screens/ (trained)"}
+            on_current_default: {type: boolean, description: "its experiments resolve on the config's own default (else on screening.default); its policy-reuse runs start from the workflow's Q_single and face the workflow's pair"}
+            noise: {type: array, items: {type: number, exclusiveMinimum: 0}, uniqueItems: true, description: "eq. 8 sigmas its runs are also evaluated at, greedy"}
             experiments:
               type: array
               items:

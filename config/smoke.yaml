@@ -27,3 +27,6 @@ screening:                   # one run of each screen, the residual's Q_single f
       experiments: [{name: multi_region_reuse_margin, seeds: [0]}]
     residual:
       experiments: [{name: multi_region_reuse_residual_centred_l2_last_action_add_deep_isotropic, seeds: [0]}]
+    cooperation:               # its Q_single: the workflow's single_region; its noise: noise_sigmas'
+      noise: [2]
+      experiments: [{name: multi_region_reuse_residual_centred_l2_pallet_yaw_partner, seeds: [0]}]

@@ -6,7 +6,8 @@ python -m paper_repro evaluate --run DIR --condition 0 A.json --condition 1 B.js
 python -m paper_repro record --run DIR --episodes 0 1 --out-dir DIR
 python -m paper_repro report table3|...|fig7|markdown INPUTS --out STEM
 python -m paper_repro report docs [--check]
-python -m paper_repro report screen --runs RUN... [--q-singles RUN...] --out FILE.md
+python -m paper_repro report screen --runs RUN... [--q-singles RUN...] [--pairs EXPERIMENT/seedK=FILE...]
+    [--noise SIGMA...] --out FILE.md
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
@@ -162,16 +163,27 @@ def _report_docs(args: argparse.Namespace) -> int:
 
 
 def _report_screen(args: argparse.Namespace) -> int:
-    """``report screen --runs RUN... [--q-singles RUN...] --out FILE.md``: a screen's table."""
+    """``report screen --runs RUN... [--q-singles RUN...] [--pairs Q_SINGLE/seedK=FILE...] [--noise
+    SIGMA...] --out FILE.md``: a screen's table."""
     from paper_repro.report.docs import run_pairs, screen_block
     from paper_repro.run.train import atomic_write
 
-    if args.out is None or not args.runs:
-        raise ValueError("report screen needs --runs and --out")
+    if args.out is None:
+        raise ValueError("report screen needs --out")
     missing = [run for run in [*args.runs, *args.q_singles] if not Path(run).is_dir()]
     if missing:
         raise ValueError(f"report screen: no run directory {missing[0]}")
-    text = screen_block([Path(run) for run in args.runs], run_pairs(Path(run) for run in args.q_singles))
+    pairs = run_pairs(Path(run) for run in args.q_singles)
+    for pair in args.pairs:
+        key, sep, greedy = pair.partition("=")
+        if not sep or key.count("/") != 1 or not Path(greedy).is_file():
+            raise ValueError(f"report screen: --pairs {pair!r} is not Q_SINGLE/seedK=EXISTING_FILE.json")
+        pairs[tuple(key.split("/"))] = Path(greedy)
+    text = (
+        screen_block([Path(run) for run in args.runs], pairs, args.noise)
+        if args.runs
+        else "No run of this screen is there yet (in reference mode: none is committed)."
+    )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     atomic_write(Path(args.out), lambda tmp: tmp.write_text(text + "\n"))
     print(args.out)
@@ -390,12 +402,21 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     report.add_argument(
         "--root", default=".", help="docs: the repository whose README.md and docs/ are rebuilt"
     )
-    report.add_argument("--runs", nargs="+", default=[], help="screen: the screen's run directories")
+    report.add_argument("--runs", nargs="*", default=[], help="screen: the screen's run directories")
     report.add_argument(
         "--q-singles",
         nargs="+",
         default=[],
         help="screen: the Q_single runs whose pairs its two-robot runs face",
+    )
+    report.add_argument(
+        "--pairs",
+        nargs="+",
+        default=[],
+        help="screen: Q_SINGLE/seedK=FILE, the greedy evaluation of a pair its two-robot runs face",
+    )
+    report.add_argument(
+        "--noise", nargs="+", type=float, default=[], help="screen: eq. 8 sigmas its runs were evaluated at"
     )
     report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
     report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")

@@ -62,19 +62,31 @@ def tables_of(config: dict) -> Tables:
 @dataclass(frozen=True)
 class Screen:
     """A named screen (config ``screening.screens``): experiments beyond the tables, each on its seeds,
-    resolved on the default they were screened on (``config.screened_config``)."""
+    resolved on the default they were screened on: ``screening.default`` (``config.screened_config``), or
+    the config's own (``on_current_default``)."""
 
     name: str
     directory: str
     """Its directory: data/reference/{directory} (the committed runs), data/screens/{directory} (trained)."""
     seeds: dict[str, tuple[int, ...]]
     """Each experiment's seeds, in the config's order."""
+    on_current_default: bool = False
+    """Its experiments resolve on the config's own default, a policy-reuse run's Q_single is the
+    workflow's run of its q_single_source, and its two-robot runs face the workflow's pair."""
+    noise: tuple[float, ...] = ()
+    """Eq. 8 sigmas its runs are also evaluated at, greedy (beside greedy and eval_epsilons)."""
 
 
 def screens_of(config: dict) -> dict[str, Screen]:
     """The screens of a config, by name (none without a ``screening`` section)."""
     screens = (config.get("screening") or {}).get("screens") or {}
     return {
-        name: Screen(name, s["dir"], {e["name"]: tuple(e["seeds"]) for e in s["experiments"]})
+        name: Screen(
+            name,
+            s["dir"],
+            {e["name"]: tuple(e["seeds"]) for e in s["experiments"]},
+            s.get("on_current_default", False),
+            tuple(s.get("noise", ())),
+        )
         for name, s in screens.items()
     }

@@ -31,11 +31,15 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "cooperation_q_single_each": 3,
     "all": 1,
 }
-SCREEN_JOBS = {  # config screening: 50 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
-    "train_screen": 53,  # listed by none, and the state screen's 3 x 256 one that the residual screen
-    "evaluate_screen": 53,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair
-    "evaluate_screen_pair": 30,
-    "screen_table": 3,
+SCREEN_JOBS = {  # config screening: 52 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
+    "train_screen": 55,  # listed by none, and the state screen's 3 x 256 one that the residual screen
+    "evaluate_screen": 55,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair,
+    "evaluate_screen_pair": 30,  # a two-robot one with where its robots push
+    "cooperation_screen": 25,
+    "evaluate_screen_noise": 4,  # the cooperation screen's two runs at sigma 0.5 and 1
+    "train": 1,  # its Q_single: the workflow's single_region seed 0, and the workflow's pair it faces
+    "evaluate_q_single_each": 1,
+    "screen_table": 4,
     "screening": 1,
 }
 # The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as
@@ -221,7 +225,13 @@ def smoke(tmp_path_factory):
 
 
 def test_smoke_screens_train_evaluate_and_table_their_runs(smoke):
-    for screen, rows in (("state", 1), ("remedies", 2), ("residual", 2)):  # a two-robot run and its pair
+    screens = (
+        ("state", 1),
+        ("remedies", 2),
+        ("residual", 2),
+        ("cooperation", 2),
+    )  # a two-robot run, its pair
+    for screen, rows in screens:
         lines = (smoke / "figures" / "screens" / f"{screen}.md").read_text().splitlines()
         assert len(lines) == 2 + rows and all(" - " not in line for line in lines[2:]), lines
     run = smoke / "data" / "screens" / "screening_reuse"
@@ -234,6 +244,14 @@ def test_smoke_screens_train_evaluate_and_table_their_runs(smoke):
     for name in ("eval_noise0", "eval_noise0_eps0.05", "eval_best_noise0"):
         assert json.loads((run / f"{name}.json").read_text())["episodes"] == 10
     assert json.loads((run / "anatomy_noise0.json").read_text())["summary"]["failed"] >= 0
+    # on today's default: the workflow's own Q_single, R's frames with the pallet's yaw and the partner
+    run = smoke / "data" / "screens" / "screening_cooperation"
+    run = run / "multi_region_reuse_residual_centred_l2_pallet_yaw_partner" / "seed0"
+    config = json.loads((run / "config.json").read_text())
+    assert config["experiment"]["state"] == "last_action_pallet_yaw_partner"
+    assert config["reuse_from"].endswith("data/runs/single_region/seed0")
+    assert json.loads((run / "eval_noise2.json").read_text())["episodes"] == 10
+    assert len(json.loads((run / "cooperation_noise0.json").read_text())["episodes"]) == 10
 
 
 def test_smoke_workflow_writes_the_data_contract(smoke):

@@ -14,7 +14,7 @@ import ast
 import inspect
 import json
 import re
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -29,7 +29,7 @@ from paper_repro.report import paper_values as pv
 from paper_repro.report import tables
 from paper_repro.report.stats import mean_ci
 from paper_repro.run.files import run_file
-from paper_repro.workflow_tables import Q_SINGLE_EACH, Tables, tables_of
+from paper_repro.workflow_tables import Q_SINGLE_EACH, Screen, Tables, screens_of, tables_of
 
 BLOCK = re.compile(r"<!-- generated: (?P<name>[\w-]+) -->\n(?P<body>.*?)\n?<!-- end: (?P=name) -->", re.S)
 RESULT_NUMBER = re.compile(r"(?<![\d.])\d\.\d{3}(?!\d)")  # 0.727: how the tables print a success rate
@@ -202,21 +202,21 @@ def workflow_run_block(run: Path) -> str:
     return "\n".join(lines)
 
 
-def _run_cells(run: Path) -> list[str]:
-    """A screening run's final network greedy and at epsilon 0.05, its best validated network greedy, its
-    validations (episodes 400, 800, ...) and its wall time."""
-    rates = [_json(run / f"{name}.json")["success_rate"] for name in ("eval_noise0", "eval_noise0_eps0.05")]
-    best = _json(run / "eval_best_noise0.json")["success_rate"]
+def _run_cells(run: Path, noise: Sequence[float] = ()) -> list[str]:
+    """A screening run's final network greedy, at epsilon 0.05 and under each sigma of ``noise``, its best
+    validated network greedy, its validations (episodes 400, 800, ...) and its wall time."""
+    greedy = run / "eval_noise0.json"
+    rates = [_rate(path) for path in [greedy, *_protocol_files(greedy, noise)]]
+    best = _rate(run / "eval_best_noise0.json")
     evals = pd.read_csv(run / "evals.csv")["whole_success"]
     total = _json(run / "timing.json")["total"]
     validation = " ".join(f"{v:.2f}" for v in evals)
-    return [f"{rates[0]:.3f}", f"{rates[1]:.3f}", f"{best:.3f}", validation, f"{total:.0f}"]
+    return [*rates, best, validation, f"{total:.0f}"]
 
 
-def _pair_cells(greedy: Path) -> list[str]:
-    """The untrained pair's greedy and epsilon-0.05 test results (``..._eps0.05.json`` beside ``greedy``)."""
-    eps = greedy.with_name(greedy.stem + "_eps0.05.json")
-    return [_rate(greedy), _rate(eps)] + ["n/a"] * 3
+def _pair_cells(greedy: Path, noise: Sequence[float] = ()) -> list[str]:
+    """The untrained pair's greedy, epsilon-0.05 and each sigma's test results (beside ``greedy``)."""
+    return [_rate(path) for path in [greedy, *_protocol_files(greedy, noise)]] + ["n/a"] * 3
 
 
 def _screen_runs(directory: Path) -> list[Path]:
@@ -230,19 +230,46 @@ def _episode_successes(summary: Path) -> pd.Series:
     return pd.read_csv(table)["success"].astype(bool)
 
 
-TWO_ROBOT_COLUMNS = (
-    "experiment | seed | final network, greedy | final, epsilon 0.05 | best validated network, greedy "
-    "| validation (episodes 400, 800, ...) | wall time, s | won / lost against the pair, greedy"
-)
+def two_robot_columns(noise: Sequence[float] = ()) -> str:
+    """The columns of a screen's two-robot runs; with ``noise``, each sigma's test result and the starts
+    won and lost against the pair in every protocol."""
+    under = [f"final, sigma {sigma:g}" for sigma in noise]
+    protocols = ["greedy"] + (["epsilon 0.05", *(f"sigma {sigma:g}" for sigma in noise)] if noise else [])
+    return " | ".join(
+        ["experiment", "seed", "final network, greedy", "final, epsilon 0.05", *under]
+        + ["best validated network, greedy", "validation (episodes 400, 800, ...)", "wall time, s"]
+        + [f"won / lost against the pair, {protocol}" for protocol in protocols]
+    )
 
 
-def screen_block(runs: Iterable[Path], pairs: Mapping[tuple[str, str], Path] | None = None) -> str:
+def _protocol_files(greedy: Path, noise: Sequence[float]) -> list[Path]:
+    """The evaluations beside a greedy one (``..._noise0.json``): epsilon 0.05, then each sigma's."""
+    stem = greedy.name.removesuffix("noise0.json")
+    return [greedy.with_name(f"{stem}noise0_eps0.05.json")] + [
+        greedy.with_name(f"{stem}noise{sigma:g}.json") for sigma in noise
+    ]
+
+
+def _won_lost(ours: Path, theirs: Path) -> str:
+    """The test starts solved by ``ours`` and not ``theirs``, and the other way round."""
+    if not (ours.exists() and theirs.exists()):
+        return "-"
+    mine, other = _episode_successes(ours), _episode_successes(theirs)
+    if len(mine) != len(other):
+        raise ValueError(f"{ours} and {theirs} evaluate different test starts")
+    return f"{int((mine & ~other).sum())} / {int((other & ~mine).sum())}"
+
+
+def screen_block(
+    runs: Iterable[Path], pairs: Mapping[tuple[str, str], Path] | None = None, noise: Sequence[float] = ()
+) -> str:
     """A screen's table (``report screen``: the workflow's figures/screens/NAME.md, and the docs' screen
     blocks), each run a directory ``{experiment}/seed{k}/`` (a missing file reads ``-``). One-robot runs:
     their test results, their Q_single on each of two robots (the pair), alone on the heavy pallet, and
     the anatomy of their failures. Two-robot runs: their test results and the test starts won and lost
     against the untrained pair of their Q_single (solved by one and not the other): ``pairs``, the pair's
-    greedy test evaluation by (Q_single experiment, ``seed{k}``), whose rows follow."""
+    greedy test evaluation by (Q_single experiment, ``seed{k}``), whose rows follow; with ``noise``, also
+    greedy under each sigma, and won and lost in every protocol."""
     runs = sorted(runs, key=lambda path: path.parts[-2:])
     robots = {run: _json(run / "config.json")["experiment"]["num_robots"] for run in runs}
     sections = []
@@ -259,7 +286,8 @@ def screen_block(runs: Iterable[Path], pairs: Mapping[tuple[str, str], Path] | N
     two = [run for run in runs if robots[run] == 2]
     if two:
         pairs = pairs or {}
-        lines = [f"| {TWO_ROBOT_COLUMNS} |", "|" + " --- |" * len(TWO_ROBOT_COLUMNS.split(" | "))]
+        columns = two_robot_columns(noise)
+        lines = [f"| {columns} |", "|" + " --- |" * len(columns.split(" | "))]
         used = {}
         for run in two:
             q_single = _json(run / "config.json")["experiment"]["q_single_source"]
@@ -267,17 +295,21 @@ def screen_block(runs: Iterable[Path], pairs: Mapping[tuple[str, str], Path] | N
             if key not in pairs:
                 raise ValueError(f"{run}: no run of its Q_single {q_single} {run.name} among {sorted(pairs)}")
             used[key] = pairs[key]
-            ours, theirs = _episode_successes(run / "eval_noise0.json"), _episode_successes(pairs[key])
-            if len(ours) != len(theirs):
-                raise ValueError(f"{run} and the pair of {q_single} evaluate different test starts")
-            won, lost = int((ours & ~theirs).sum()), int((theirs & ~ours).sum())
+            ours, theirs = [run / "eval_noise0.json"], [pairs[key]]
+            if noise:
+                ours, theirs = (
+                    ours + _protocol_files(ours[0], noise),
+                    theirs + _protocol_files(theirs[0], noise),
+                )
+            won_lost = [_won_lost(mine, other) for mine, other in zip(ours, theirs, strict=True)]
             seed = run.name.removeprefix("seed")
             lines.append(
-                "| " + " | ".join([run.parent.name, seed, *_run_cells(run), f"{won} / {lost}"]) + " |"
+                "| " + " | ".join([run.parent.name, seed, *_run_cells(run, noise), *won_lost]) + " |"
             )
         for (q_single, seed), greedy in sorted(used.items()):
             cells = [f"{Q_SINGLE_EACH} of {q_single} (no training)", seed.removeprefix("seed")]
-            lines.append("| " + " | ".join([*cells, *_pair_cells(greedy), "n/a"]) + " |")
+            not_applicable = ["n/a"] * (1 + (1 + len(noise) if noise else 0))
+            lines.append("| " + " | ".join([*cells, *_pair_cells(greedy, noise), *not_applicable]) + " |")
         sections.append("\n".join(lines))
     return "\n\n".join(sections)
 
@@ -689,11 +721,16 @@ def cooperation_block(source: Source) -> str:
         for e in source.tables.table4_rows
         for s in source.seeds(e)
     ]
+    return cooperation_rows(runs + _pair_cooperation(source, source.seeds("single_region")))
+
+
+def _pair_cooperation(source: Source, seeds: Iterable[int]) -> list[tuple[str, int, Path]]:
     pair = source.reference / Q_SINGLE_EACH
-    runs += [
-        (f"{Q_SINGLE_EACH} (the pair)", s, pair / f"seed{s}_cooperation_noise0.json")
-        for s in source.seeds("single_region")
-    ]
+    return [(f"{Q_SINGLE_EACH} (the pair)", s, pair / f"seed{s}_cooperation_noise0.json") for s in seeds]
+
+
+def cooperation_rows(runs: Iterable[tuple[str, int, Path]]) -> str:
+    """The cooperation table of ``(network, seed, cooperation_noise0.json)`` (a missing file: no row)."""
     order = " / ".join(RELATIONS)
     lines = [
         f"| network | seed | failures | failures ending ({order}) | failures' median share of steps "
@@ -710,6 +747,45 @@ def cooperation_block(source: Source) -> str:
             f"| {win['episodes']} | {_shares(win['median_time'])} | {angles} |"
         )
     return "\n".join(lines)
+
+
+def cooperation_screen_runs(root: Path) -> tuple[Screen, list[Path], list[Path]]:
+    """The cooperation screen (config ``screening.screens.cooperation``, on today's default), its committed
+    runs, and beside them today's remedies and Table 5's method (the paper's) on the same seeds."""
+    source = today(root)
+    screen = screens_of(load_config(root / "config" / "extensions.yaml"))["cooperation"]
+    runs = _screen_runs(source.reference / screen.directory)
+    seeds = sorted({int(run.name.removeprefix("seed")) for run in runs})
+    methods = (*source.tables.remedies, source.tables.table5)
+    return screen, runs, [source.reference / e / f"seed{s}" for e in methods for s in seeds]
+
+
+def cooperation_screen_block(root: Path) -> str:
+    """The cooperation screen's runs, today's remedy and the paper's method beside them, each against
+    today's pair (Q_single on each robot) greedy, at epsilon 0.05 and under the screen's noise."""
+    screen, runs, beside = cooperation_screen_runs(root)
+    reference = today(root).reference
+    q_singles = {_json(run / "config.json")["experiment"]["q_single_source"] for run in [*beside, *runs]}
+    seeds = sorted({run.name for run in runs})
+    pairs = {
+        (q, seed): reference / Q_SINGLE_EACH / f"{seed}_noise0.json" for q in q_singles for seed in seeds
+    }
+    return screen_block([*beside, *runs], pairs, screen.noise)
+
+
+def cooperation_screen_anatomy_block(root: Path) -> str:
+    """Where the robots push (``analysis.cooperation``) for the cooperation screen's runs, beside today's
+    remedy, the paper's method and the pair on the same seeds."""
+    _, runs, beside = cooperation_screen_runs(root)
+    seeds = sorted({int(run.name.removeprefix("seed")) for run in runs})
+    rows = [
+        (run.parent.name, int(run.name.removeprefix("seed")), run / "cooperation_noise0.json")
+        for run in beside
+    ]
+    rows += [
+        (run.parent.name, int(run.name.removeprefix("seed")), run / "cooperation_noise0.json") for run in runs
+    ]
+    return cooperation_rows(rows + _pair_cooperation(today(root), seeds))
 
 
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
@@ -742,6 +818,8 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "experiment_keys": lambda: experiment_keys_block(root),
         "bench_learn": lambda: bench_learn_block(root),
         "cooperation": lambda: cooperation_block(now),
+        "cooperation_screen": lambda: cooperation_screen_block(root),
+        "cooperation_screen_anatomy": lambda: cooperation_screen_anatomy_block(root),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(

@@ -317,33 +317,71 @@ def figure_command(wildcards) -> str:
 
 
 # The screens (config screening; workflow/rules/screening.smk): each experiment resolved on the default
-# the screens ran on, its runs trained into data/screens/{dir}/, or, in reference mode, read from the
-# committed data/reference/{dir}/. Every file of a screen's run lies in its run directory.
+# its screen ran on (screening.default, or the config's own: on_current_default), its runs trained into
+# data/screens/{dir}/, or, in reference mode, read from the committed data/reference/{dir}/. Every file
+# of a screen's run lies in its run directory.
 SCREENS = screens_of(config)
 SCREENED = screened_config(config, "snakemake config") if SCREENS else config
 SCREEN_DIRS = {screen.directory for screen in SCREENS.values()}
 SCREEN_CONDITIONS = GREEDY_AND_EPSILONS  # a screen's run and its pair: greedy and at each eval_epsilons
+SCREEN_NOISE = sorted({sigma_label(s) for screen in SCREENS.values() for s in screen.noise}, key=float)
 
 
-def screen_experiment(name):
-    return resolve(SCREENED, name, "snakemake config, screening")
+def screen_experiment(name, screen):
+    """An experiment of ``screen``, resolved on the default the screen ran on."""
+    return resolve(config if screen.on_current_default else SCREENED, name, "snakemake config, screening")
 
 
-def q_single_directory(q_single, screen) -> str:
-    """Where a screen's policy-reuse run finds its Q_single: in the screen that lists it, else its own."""
-    return next((s.directory for s in SCREENS.values() if q_single in s.seeds), screen.directory)
+def screen_of(directory):
+    return next(s for s in SCREENS.values() if s.directory == directory)
+
+
+def q_single_location(q_single, seed, screen) -> tuple:
+    """Where a screen's policy-reuse run finds its Q_single: ``(directory, q_single, seed)`` in the screen on
+    the same default that lists it, or else in its own, or (on the current default, a workflow experiment)
+    ``(None, q_single, seed)``: the workflow's own run."""
+    listing = [
+        s for s in SCREENS.values() if q_single in s.seeds and s.on_current_default == screen.on_current_default
+    ]
+    if listing:
+        return (listing[0].directory, q_single, seed)
+    if screen.on_current_default and q_single in EXPERIMENTS:
+        return (None, q_single, seed)
+    return (screen.directory, q_single, seed)
 
 
 def screen_members(screen) -> list:
-    """(directory, experiment, seed) of each run a screen needs: its own, then the Q_single of each of its
-    policy-reuse runs."""
+    """(directory, experiment, seed) of each screen run a screen needs: its own, then the Q_single of each of
+    its policy-reuse runs that a screen holds."""
     own = [(screen.directory, e, k) for e, seeds in screen.seeds.items() for k in seeds]
     reused = []
     for directory, e, k in own:
-        if screen_experiment(e).policy_reuse:
-            q_single = screen_experiment(e).q_single_source
-            reused.append((q_single_directory(q_single, screen), q_single, k))
-    return list(dict.fromkeys(own + reused))
+        if screen_experiment(e, screen).policy_reuse:
+            reused.append(q_single_location(screen_experiment(e, screen).q_single_source, k, screen))
+    return list(dict.fromkeys(own + [r for r in reused if r[0] is not None]))
+
+
+def workflow_pairs(screen) -> list:
+    """(Q_single, seed) of the workflow's pairs a screen's two-robot runs face (on the current default), whose
+    evaluations the workflow makes (at noise_sigmas)."""
+    pairs = []
+    for e, seeds in screen.seeds.items():
+        experiment = screen_experiment(e, screen)
+        for k in seeds:
+            if experiment.policy_reuse and q_single_location(experiment.q_single_source, k, screen)[0] is None:
+                if experiment.q_single_source != Q_SINGLE_SOURCE:
+                    raise ValueError(
+                        f"screen {screen.name}: {e} reuses {experiment.q_single_source}, whose pair the "
+                        f"workflow does not evaluate (only {Q_SINGLE_SOURCE}'s)"
+                    )
+                pairs.append((experiment.q_single_source, k))
+    unswept = sorted(set(screen.noise) - {float(s) for s in SIGMAS})
+    if pairs and unswept:
+        raise ValueError(
+            f"screen {screen.name}: noise {unswept} is not among workflow.noise_sigmas {SIGMAS}, where the "
+            "workflow evaluates the pair its runs face"
+        )
+    return list(dict.fromkeys(pairs))
 
 
 def screen_run(directory, experiment, seed) -> str:
@@ -352,57 +390,76 @@ def screen_run(directory, experiment, seed) -> str:
     return f"{root}/{directory}/{experiment}/seed{seed}"
 
 
-def one_robot(experiment) -> bool:
-    return screen_experiment(experiment).num_robots == 1
-
-
 def screen_files(directory, experiment, seed) -> list:
-    """What a screen's run holds once evaluated: its final network's evaluations, its best validated one's,
-    the anatomy of its failures; a one-robot run also its pair (Q_single on each of two robots), the pair's
-    anatomy and itself alone on the heavy pallet."""
+    """What a screen's run holds once evaluated: its final network's evaluations (and at the screen's
+    noise), its best validated one's, the anatomy of its failures; a two-robot run where its robots push
+    (cooperation); a one-robot run also its pair (Q_single on each of two robots), the pair's anatomy and
+    itself alone on the heavy pallet."""
+    screen = screen_of(directory)
     run = screen_run(directory, experiment, seed)
     files = condition_outputs(f"{run}/eval", SCREEN_CONDITIONS, ".json")
+    files += [f"{run}/eval_noise{sigma_label(s)}.json" for s in screen.noise]
     files += [f"{run}/eval_best_noise0.json", f"{run}/anatomy_noise0.json"]
-    if one_robot(experiment):
+    if screen_experiment(experiment, screen).num_robots == 1:
         files += condition_outputs(f"{run}/{Q_SINGLE_EACH}", SCREEN_CONDITIONS, ".json")
         files += [f"{run}/anatomy_{Q_SINGLE_EACH}_noise0.json", f"{run}/single_on_heavy_noise0.json"]
+    else:
+        files.append(f"{run}/cooperation_noise0.json")
     return files
 
 
+def workflow_pair_files(screen) -> list:
+    """The workflow's evaluations of the pairs a screen faces, at the screen's conditions and noise."""
+    conditions = [*SCREEN_CONDITIONS, *((s, None) for s in screen.noise)]
+    return [q_single_eval_json(Q_SINGLE_EACH, k, *c) for _, k in workflow_pairs(screen) for c in conditions]
+
+
 def screen_table_inputs(wildcards) -> list:
-    """Every file of a screen's runs; in reference mode those committed (a screen's table is rebuilt from
-    what is there, a missing one reads '-')."""
-    members = screen_members(SCREENS[wildcards.screen])
-    files = [f for member in members for f in screen_files(*member)]
+    """Every file of a screen's runs and of the workflow's pairs it faces; in reference mode those
+    committed (a screen's table is rebuilt from what is there, a missing one reads '-')."""
+    screen = SCREENS[wildcards.screen]
+    files = [f for member in screen_members(screen) for f in screen_files(*member)]
+    files += workflow_pair_files(screen)
     return [f for f in files if Path(f).exists()] if REFERENCE else files
 
 
 def screen_table_runs(wildcards) -> str:
-    """The report screen command's --runs (the screen's own runs) and --q-singles (their Q_single runs)."""
+    """The report screen command's --runs (the screen's own runs; in reference mode those committed),
+    --q-singles (their Q_single runs in a screen), --pairs (the workflow's pairs they face) and --noise."""
     screen = SCREENS[wildcards.screen]
     members = screen_members(screen)
-    runs = [screen_run(*m) for m in members if m[0] == screen.directory and m[1] in screen.seeds]
-    q_singles = [screen_run(*m) for m in members if screen_run(*m) not in runs]
-    return f"--runs {' '.join(runs)}" + (f" --q-singles {' '.join(q_singles)}" if q_singles else "")
+    own = [screen_run(*m) for m in members if m[0] == screen.directory and m[1] in screen.seeds]
+    q_singles = [screen_run(*m) for m in members if screen_run(*m) not in own]
+    runs = [run for run in own if Path(run).is_dir()] if REFERENCE else own
+    pairs = [f"{q}/seed{k}={q_single_eval_json(Q_SINGLE_EACH, k, 0)}" for q, k in workflow_pairs(screen)]
+    arguments = ""
+    for option, values in (("--runs", runs), ("--q-singles", q_singles), ("--pairs", pairs), ("--noise", screen.noise)):
+        arguments += f" {option} {' '.join(map(str, values))}" if values else ""
+    return arguments
 
 
 def screen_experiment_of(wildcards):
-    return screen_experiment(wildcards.experiment)
+    return screen_experiment(wildcards.experiment, screen_of(wildcards.directory))
 
 
 def screen_train_inputs(wildcards) -> dict:
-    """A policy-reuse run starts from the same seed's run of its Q_single (q_single_directory)."""
+    """A policy-reuse run starts from the same seed's run of its Q_single (q_single_location)."""
     e = screen_experiment_of(wildcards)
     if not e.policy_reuse:
         return {}
-    screen = next(s for s in SCREENS.values() if s.directory == wildcards.directory)
-    run = screen_run(q_single_directory(e.q_single_source, screen), e.q_single_source, wildcards.seed)
+    directory, q_single, seed = q_single_location(e.q_single_source, wildcards.seed, screen_of(wildcards.directory))
+    run = run_dir(q_single, seed) if directory is None else screen_run(directory, q_single, seed)
     return {"q_single": f"{run}/model.pt"}
 
 
 def screen_reuse_argument(wildcards) -> str:
     inputs = screen_train_inputs(wildcards)
     return f"--reuse-from {Path(inputs['q_single']).parent}" if inputs else ""
+
+
+def screen_default_argument(wildcards) -> str:
+    """`--screened` where the screen ran on screening.default."""
+    return "" if screen_of(wildcards.directory).on_current_default else "--screened"
 
 
 def screen_out_dir(wildcards) -> str:
@@ -419,8 +476,13 @@ def screen_train_runtime(wildcards) -> int:
 
 def screen_experiments(robots) -> list:
     """The experiments of every screen's runs with this many robots (a rule's wildcard constraint)."""
-    names = {m[1] for screen in SCREENS.values() for m in screen_members(screen)}
-    return sorted(n for n in names if screen_experiment(n).num_robots == robots)
+    names = {
+        m[1]
+        for screen in SCREENS.values()
+        for m in screen_members(screen)
+        if screen_experiment(m[1], screen_of(m[0])).num_robots == robots
+    }
+    return sorted(names)
 
 
 def screen_best_model(wildcards) -> str:

@@ -5,8 +5,9 @@
 
 
 rule train_screen:
-    """One run of a screen, resolved on the default the screens ran on (`train --screened`); resumes from
-    its checkpoint when rerun (model.pt is its only declared output, as rule train's)."""
+    """One run of a screen, resolved on the default its screen ran on (`train --screened`: screening.default;
+    or the config's own); resumes from its checkpoint when rerun (model.pt is its only declared output, as
+    rule train's)."""
     wildcard_constraints:
         directory=experiment_pattern(sorted(SCREEN_DIRS)),
         seed=r"\d+",
@@ -17,6 +18,7 @@ rule train_screen:
     params:
         out=screen_out_dir,
         reuse=screen_reuse_argument,
+        default=screen_default_argument,
     log:
         "logs/screens/train/{directory}_{experiment}_seed{seed}.log",
     benchmark:
@@ -27,7 +29,7 @@ rule train_screen:
         mem_mb=screen_train_mem_mb,
         runtime=screen_train_runtime,
     shell:
-        "python -m paper_repro train --config {CONFIG_FILE} --screened --experiment {wildcards.experiment} "
+        "python -m paper_repro train --config {CONFIG_FILE} {params.default} --experiment {wildcards.experiment} "
         "--seed {wildcards.seed} --out {params.out} --threads {threads} --quiet {params.reuse} > {log} 2>&1"
 
 
@@ -61,6 +63,52 @@ rule evaluate_screen:
         "--threads {threads} --out {output.best} && "
         "python -m paper_repro anatomy --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
         "--out {output.anatomy}) > {log} 2>&1"
+
+
+rule evaluate_screen_noise:
+    """A screen's run under eq. 8 noise (its screen's `noise`), greedy, on the fixed test starts."""
+    wildcard_constraints:
+        directory=experiment_pattern(sorted(SCREEN_DIRS)),
+        seed=r"\d+",
+        sigma=experiment_pattern(SCREEN_NOISE),
+    input:
+        model="data/screens/{directory}/{experiment}/seed{seed}/model.pt",
+    output:
+        summaries=["data/screens/{directory}/{experiment}/seed{seed}/eval_noise{sigma}.json"],
+    log:
+        "logs/screens/evaluate/{directory}_{experiment}_seed{seed}_noise{sigma}.log",
+    benchmark:
+        "benchmarks/screens/evaluate/{directory}_{experiment}_seed{seed}_noise{sigma}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime([(0, None)]),
+    shell:
+        "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "--condition {wildcards.sigma} {output.summaries} > {log} 2>&1"
+
+
+rule cooperation_screen:
+    """Where a two-robot screen run's robots push (paper_repro.analysis.cooperation), greedy."""
+    wildcard_constraints:
+        directory=experiment_pattern(sorted(SCREEN_DIRS)),
+        experiment=experiment_pattern(screen_experiments(2)),
+        seed=r"\d+",
+    input:
+        model="data/screens/{directory}/{experiment}/seed{seed}/model.pt",
+    output:
+        "data/screens/{directory}/{experiment}/seed{seed}/cooperation_noise0.json",
+    log:
+        "logs/screens/cooperation/{directory}_{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/screens/cooperation/{directory}_{experiment}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime([(0, None)]),
+    shell:
+        "python -m paper_repro cooperation --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "--out {output} > {log} 2>&1"
 
 
 rule evaluate_screen_pair:
