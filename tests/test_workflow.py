@@ -37,7 +37,7 @@ SCREEN_JOBS = {  # config screening: 52 runs listed, 2 Q_single runs of the reme
     "evaluate_screen_pair": 30,  # a two-robot one with where its robots push
     "cooperation_screen": 25,
     "evaluate_screen_noise": 4,  # the cooperation screen's two runs at sigma 0.5 and 1
-    "train": 1,  # its Q_single: the workflow's single_region seed 0, and the workflow's pair it faces
+    "train": 1,  # their Q_single: the workflow's single_region seed 0, and the workflow's pair they face
     "evaluate_q_single_each": 1,
     "screen_table": 4,
     "screening": 1,
