@@ -229,6 +229,18 @@ def test_write_json_replaces_the_file_whole(tmp_path):
     write_json(path, {"y": [1, 2]})
     assert path.read_text() == '{\n  "y": [\n    1,\n    2\n  ]\n}\n'
     assert [p.name for p in path.parent.iterdir()] == ["b.json"]
+    result = {
+        "summary": {"failed": 2, "angles": [1.5]},
+        "episodes": [{"episode": 0, "ends": "none"}, {"episode": 1}],
+    }
+    write_json(path, result)
+    assert json.loads(path.read_text()) == result
+    assert path.read_text().splitlines()[7:11] == [
+        '  "episodes": [',
+        '    {"episode": 0, "ends": "none"},',
+        '    {"episode": 1}',
+        "  ]",
+    ]  # one line per episode
 
 
 def test_cooperation_labels_faces_and_relations_on_hand_built_poses():

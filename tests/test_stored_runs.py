@@ -17,8 +17,7 @@ from paper_repro.run.store import is_per_episode_table
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
 TEXT_SUFFIXES = {".json", ".csv", ".tsv", ".md", ".txt", ".log", ".gz"}  # .gz: a compressed .csv
-BUDGET_BYTES = 85_000_000  # data/reference, each symlink counted as its own size (80 MB before the
-# cooperation screen's two-robot runs, about 1.9 MB each: a residual model holds its Q_single)
+BUDGET_BYTES = 80_000_000  # data/reference, each symlink counted as its own size
 ARCHIVE = REFERENCE / "archive"  # superseded defaults: their small files (data/reference/archive/README.md)
 # an absolute path of a machine: /work/..., /root/..., /tmp/..., /home/..., and the like
 ABSOLUTE = re.compile(r"(?<![\w.~-])/(?:work|root|tmp|home|Users|mnt|scratch|opt|var|usr)/")
