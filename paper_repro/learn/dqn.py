@@ -144,9 +144,16 @@ def _pair_prior(
         raise ValueError(f"experiment {e.name}: a residual Q_multi takes no q_single_init_steps")
     if not isinstance(q_single[0], QNetwork):
         raise ValueError(f"experiment {e.name}: {key} needs a plain Q-network as Q_single")
+    frame_size = rules.frame_size(e.state)
+    single_frame_size = q_single_frame_size(q_single)
+    return PairPrior(q_single[0], e.num_robots, e.frames, frame_size, kind, single_frame_size).to(device)
+
+
+def q_single_frame_size(q_single: tuple[QFunction, int]) -> int:
+    """The numbers of each frame a pretrained Q_single reads, the first of each (those of its own state:
+    ``rules.reads_prefix``): its inputs over its frame count."""
     net, frames = q_single
-    frame_size, single_frame_size = rules.frame_size(e.state), net.n_inputs // frames
-    return PairPrior(net, e.num_robots, e.frames, frame_size, kind, single_frame_size).to(device)
+    return net.n_inputs // frames
 
 
 class DQNTraining:
@@ -189,8 +196,7 @@ class DQNTraining:
         # Algorithm 2, line 4: the pretrained Q_single, acting on each robot's own latest frames.
         self.q_single = None if q_single is None else q_single[0].to(self.device).eval()
         self.q_single_frames = 0 if q_single is None else q_single[1]
-        # the first numbers of each frame, those of Q_single's state (rules.reads_prefix)
-        self.q_single_frame_size = 0 if q_single is None else q_single[0].n_inputs // q_single[1]
+        self.q_single_frame_size = 0 if q_single is None else q_single_frame_size(q_single)
         if e.q_single_init_steps > 0 and (q_single is None or self.independent):
             raise ValueError(
                 f"experiment {e.name}: q_single_init_steps needs policy reuse and the joint Q_multi (dqn)"
