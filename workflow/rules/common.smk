@@ -350,38 +350,40 @@ def q_single_location(q_single, seed, screen) -> tuple:
     return (screen.directory, q_single, seed)
 
 
+def q_single_locations(screen) -> list:
+    """The q_single_location of each policy-reuse run of a screen, each once."""
+    locations = []
+    for e, seeds in screen.seeds.items():
+        experiment = screen_experiment(e, screen)
+        if experiment.policy_reuse:
+            locations += [q_single_location(experiment.q_single_source, k, screen) for k in seeds]
+    return list(dict.fromkeys(locations))
+
+
 def screen_members(screen) -> list:
     """(directory, experiment, seed) of each screen run a screen needs: its own, then the Q_single of each of
     its policy-reuse runs that a screen holds."""
     own = [(screen.directory, e, k) for e, seeds in screen.seeds.items() for k in seeds]
-    reused = []
-    for directory, e, k in own:
-        if screen_experiment(e, screen).policy_reuse:
-            reused.append(q_single_location(screen_experiment(e, screen).q_single_source, k, screen))
-    return list(dict.fromkeys(own + [r for r in reused if r[0] is not None]))
+    return list(dict.fromkeys(own + [r for r in q_single_locations(screen) if r[0] is not None]))
 
 
 def workflow_pairs(screen) -> list:
     """(Q_single, seed) of the workflow's pairs a screen's two-robot runs face (on the current default), whose
     evaluations the workflow makes (at noise_sigmas)."""
-    pairs = []
-    for e, seeds in screen.seeds.items():
-        experiment = screen_experiment(e, screen)
-        for k in seeds:
-            if experiment.policy_reuse and q_single_location(experiment.q_single_source, k, screen)[0] is None:
-                if experiment.q_single_source != Q_SINGLE_SOURCE:
-                    raise ValueError(
-                        f"screen {screen.name}: {e} reuses {experiment.q_single_source}, whose pair the "
-                        f"workflow does not evaluate (only {Q_SINGLE_SOURCE}'s)"
-                    )
-                pairs.append((experiment.q_single_source, k))
+    pairs = [(q_single, k) for directory, q_single, k in q_single_locations(screen) if directory is None]
+    for q_single, _ in pairs:
+        if q_single != Q_SINGLE_SOURCE:
+            raise ValueError(
+                f"screen {screen.name} reuses {q_single}, whose pair the workflow does not evaluate (only "
+                f"{Q_SINGLE_SOURCE}'s)"
+            )
     unswept = sorted(set(screen.noise) - {float(s) for s in SIGMAS})
     if pairs and unswept:
         raise ValueError(
             f"screen {screen.name}: noise {unswept} is not among workflow.noise_sigmas {SIGMAS}, where the "
             "workflow evaluates the pair its runs face"
         )
-    return list(dict.fromkeys(pairs))
+    return pairs
 
 
 def screen_run(directory, experiment, seed) -> str:
