@@ -75,6 +75,11 @@ experiments:
   multi_region_reuse_residual_centred_l2_pallet_yaw_partner:
     inherit: multi_region_reuse_residual_centred_l2
     state: last_action_pallet_yaw_partner
+  # Beyond the paper: the remedy rewarded for the robots pushing side by side towards the goal (eq. 7 plus
+  # the weight times the rise of rules.together), against the adjacent-faces deadlock its failures end in.
+  multi_region_reuse_residual_centred_l2_together:
+    inherit: multi_region_reuse_residual_centred_l2
+    together_weight: 0.2     # a fifth of the success reward for getting side by side behind the pallet
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.

@@ -34,6 +34,7 @@ defaults:
   wall_penalty: add          # eq. 7's distance terms plus the wall penalty (replace: as printed, which
                              # makes walls good places to be; docs/modelling.md)
   wall_penalty_scale: 1.0    # eq. 7's -0.01 (pallet) and -0.005 (robot) as printed
+  together_weight: 0.0       # eq. 7 as printed; beyond it, a term for the robots pushing side by side
   state: last_action         # eq. 5 and the robot's previous action one-hot in each frame (R2D2): with
                              # eq. 5 alone a pinned robot cannot tell "stuck" from "just started"
                              # (paper: eq. 5 as written; walls, last_action_walls: screened)

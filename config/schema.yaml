@@ -136,6 +136,7 @@ $defs:
           - {type: array, items: {type: number, minimum: 0}, minItems: 1}
       wall_penalty: {enum: [replace, add], description: "eq. 7: a wall contact replaces the distance terms (as printed) or adds to them"}
       wall_penalty_scale: {type: number, minimum: 0, description: "the factor on eq. 7's wall penalties (1: as printed)"}
+      together_weight: {type: number, minimum: 0, description: "the weight on the rise of rules.together, the robots pushing side by side towards the goal, added to eq. 7 (0: as printed)"}
       state:
         enum: [paper, last_action, walls, last_action_walls, last_action_pallet_yaw, last_action_partner, last_action_pallet_yaw_partner]
         description: "each robot's frame: eq. 5 (paper), and beyond the paper its previous action one-hot, its distances to the four walls, the pallet's yaw, its partner (rules.STATE_PARTS)"

@@ -39,6 +39,10 @@ REWARD_PALLET_WALL = -0.01
 REWARD_ROBOT_WALL = -0.005
 WEIGHT_APPROACH = 0.1  # on the decrease of d(r, o)
 WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
+DEFAULT_TOGETHER_WEIGHT = (
+    0.0  # beyond the paper: the weight on the rise of ``together`` (0: eq. 7 as printed)
+)
+AT_FACE = 0.3  # m from the pallet's footprint: a robot this close is at the face it is nearest to
 # How a wall contact enters eq. 7. "replace" is eq. 7 as printed: the penalty replaces the distance terms,
 # so a step that undoes transport progress while touching a wall costs only 0.005-0.01 and a loop
 # (push towards the goal, slide back along a wall) earns reward without end. "add": distance terms plus
@@ -373,6 +377,57 @@ def success(pallet_pose: np.ndarray) -> np.ndarray:
     return pallet_goal_distance(pallet_pose) < D_SUCCESS
 
 
+# --- Which face each robot pushes, and whether they push together -----------------------------------------
+FACE_NORMALS = np.array(
+    [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]
+)  # outward, pallet frame: +x -x +y -y
+
+
+def in_pallet_frame(xy: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """World vectors ``(..., 2)`` in the frame of pallet poses ``(..., 3)`` (x along its 1.2 m side)."""
+    xy, pallet_pose = np.asarray(xy, dtype=float), np.asarray(pallet_pose, dtype=float)
+    c, s = np.cos(pallet_pose[..., 2]), np.sin(pallet_pose[..., 2])
+    return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], axis=-1)
+
+
+def pallet_faces(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """The face each robot is at ``(..., R)``: an index into ``FACE_NORMALS``, the face nearest to it, or -1
+    when it is more than ``AT_FACE`` from the pallet's footprint."""
+    pallet_pose = np.asarray(pallet_pose, dtype=float)
+    p = in_pallet_frame(
+        np.asarray(robot_poses, dtype=float)[..., :2] - pallet_pose[..., None, :2], pallet_pose[..., None, :]
+    )
+    away = np.linalg.norm(np.maximum(np.abs(p) - PALLET_HALF, 0.0), axis=-1) > AT_FACE
+    along_x = np.abs(p[..., 0]) / PALLET_HALF[0] > np.abs(p[..., 1]) / PALLET_HALF[1]
+    face = np.where(along_x, np.where(p[..., 0] > 0, 0, 1), np.where(p[..., 1] > 0, 2, 3))
+    return np.where(away, -1, face)
+
+
+def push_to_goal(faces: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """The cosine ``(..., R)`` of the angle between the push of a robot at each face (its inward normal) and
+    the direction from the pallet to the goal (0 for a robot away from the pallet)."""
+    pallet_pose = np.asarray(pallet_pose, dtype=float)
+    to_goal = in_pallet_frame(GOAL - pallet_pose[..., :2], pallet_pose)
+    to_goal = to_goal / np.maximum(np.linalg.norm(to_goal, axis=-1, keepdims=True), 1e-9)
+    cosine = np.einsum("...rk,...k->...r", -FACE_NORMALS[np.maximum(faces, 0)], to_goal)
+    return np.where(np.asarray(faces) < 0, 0.0, cosine)
+
+
+def together(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+    """How much the robots push together towards the goal ``(...)`` (beyond the paper): over the pairs of
+    robots, the mean of [both at one face] times the positive part of that face's ``push_to_goal``; 0 for
+    one robot. Two pushes at right angles (adjacent faces) or against each other count nothing: only side
+    by side do two robots move the heavy pallet (docs/cooperation.md)."""
+    faces = pallet_faces(robot_poses, pallet_pose)
+    num_robots = faces.shape[-1]
+    if num_robots < 2:
+        return np.zeros(faces.shape[:-1])
+    push = np.maximum(push_to_goal(faces, pallet_pose), 0.0)
+    i, j = np.triu_indices(num_robots, k=1)
+    same = (faces[..., i] == faces[..., j]) & (faces[..., i] >= 0)
+    return np.where(same, push[..., i], 0.0).mean(axis=-1)
+
+
 # --- Reward (eq. 7) ------------------------------------------------------------------------------------
 def reward(
     prev_robot_poses: np.ndarray,
@@ -383,6 +438,7 @@ def reward(
     robot_touched_wall: np.ndarray,
     wall_penalty: str = DEFAULT_WALL_PENALTY,
     wall_penalty_scale: float = DEFAULT_WALL_PENALTY_SCALE,
+    together_weight: float = DEFAULT_TOGETHER_WEIGHT,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 7 over one control step: returns ``(reward (...), success (...))``.
 
@@ -390,6 +446,8 @@ def reward(
     at any physics substep of the step. For two robots the approach term averages over the robots.
     ``wall_penalty``: see ``WALL_PENALTY_MODES`` (a pallet contact outranks a robot contact in both);
     ``wall_penalty_scale``: the factor on both penalties (``DEFAULT_WALL_PENALTY_SCALE``).
+    ``together_weight`` (beyond the paper; 0: off): a third distance-like term, the weight times the rise
+    of ``together`` over the step, a potential's difference as eq. 7's own terms are (Ng et al. 1999).
     """
     approach = (
         robot_pallet_distance(prev_robot_poses, prev_pallet_pose)
@@ -398,6 +456,10 @@ def reward(
     transport = pallet_goal_distance(prev_pallet_pose) - pallet_goal_distance(pallet_pose)
     done = success(pallet_pose)
     shaping = WEIGHT_APPROACH * approach + WEIGHT_TRANSPORT * transport
+    if check_non_negative("together_weight", together_weight) > 0.0:
+        shaping = shaping + together_weight * (
+            together(robot_poses, pallet_pose) - together(prev_robot_poses, prev_pallet_pose)
+        )
     robot_touched = np.asarray(robot_touched_wall).any(axis=-1)
     penalty = check_non_negative("wall_penalty_scale", wall_penalty_scale) * np.where(
         pallet_touched_wall, REWARD_PALLET_WALL, np.where(robot_touched, REWARD_ROBOT_WALL, 0.0)

@@ -249,7 +249,7 @@ class BatchedTransport:
         robots, pallet = self.poses()
         reward, terminated = rules.reward(
             prev_robots, prev_pallet, robots, pallet, pallet_wall, robot_wall, self.settings.wall_penalty,
-            self.settings.wall_penalty_scale,
+            self.settings.wall_penalty_scale, self.settings.together_weight,
         )  # fmt: skip
         reward = np.where(moving, reward, 0.0)
         terminated &= moving

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 import torch
 
+from paper_repro import rules
 from paper_repro.__main__ import main
 from paper_repro.analysis import write_json
 from paper_repro.analysis.anatomy import anatomy, still_last_100
@@ -15,7 +16,6 @@ from paper_repro.analysis.cooperation import (
     RELATIONS,
     cooperation,
     episode_cooperation,
-    face_of,
     push_to_goal_angle,
     relation,
 )
@@ -248,13 +248,13 @@ def test_cooperation_labels_faces_and_relations_on_hand_built_poses():
     the -x face pushes along +x, straight at the goal (0 degrees); 0.5 m off any face it is away."""
     pallet = np.array([0.0, 0.0, 0.0])
     behind, front, side = np.array([-0.8, 0.0]), np.array([0.8, 0.0]), np.array([0.0, -0.6])
-    assert [face_of(xy, pallet) for xy in (front, behind, side)] == [0, 1, 3]
-    assert face_of(np.array([-1.1, 0.0]), pallet) == -1
+    robots = np.array([[*xy, 0.0] for xy in (front, behind, side, (-1.1, 0.0))])
+    assert rules.pallet_faces(robots, pallet).tolist() == [0, 1, 3, -1]
     assert push_to_goal_angle(1, pallet) == pytest.approx(0.0)
     assert push_to_goal_angle(3, pallet) == pytest.approx(90.0)
     assert push_to_goal_angle(0, pallet) == pytest.approx(180.0)
     turned = np.array([0.0, 0.0, np.pi / 2])  # the pallet turned: its -x face now looks along -y
-    assert face_of(np.array([0.0, -0.8]), turned) == 1
+    assert rules.pallet_faces(np.array([[0.0, -0.8, 0.0]]), turned).tolist() == [1]
     assert [relation(f) for f in ((1, 1), (1, 3), (1, 0), (2, -1), (-1, -1))] == list(RELATIONS)
 
 

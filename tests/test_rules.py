@@ -106,6 +106,65 @@ def test_the_wall_penalty_scale_multiplies_both_penalties_and_nothing_else(wall_
         reward(-1.0, pallet_wall=True)
 
 
+def test_together_counts_two_robots_side_by_side_pushing_towards_the_goal():
+    """The pallet at (2, 0), yaw 0 (its 1.2 m side along x), the goal at (5, 0) straight ahead of its -x
+    face: two robots side by side behind that face push together (1); at right angles (adjacent faces),
+    against each other (opposite faces), or side by side at the face that pushes away from the goal, 0;
+    one robot away, 0. The pallet turned by 45 degrees: side by side behind its -x face, cos 45."""
+    pallet = np.array([2.0, 0.0, 0.0])
+    behind = [[1.2, -0.2, 0.0], [1.2, 0.2, 0.0]]  # 0.2 m from the -x face (at x = 1.4)
+    poses = {
+        "behind": behind,
+        "adjacent": [[1.2, 0.0, 0.0], [2.0, -0.6, 1.57]],
+        "opposite": [[1.2, 0.0, 0.0], [2.8, 0.0, 3.14]],
+        "ahead": [[2.8, -0.2, 3.14], [2.8, 0.2, 3.14]],
+        "one_away": [[1.2, 0.0, 0.0], [0.5, 0.0, 0.0]],
+    }
+    faces = {name: rules.pallet_faces(np.array(p), pallet).tolist() for name, p in poses.items()}
+    assert faces == {
+        "behind": [1, 1],
+        "adjacent": [1, 3],
+        "opposite": [1, 0],
+        "ahead": [0, 0],
+        "one_away": [1, -1],
+    }
+    value = {name: float(rules.together(np.array(p), pallet)) for name, p in poses.items()}
+    assert value == pytest.approx(
+        {"behind": 1.0, "adjacent": 0.0, "opposite": 0.0, "ahead": 0.0, "one_away": 0.0}
+    )
+    assert float(rules.together(np.array(behind[:1]), pallet)) == 0.0  # one robot
+    turned = np.array([2.0, 0.0, np.pi / 4])
+    c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    side_by_side = [[2.0 - 0.8 * c + d * s, -0.8 * s - d * c, np.pi / 4] for d in (-0.2, 0.2)]
+    assert float(rules.together(np.array(side_by_side), turned)) == pytest.approx(np.cos(np.pi / 4))
+    # Batched: poses (B, R, 3) and (B, 3) give one value per row.
+    batch = np.array([poses["behind"], poses["adjacent"]])
+    assert rules.together(batch, np.stack([pallet, pallet])).tolist() == pytest.approx([1.0, 0.0])
+
+
+def test_the_together_weight_adds_its_rise_to_eq7_and_nothing_else():
+    """One robot walks round from the adjacent face to its partner's, the pallet still: eq. 7's approach term
+    plus the weight times the rise of ``together`` (0 -> 1); back again, minus it; with a wall contact in
+    the printed mode, the penalty alone; at the goal, the success reward alone; a negative weight is an
+    error naming it."""
+    pallet = np.array([2.0, 0.0, 0.0])
+    adjacent = np.array([[1.2, 0.0, 0.0], [2.0, -0.6, 1.57]])
+    behind = np.array([[1.2, 0.2, 0.0], [1.2, -0.2, 0.0]])
+    no_wall = np.zeros(2, dtype=bool)
+
+    def reward(prev, now, weight, pallet_wall=False, mode="add", pallet_now=pallet):
+        return rules.reward(prev, pallet, now, pallet_now, pallet_wall, no_wall, mode, 1.0, weight)
+
+    for weight in (0.0, 0.2):
+        eq7 = float(reward(adjacent, behind, 0.0)[0])
+        assert float(reward(adjacent, behind, weight)[0]) == pytest.approx(eq7 + weight)
+        assert float(reward(behind, adjacent, weight)[0]) == pytest.approx(-eq7 - weight)
+        assert float(reward(adjacent, behind, weight, True, "replace")[0]) == pytest.approx(-0.01)
+        assert reward(adjacent, behind, weight, pallet_now=np.array([4.9, 0.0, 0.0]))[0] == 1.0
+    with pytest.raises(ValueError, match="together_weight"):
+        reward(adjacent, behind, -0.1)
+
+
 def test_reward_eq7_as_printed_pays_a_loop_along_a_wall_and_add_does_not():
     # A robot retreats from the pallet sliding along the south wall (4 steps of 0.5 m), then returns
     # through free space: back where it started, eq. 7 as printed has paid only 0.005 a step for the way

@@ -111,6 +111,7 @@ def test_action_noise_changes_the_motion():
         ({"control_period": 0.015}, "control_period must be a positive multiple"),
         ({"max_steps": 0}, "max_steps must be a positive integer"),
         ({"wall_penalty_scale": -1.0}, "wall_penalty_scale must be"),
+        ({"together_weight": -1.0}, "together_weight must be"),
     ],
 )
 def test_bad_arguments_raise_value_errors_naming_them(kwargs, message):

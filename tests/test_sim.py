@@ -14,19 +14,22 @@ PUSH_INTO_WALL = {
 }
 
 
-# (wall_penalty, wall_penalty_scale, state, floor_friction): every wall penalty with eq. 5 (the added one
-# scaled), every state with the printed penalty, and the isotropic floor friction
+# (wall_penalty, wall_penalty_scale, together_weight, state, floor_friction): every wall penalty with eq. 5
+# (the added one scaled, with the together term), every state with the printed penalty, and the isotropic
+# floor friction
 SCENE_VARIANTS = (
-    [("replace", 1.0, "paper", "axes"), ("add", 10.0, "paper", "axes")]
-    + [("replace", 1.0, s, "axes") for s in rules.STATES if s != "paper"]
-    + [("replace", 1.0, "paper", "isotropic")]
+    [("replace", 1.0, 0.0, "paper", "axes"), ("add", 10.0, 0.2, "paper", "axes")]
+    + [("replace", 1.0, 0.0, s, "axes") for s in rules.STATES if s != "paper"]
+    + [("replace", 1.0, 0.0, "paper", "isotropic")]
 )
 
 
-@pytest.mark.parametrize(("wall_penalty", "wall_penalty_scale", "state", "floor_friction"), SCENE_VARIANTS)
+@pytest.mark.parametrize(
+    ("wall_penalty", "wall_penalty_scale", "together_weight", "state", "floor_friction"), SCENE_VARIANTS
+)
 @pytest.mark.parametrize("case", PUSH_INTO_WALL)
 def test_batched_equals_composer_over_300_steps_with_contacts(
-    case, wall_penalty, wall_penalty_scale, state, floor_friction
+    case, wall_penalty, wall_penalty_scale, together_weight, state, floor_friction
 ):
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     if rules.has_partner(state) and num_robots == 1:
@@ -35,7 +38,8 @@ def test_batched_equals_composer_over_300_steps_with_contacts(
     actions[:40] = 0  # push straight into the wall first
     settings = SceneSettings(
         num_robots=num_robots, pallet_mass=mass, max_steps=1000, wall_penalty=wall_penalty,
-        wall_penalty_scale=wall_penalty_scale, state=state, floor_friction=floor_friction,
+        wall_penalty_scale=wall_penalty_scale, together_weight=together_weight, state=state,
+        floor_friction=floor_friction,
     )  # fmt: skip
     env = scene.load(settings)
     env.reset()
@@ -48,6 +52,7 @@ def test_batched_equals_composer_over_300_steps_with_contacts(
     if rules.has_last_action(state):  # no previous action yet
         assert not first[:, 6:12].any()
     pallet_walls = robot_walls = 0
+    together = {float(rules.together(np.array(robots), np.array(pallet)))}
     for a in actions:
         ts = env.step(a)
         obs, reward, terminated, truncated, info = sim.step(a[None])
@@ -63,10 +68,12 @@ def test_batched_equals_composer_over_300_steps_with_contacts(
         assert not terminated[0] and not truncated[0] and not ts.last()
         pallet_walls += info["pallet_wall"][0]
         robot_walls += info["robot_wall"][0].any()
+        together.add(float(rules.together(robot_pose, pallet_pose)))
     assert pallet_walls > 10  # the pallet was pushed against the wall ...
     assert np.abs(np.array(pallet_pose) - pallet).max() > 0.2  # ... so the robots moved it
     if num_robots == 2:
         assert robot_walls > 0
+        assert len(together) > 2  # the robots pushed side by side, and at other angles, and apart
 
 
 def _random_rollout(sim: BatchedTransport, steps: int, seed: int = 0):

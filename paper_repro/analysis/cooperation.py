@@ -2,14 +2,15 @@
 two-robot run (or of a one-robot run's Q_single on each robot, the heavy pallet), played as ``evaluate``
 plays them.
 
-At each control step a robot is *at* the face of the pallet it is nearest to when within :data:`AT` of the
-pallet's footprint (else ``away``); at a face it pushes along that face's inward normal. The two robots'
-*relation* at a step: ``one_face`` (both at the same face), ``adjacent`` (at faces at right angles: their
-pushes add to 1.41 robots' push at most, below the heavy pallet's sliding friction), ``opposite`` (their
-pushes cancel), ``alone`` (one at the pallet, the other away) or ``none`` (both away). Per episode: the
-fraction of its steps in each relation, its last step's relation, the mean angle between a push and the
-direction from the pallet to the goal (eq. 7's Delta d^{o,g} rewards pushing along it) over the steps
-with both at one face, the pallet's net move; summarised separately over the failures and the successes.
+At each control step a robot is *at* the face of the pallet it is nearest to when within ``rules.AT_FACE``
+of the pallet's footprint (else ``away``; ``rules.pallet_faces``); at a face it pushes along that face's
+inward normal. The two robots' *relation* at a step: ``one_face`` (both at the same face), ``adjacent``
+(at faces at right angles: their pushes add to 1.41 robots' push at most, below the heavy pallet's
+sliding friction), ``opposite`` (their pushes cancel), ``alone`` (one at the pallet, the other away) or
+``none`` (both away). Per episode: the fraction of its steps in each relation, its last step's relation,
+the mean angle between a push and the direction from the pallet to the goal (eq. 7's Delta d^{o,g}
+rewards pushing along it) over the steps with both at one face, the pallet's net move; summarised
+separately over the failures and the successes.
 
 python -m paper_repro cooperation --run RUN --episodes 200 [--pair] --out RUN/cooperation_noise0.json
 """
@@ -22,23 +23,9 @@ import numpy as np
 
 from paper_repro import rules
 from paper_repro.analysis.anatomy import PAIR_PALLET_MASS, median
-from paper_repro.analysis.pair_geometry import in_pallet_frame
 from paper_repro.run.record import trace_episodes
 
-AT = 0.3  # m from the pallet's footprint: a robot this close is at the face it is nearest to
 RELATIONS = ("one_face", "adjacent", "opposite", "alone", "none")
-_NORMALS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # outward, pallet frame: +x -x +y -y
-
-
-def face_of(robot_xy: np.ndarray, pallet: np.ndarray) -> int:
-    """The face (index into the outward normals +x, -x, +y, -y of the pallet frame, x along its 1.2 m
-    side) a robot at ``robot_xy`` is at beside a pallet pose ``(3,)``, or -1 when it is more than
-    :data:`AT` from the footprint."""
-    p = in_pallet_frame(robot_xy - pallet[:2], pallet)
-    if np.linalg.norm(np.maximum(np.abs(p) - rules.PALLET_HALF, 0.0)) > AT:
-        return -1
-    along_x = abs(p[0]) / rules.PALLET_HALF[0] > abs(p[1]) / rules.PALLET_HALF[1]
-    return (0 if p[0] > 0 else 1) if along_x else (2 if p[1] > 0 else 3)
 
 
 def relation(faces: tuple[int, int]) -> str:
@@ -55,10 +42,8 @@ def relation(faces: tuple[int, int]) -> str:
 
 def push_to_goal_angle(face: int, pallet: np.ndarray) -> float:
     """The angle, degrees, between the push of a robot at ``face`` (its inward normal) and the direction
-    from the pallet to the goal."""
-    push = -_NORMALS[face]
-    to_goal = in_pallet_frame(rules.GOAL - pallet[:2], pallet)
-    cosine = float(push @ to_goal / max(np.linalg.norm(to_goal), 1e-9))
+    from the pallet to the goal (``rules.push_to_goal``)."""
+    cosine = float(rules.push_to_goal(np.array([face]), pallet)[0])
     return float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
 
 
@@ -67,7 +52,7 @@ def episode_cooperation(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> dic
     steps (after the start; an episode has at least one) in each relation, the last step's relation, the
     mean push-to-goal angle with both robots at one face (None if never), the pallet's net move."""
     steps = range(1, len(pallet_pose))
-    faces = [tuple(face_of(robot_poses[t, k, :2], pallet_pose[t]) for k in range(2)) for t in steps]
+    faces = [tuple(int(f) for f in rules.pallet_faces(robot_poses[t], pallet_pose[t])) for t in steps]
     relations = [relation(f) for f in faces]
     together = [
         push_to_goal_angle(f[0], pallet_pose[t])

@@ -25,19 +25,13 @@ TOUCHING = 0.4  # m between the robots' centres
 FACING = 0.5  # cosine between a face's outward normal and the direction to the goal
 
 
-def in_pallet_frame(xy: np.ndarray, pallet: np.ndarray) -> np.ndarray:
-    """A world vector ``(2,)`` in the frame of a pallet pose ``(3,)`` (x along its long side)."""
-    c, s = np.cos(pallet[2]), np.sin(pallet[2])
-    return np.array([[c, s], [-s, c]]) @ xy
-
-
 def robot_label(robot: np.ndarray, pallet: np.ndarray) -> str:
     """``away``, ``behind``, ``front`` or ``side`` (the module docstring) of a robot pose ``(3,)`` beside a
     pallet pose ``(3,)``, the goal being ``rules.GOAL``."""
-    p = in_pallet_frame(robot[:2] - pallet[:2], pallet)
+    p = rules.in_pallet_frame(robot[:2] - pallet[:2], pallet)
     if np.linalg.norm(np.maximum(np.abs(p) - rules.PALLET_HALF, 0.0)) > AWAY:
         return "away"
-    to_goal = in_pallet_frame(rules.GOAL - pallet[:2], pallet)
+    to_goal = rules.in_pallet_frame(rules.GOAL - pallet[:2], pallet)
     along_x = abs(p[0]) / rules.PALLET_HALF[0] > abs(p[1]) / rules.PALLET_HALF[1]
     normal = np.array([np.sign(p[0]), 0.0]) if along_x else np.array([0.0, np.sign(p[1])])
     cosine = float(normal @ (to_goal / np.linalg.norm(to_goal)))
@@ -56,7 +50,7 @@ def end_geometry(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> tuple[str,
     row = {
         "labels": labels,
         "d_rr": between,
-        "pallet_goal": float(np.linalg.norm(in_pallet_frame(rules.GOAL - pallet[:2], pallet))),
+        "pallet_goal": float(np.linalg.norm(rules.in_pallet_frame(rules.GOAL - pallet[:2], pallet))),
         "pallet_moved": float(np.linalg.norm(pallet_pose[-1, :2] - pallet_pose[0, :2])),
     }
     return category, row

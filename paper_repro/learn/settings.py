@@ -205,6 +205,10 @@ class TrainingSettings(LearnerSettings):
     wall_penalty_scale: float
     """The factor on eq. 7's two wall penalties, -0.01 (pallet) and -0.005 (robot): 1 as printed; beyond
     the paper, more widens the gap between a pinned robot's way out and pressing on."""
+    together_weight: float
+    """Beyond the paper (0: eq. 7 as printed): the weight on the rise over each step of how much the robots
+    push side by side towards the goal (``rules.together``), a potential's difference added to eq. 7's
+    distance terms, against the adjacent-faces deadlock (docs/cooperation.md)."""
     state: str
     """What each robot's frame holds (``rules.frame``): ``paper``, eq. 5's 6 numbers; beyond the paper,
     ``last_action``: and the robot's previous action one-hot (6; zeros in an episode's first frame, as R2D2

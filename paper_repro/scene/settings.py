@@ -53,6 +53,9 @@ class SceneSettings:
     """How a wall contact enters eq. 7: ``replace`` (as printed) or ``add`` (``rules.WALL_PENALTY_MODES``)."""
     wall_penalty_scale: float = rules.DEFAULT_WALL_PENALTY_SCALE
     """The factor on eq. 7's wall penalties (1: as printed; ``rules.DEFAULT_WALL_PENALTY_SCALE``)."""
+    together_weight: float = rules.DEFAULT_TOGETHER_WEIGHT
+    """Beyond the paper (0: eq. 7 as printed): the weight on the rise of ``rules.together``, the robots
+    pushing side by side towards the goal, added to eq. 7's distance terms."""
     state: str = rules.DEFAULT_STATE
     """What each robot's frame holds (``rules.STATE_PARTS``, ``rules.frame``): ``paper`` (eq. 5), and
     beyond it the previous action one-hot, the distances to the four walls, the pallet's yaw, the
@@ -75,6 +78,7 @@ class SceneSettings:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
         rules.check_wall_penalty(self.wall_penalty)
         rules.check_non_negative("wall_penalty_scale", self.wall_penalty_scale)
+        rules.check_non_negative("together_weight", self.together_weight)
         rules.check_state(self.state)
         if rules.has_partner(self.state) and self.num_robots < 2:
             raise ValueError(f"state {self.state!r} shows each robot its partner: num_robots must be >= 2")

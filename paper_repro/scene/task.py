@@ -186,6 +186,7 @@ class TransportTask(composer.Task):
             self._robot_wall,
             self.settings.wall_penalty,
             self.settings.wall_penalty_scale,
+            self.settings.together_weight,
         )
         self._reward, self._success = float(reward), bool(success)
         self._steps += 1
