@@ -516,14 +516,14 @@ def _add_store(commands: argparse._SubParsersAction) -> None:
     store = commands.add_parser(
         "store", help="a finished run in data/reference's form (compressed tables, each network once)",
         description="Copy a finished run into the stored form of data/reference (paper_repro.run.store): "
-        "per-episode CSVs gzip-compressed (the same bytes each time), model.pt a symlink, no checkpoint.",
+        "per-episode CSVs xz-compressed (the same bytes each time), model.pt a symlink, no checkpoint.",
     )  # fmt: skip
     store.add_argument("run", help="the finished run directory (RUN_DIR)")
     store.add_argument("dest", help="the directory written (DEST_DIR); an existing one must hold the same")
     store.add_argument(
         "--evaluations", metavar="DIR",
         help="also the run's evaluations DIR/{experiment}/seed{seed}_*.json and .csv (the workflow's "
-        "data/eval), as eval_*.json and eval_*.csv.gz",
+        "data/eval), as eval_*.json and eval_*.csv.xz",
     )  # fmt: skip
     store.set_defaults(handler=_store)
 

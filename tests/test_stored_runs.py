@@ -3,8 +3,8 @@
 absolute path (a run directory moves with its project), and the directory keeps its budget: its size,
 nothing executable, each network once, every per-episode table compressed (``paper_repro.run.store``)."""
 
-import gzip
 import json
+import lzma
 import os
 import re
 from pathlib import Path
@@ -16,7 +16,7 @@ from paper_repro.run.store import is_per_episode_table
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "data" / "reference"
-TEXT_SUFFIXES = {".json", ".csv", ".tsv", ".md", ".txt", ".log", ".gz"}  # .gz: a compressed .csv
+TEXT_SUFFIXES = {".json", ".csv", ".tsv", ".md", ".txt", ".log", ".xz"}  # .xz: a compressed .csv
 BUDGET_BYTES = 80_000_000  # data/reference, each symlink counted as its own size
 ARCHIVE = REFERENCE / "archive"  # superseded defaults: their small files (data/reference/archive/README.md)
 # an absolute path of a machine: /work/..., /root/..., /tmp/..., /home/..., and the like
@@ -42,7 +42,7 @@ def test_no_stored_file_holds_an_absolute_path() -> None:
     files = [p for p in sorted(REFERENCE.rglob("*")) if p.is_file() and p.suffix in TEXT_SUFFIXES]
     assert len(files) > 100
     for path in files:
-        data = gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+        data = lzma.decompress(path.read_bytes()) if path.suffix == ".xz" else path.read_bytes()
         for number, line in enumerate(data.decode(errors="replace").splitlines(), start=1):
             if ABSOLUTE.search(line):
                 found.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()[:120]}")
@@ -112,8 +112,8 @@ def test_each_model_pt_is_a_file_or_a_symlink_to_a_sibling() -> None:
 
 
 def test_every_stored_per_episode_table_is_compressed() -> None:
-    """episodes.csv, updates.csv and each evaluation's per-episode CSV are stored as NAME.csv.gz (evals.csv,
+    """episodes.csv, updates.csv and each evaluation's per-episode CSV are stored as NAME.csv.xz (evals.csv,
     the small validation log, stays as it is)."""
     plain = [str(p.relative_to(ROOT)) for p in REFERENCE.rglob("*.csv") if is_per_episode_table(p)]
     assert plain == []
-    assert len(list(REFERENCE.rglob("episodes.csv.gz"))) > 80
+    assert len(list(REFERENCE.rglob("episodes.csv.xz"))) > 80

@@ -1,7 +1,7 @@
 """Training runs end to end (short): outputs, determinism, kill -9 and resume, evaluation, plots."""
 
-import gzip
 import json
+import lzma
 import os
 import shutil
 import signal
@@ -361,7 +361,7 @@ def test_resume_refuses_a_log_shorter_than_its_checkpoint(tmp_path):
 
 
 def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
-    """`store`: the per-episode tables gzip-compressed (the same bytes each time), model.pt a symlink,
+    """`store`: the per-episode tables xz-compressed (the same bytes each time), model.pt a symlink,
     model_best.pt one where it is the final network, no checkpoint, the run's workflow evaluations added;
     the readers take the stored run as they take the run."""
     run = tmp_path / "run"
@@ -375,10 +375,10 @@ def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
     for dest in (stored, again, stored):  # the last: an existing copy of the same is left as it is
         assert main(["store", str(run), str(dest), "--evaluations", str(evaluations)]) == 0
     names = {path.name for path in stored.iterdir()}
-    assert {"episodes.csv.gz", "updates.csv.gz", "evals.csv", "eval_noise0.csv.gz"} <= names
+    assert {"episodes.csv.xz", "updates.csv.xz", "evals.csv", "eval_noise0.csv.xz"} <= names
     assert not names & {"checkpoint", "episodes.csv", "updates.csv"}
     for name in ("episodes.csv", "updates.csv"):
-        assert gzip.decompress((stored / f"{name}.gz").read_bytes()) == (run / name).read_bytes()
+        assert lzma.decompress((stored / f"{name}.xz").read_bytes()) == (run / name).read_bytes()
     summary = evaluations / "single_region" / "seed0_noise0.json"
     assert (stored / "eval_noise0.json").read_bytes() == summary.read_bytes()
     assert (stored / "anatomy_noise0.json").read_text() == '{"summary": {}}\n'  # as reference mode reads it

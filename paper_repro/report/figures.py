@@ -46,7 +46,7 @@ plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "legend.fontsize": 9
 
 def load_episodes(run: str | Path) -> pd.DataFrame:
     """A run's ``episodes.csv`` (``run`` is the run directory or the file itself; a stored run's may be
-    ``episodes.csv.gz``: ``run.files.run_file``), sorted by episode."""
+    ``episodes.csv.xz``: ``run.files.run_file``), sorted by episode."""
     path = Path(run)
     if path.is_dir():
         path = run_file(path, "episodes.csv")

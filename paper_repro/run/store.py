@@ -2,23 +2,24 @@
 
 The stored form holds the run's files (no checkpoint) with
 - each per-episode table (``episodes.csv``, ``updates.csv``, an evaluation's per-episode CSV beside its
-  JSON summary) gzip-compressed as ``NAME.csv.gz`` with mtime 0, so that storing twice gives the same
-  bytes (``run.files.run_file`` finds either form; ``evals.csv``, the small validation log, stays as it is);
+  JSON summary) xz-compressed as ``NAME.csv.xz`` (LZMA at preset 9: a quarter smaller than gzip at level
+  9 on these tables; no time stamp, so storing twice gives the same bytes; ``run.files.run_file`` finds
+  either form; ``evals.csv``, the small validation log, stays as it is);
 - each network once: ``model.pt`` a relative symlink to the file it equals (``model_last.pt`` or
   ``model_best.pt``, as ``train`` writes it), and ``model_best.pt`` one to ``model_last.pt`` where the best
   validated network is the final one; files are compared by their loaded contents, not their bytes.
 
 ``evaluations`` (the workflow's ``data/eval``) adds the run's evaluations
 ``{evaluations}/{experiment}/seed{seed}_{policy}.json`` / ``.csv`` as ``eval_{policy}.json`` /
-``eval_{policy}.csv.gz``, and its analyses ``seed{seed}_{anatomy,cooperation}_noise0.json`` as
+``eval_{policy}.csv.xz``, and its analyses ``seed{seed}_{anatomy,cooperation}_noise0.json`` as
 ``{anatomy,cooperation}_noise0.json``: the names the committed runs give them (and the workflow's
 reference mode reads).
 """
 
 from __future__ import annotations
 
-import gzip
 import json
+import lzma
 import os
 import shutil
 from dataclasses import dataclass
@@ -27,9 +28,10 @@ from typing import Any
 
 import torch
 
+from paper_repro.run.files import COMPRESSED
+
 PER_EPISODE_TABLES = ("episodes.csv", "updates.csv")
 MODEL, LAST, BEST = "model.pt", "model_last.pt", "model_best.pt"
-COMPRESSED = ".gz"
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ class Link:
 
 
 Stored = bytes | Link
-"""What a stored file holds: its bytes (compressed for a ``.csv.gz``), or the sibling it links to."""
+"""What a stored file holds: its bytes (compressed for a ``.csv.xz``), or the sibling it links to."""
 
 
 ANALYSES = ("anatomy_", "cooperation_")  # the analyses of its greedy test episodes (paper_repro.analysis)
@@ -53,8 +55,13 @@ def is_per_episode_table(path: Path) -> bool:
 
 
 def compress(data: bytes) -> bytes:
-    """gzip at level 9 with mtime 0 and no file name: the same bytes for the same data."""
-    return gzip.compress(data, compresslevel=9, mtime=0)
+    """xz (LZMA at preset 9), which stores no time stamp or name: the same bytes for the same data."""
+    return lzma.compress(data, preset=9)
+
+
+def decompress(data: bytes) -> bytes:
+    """The table a stored ``.csv.xz`` holds."""
+    return lzma.decompress(data)
 
 
 def _equal(a: Any, b: Any) -> bool:
@@ -123,7 +130,7 @@ def stored_form(directory: Path) -> dict[str, Stored]:
         elif is_per_episode_table(path):
             form[path.name + COMPRESSED] = compress(path.read_bytes())
         elif path.name.endswith(".csv" + COMPRESSED):
-            form[path.name] = compress(gzip.decompress(path.read_bytes()))
+            form[path.name] = compress(decompress(path.read_bytes()))
         else:
             form[path.name] = path.read_bytes()
     return form
@@ -166,7 +173,7 @@ def _same_file(name: str, stored: Stored, path: Path) -> bool:
     if path.is_symlink() or not path.is_file():
         return False
     if name.endswith(COMPRESSED):
-        return gzip.decompress(path.read_bytes()) == gzip.decompress(stored)
+        return decompress(path.read_bytes()) == decompress(stored)
     return path.read_bytes() == stored
 
 
