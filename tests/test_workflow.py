@@ -31,12 +31,12 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "cooperation_q_single_each": 3,
     "all": 1,
 }
-SCREEN_JOBS = {  # config screening: 55 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
-    "train_screen": 58,  # listed by none, and the state screen's 3 x 256 one that the residual screen
-    "evaluate_screen": 58,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair,
+SCREEN_JOBS = {  # config screening: 56 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
+    "train_screen": 59,  # listed by none, and the state screen's 3 x 256 one that the residual screen
+    "evaluate_screen": 59,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair,
     "evaluate_screen_pair": 30,  # a two-robot one with where its robots push
-    "cooperation_screen": 28,
-    "evaluate_screen_noise": 10,  # the cooperation screen's five runs at sigma 0.5 and 1
+    "cooperation_screen": 29,
+    "evaluate_screen_noise": 12,  # the cooperation screen's six runs at sigma 0.5 and 1
     "train": 2,  # their Q_single: the workflow's single_region seeds 0-1, and the workflow's pairs they face
     "evaluate_q_single_each": 2,
     "screen_table": 4,
