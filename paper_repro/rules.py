@@ -39,9 +39,8 @@ REWARD_PALLET_WALL = -0.01
 REWARD_ROBOT_WALL = -0.005
 WEIGHT_APPROACH = 0.1  # on the decrease of d(r, o)
 WEIGHT_TRANSPORT = 0.5  # on the decrease of d(o, g)
-DEFAULT_TOGETHER_WEIGHT = (
-    0.0  # beyond the paper: the weight on the rise of ``together`` (0: eq. 7 as printed)
-)
+# Beyond the paper: the weight on the rise of ``together`` over a step (0: eq. 7 as printed).
+DEFAULT_TOGETHER_WEIGHT = 0.0
 AT_FACE = 0.3  # m from the pallet's footprint: a robot this close is at the face it is nearest to
 # How a wall contact enters eq. 7. "replace" is eq. 7 as printed: the penalty replaces the distance terms,
 # so a step that undoes transport progress while touching a wall costs only 0.005-0.01 and a loop
@@ -378,9 +377,8 @@ def success(pallet_pose: np.ndarray) -> np.ndarray:
 
 
 # --- Which face each robot pushes, and whether they push together -----------------------------------------
-FACE_NORMALS = np.array(
-    [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]
-)  # outward, pallet frame: +x -x +y -y
+# The outward normals of the pallet's faces in its frame (x along its 1.2 m side): +x, -x, +y, -y.
+FACE_NORMALS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 
 
 def in_pallet_frame(xy: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
