@@ -388,14 +388,14 @@ def in_pallet_frame(xy: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
     return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], axis=-1)
 
 
-def pallet_faces(robot_poses: np.ndarray, pallet_pose: np.ndarray) -> np.ndarray:
+def pallet_faces(robot_poses: np.ndarray, pallet_pose: np.ndarray, at: float = AT_FACE) -> np.ndarray:
     """The face each robot is at ``(..., R)``: an index into ``FACE_NORMALS``, the face nearest to it, or -1
-    when it is more than ``AT_FACE`` from the pallet's footprint."""
+    when it is more than ``at`` m (``AT_FACE``) from the pallet's footprint."""
     pallet_pose = np.asarray(pallet_pose, dtype=float)
     p = in_pallet_frame(
         np.asarray(robot_poses, dtype=float)[..., :2] - pallet_pose[..., None, :2], pallet_pose[..., None, :]
     )
-    away = np.linalg.norm(np.maximum(np.abs(p) - PALLET_HALF, 0.0), axis=-1) > AT_FACE
+    away = np.linalg.norm(np.maximum(np.abs(p) - PALLET_HALF, 0.0), axis=-1) > at
     along_x = np.abs(p[..., 0]) / PALLET_HALF[0] > np.abs(p[..., 1]) / PALLET_HALF[1]
     face = np.where(along_x, np.where(p[..., 0] > 0, 0, 1), np.where(p[..., 1] > 0, 2, 3))
     return np.where(away, -1, face)

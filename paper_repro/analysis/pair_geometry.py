@@ -28,13 +28,10 @@ FACING = 0.5  # cosine between a face's outward normal and the direction to the 
 def robot_label(robot: np.ndarray, pallet: np.ndarray) -> str:
     """``away``, ``behind``, ``front`` or ``side`` (the module docstring) of a robot pose ``(3,)`` beside a
     pallet pose ``(3,)``, the goal being ``rules.GOAL``."""
-    p = rules.in_pallet_frame(robot[:2] - pallet[:2], pallet)
-    if np.linalg.norm(np.maximum(np.abs(p) - rules.PALLET_HALF, 0.0)) > AWAY:
+    face = rules.pallet_faces(robot[None], pallet, at=AWAY)
+    if face[0] < 0:
         return "away"
-    to_goal = rules.in_pallet_frame(rules.GOAL - pallet[:2], pallet)
-    along_x = abs(p[0]) / rules.PALLET_HALF[0] > abs(p[1]) / rules.PALLET_HALF[1]
-    normal = np.array([np.sign(p[0]), 0.0]) if along_x else np.array([0.0, np.sign(p[1])])
-    cosine = float(normal @ (to_goal / np.linalg.norm(to_goal)))
+    cosine = -float(rules.push_to_goal(face, pallet)[0])  # the outward normal's, against the push's
     return "behind" if cosine < -FACING else ("front" if cosine > FACING else "side")
 
 
