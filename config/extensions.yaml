@@ -80,6 +80,17 @@ experiments:
   multi_region_reuse_residual_centred_l2_together:
     inherit: multi_region_reuse_residual_centred_l2
     together_weight: 0.2     # a fifth of the success reward for getting side by side behind the pallet
+  # Beyond the paper: the remedy's centred pull at a quarter and at four times its weight, and the remedy
+  # with jump-start reuse (the pair drives the first psi T steps of each episode instead of the coin).
+  multi_region_reuse_residual_centred_l2_weak:
+    inherit: multi_region_reuse_residual_centred_l2
+    residual_l2: 0.25        # R freer to leave the pair's ranking of the actions
+  multi_region_reuse_residual_centred_l2_strong:
+    inherit: multi_region_reuse_residual_centred_l2
+    residual_l2: 4.0         # R held closer to the pair's ranking, which breaks its deadlocks under noise
+  multi_region_reuse_residual_centred_l2_jump_start:
+    inherit: multi_region_reuse_residual_centred_l2
+    reuse_choice: jump_start
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.
