@@ -12,7 +12,7 @@ python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
 python -m paper_repro probe-pallet [--json]
-python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval]
+python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval] [--prior-from Q_SINGLE_RUN]
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
 python -m paper_repro cooperation --run DIR --episodes 200 [--pair] --out FILE.json
@@ -507,7 +507,7 @@ def _add_analyses(commands: argparse._SubParsersAction) -> None:
 def _store(args: argparse.Namespace) -> int:
     from paper_repro.run.store import store_run
 
-    written = store_run(args.run, args.dest, args.evaluations)
+    written = store_run(args.run, args.dest, args.evaluations, args.prior_from)
     print(f"{args.dest}: {'stored' if written else 'already holds it, unchanged'} ({args.run})")
     return 0
 
@@ -524,6 +524,11 @@ def _add_store(commands: argparse._SubParsersAction) -> None:
         "--evaluations", metavar="DIR",
         help="also the run's evaluations DIR/{experiment}/seed{seed}_*.json and .csv (the workflow's "
         "data/eval), as eval_*.json and eval_*.csv.xz",
+    )  # fmt: skip
+    store.add_argument(
+        "--prior-from", metavar="Q_SINGLE_RUN",
+        help="a residual Q_multi's frozen Q_single: its stored models name this run's model.pt instead of "
+        "holding its weights (default: the run's reuse_from, where its weights are that one's)",
     )  # fmt: skip
     store.set_defaults(handler=_store)
 

@@ -2,6 +2,8 @@
 
 import json
 import math
+import os
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -9,12 +11,14 @@ import pytest
 import torch
 
 import paper_repro
+import paper_repro.__main__
 from paper_repro.config import load_experiment
 from paper_repro.learn.dqn import DQNTraining
 from paper_repro.learn.networks import ResidualQNetwork, SupportedQNetwork, supported_actions
 from paper_repro.learn.policy import encode_joint_actions, epsilon_greedy, greedy, load_model, save_model
 from paper_repro.rules import frame_size
 from paper_repro.run.evaluate import evaluate_run
+from paper_repro.run.store import store_run
 from paper_repro.run.train import load_q_single, stored_path, train
 
 TINY = {"max_steps": 20, "iterations": 10, "num_envs": 2, "batch_size": 16, "eval_episodes": 2}
@@ -240,6 +244,46 @@ def test_a_residual_q_multi_starts_as_the_pair_of_q_single(single_run, tmp_path)
     pair = evaluate_run(single_run, episodes=4, pallet_mass=0.3, num_robots=2, out=tmp_path / "pair.json")
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "residual.csv"), pd.read_csv(tmp_path / "pair.csv"))
     assert residual["success_rate"] == pair["success_rate"]
+
+
+def test_a_stored_residual_q_multi_names_its_frozen_q_single_instead_of_holding_it(single_run, tmp_path):
+    """`store`: a residual model's frozen Q_single is named (its model file, relative to the stored model,
+    with the weights' digest), not stored again; the stored model loads to the same networks; a Q_single
+    that is not the one it was trained on, missing or another one named by --prior-from, is an error."""
+    run = train(
+        _tiny("multi_region_reuse_residual_l2"), 0, tmp_path / "run", device="cpu", quiet=True, nthread=1,
+        reuse_from=single_run,
+    )  # fmt: skip
+    dest = tmp_path / "stored" / "seed0"
+    assert paper_repro.__main__.main(["store", str(run), str(dest)]) == 0
+    stored = torch.load(dest / "model_last.pt", weights_only=True)
+    assert stored["prior_from"] == os.path.relpath(single_run / "model.pt", dest)
+    assert not any(k.startswith("prior.") for k in stored["networks"][0])
+    assert (dest / "model_last.pt").stat().st_size < (run / "model_last.pt").stat().st_size / 2
+    for name in ("model_last.pt", "model_best.pt"):
+        (net,), _ = load_model(run / name)
+        (back,), _ = load_model(dest / name)
+        assert net.state_dict().keys() == back.state_dict().keys()
+        pairs = zip(net.state_dict().values(), back.state_dict().values(), strict=True)
+        assert all(torch.equal(a, b) for a, b in pairs)
+    assert evaluate_run(dest, episodes=2)["episodes"] == 2
+    assert paper_repro.__main__.main(["store", str(run), str(dest)]) == 0  # the same bytes again
+    other = train(
+        _tiny("single_region", episodes=4), 1, tmp_path / "other", device="cpu", quiet=True, nthread=1
+    )
+    with pytest.raises(ValueError, match="its frozen Q_single is not the one of"):
+        store_run(run, tmp_path / "elsewhere", prior_from=other)
+    assert not (tmp_path / "elsewhere").exists()
+    moved = tmp_path / "a" / "b" / "seed0"  # one level deeper: prior_from names a file in tmp_path
+    shutil.copytree(dest, moved, symlinks=True)
+    with pytest.raises(FileNotFoundError, match="the model file of its frozen Q_single, .* is missing"):
+        load_model(moved)
+    impostor = (moved / stored["prior_from"]).resolve()
+    assert impostor.is_relative_to(tmp_path)
+    impostor.parent.mkdir()
+    shutil.copy(other / "model.pt", impostor)
+    with pytest.raises(ValueError, match="is not the Q_single it was trained on"):
+        load_model(moved)
 
 
 def test_a_residual_q_multi_names_what_it_needs(single_run):

@@ -12,6 +12,7 @@ from pathlib import Path
 import torch
 
 from paper_repro.config import Experiment, load_config, resolve, screened_config
+from paper_repro.learn.policy import PRIOR_FROM, load_model
 from paper_repro.run.store import is_per_episode_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -109,6 +110,21 @@ def test_each_model_pt_is_a_file_or_a_symlink_to_a_sibling() -> None:
             assert "/" not in target and (path.parent / target).is_file(), f"{path} -> {target}"
         else:
             assert path.is_file(), path
+
+
+def test_each_stored_residual_model_names_a_stored_q_single_that_is_its_prior() -> None:
+    """A residual Q_multi's model file names the committed Q_single it was trained on (inside
+    data/reference, relative to itself) instead of holding its weights again, and loads from it (the
+    weights' digest checked)."""
+    named = 0
+    for path in sorted(p for p in REFERENCE.rglob("*.pt") if not p.is_symlink()):
+        stored = torch.load(path, map_location="cpu", weights_only=True)
+        assert ("prior" in stored) == (PRIOR_FROM in stored), f"{path} holds its prior's weights again"
+        if PRIOR_FROM in stored:
+            assert (path.parent / stored[PRIOR_FROM]).resolve().is_relative_to(REFERENCE), path
+            load_model(path)
+            named += 1
+    assert named >= 21
 
 
 def test_every_stored_per_episode_table_is_compressed() -> None:

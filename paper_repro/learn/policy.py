@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,8 @@ from paper_repro import rules
 from paper_repro.learn.networks import PairPrior, QFunction, QNetwork, ResidualQNetwork, SupportedQNetwork
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
+PRIOR_WEIGHTS = "prior.q_single."  # a residual network's frozen Q_single weights, under its prior's name
+PRIOR_FROM, PRIOR_DIGEST = "prior_from", "prior_sha256"  # a stored model naming them instead (run.store)
 
 
 class FrameStack:
@@ -222,16 +225,58 @@ def model_path(run: str | Path) -> Path:
     return path
 
 
-def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
-    """The networks and the stored file contents of a ``model.pt`` or of a run directory's (clear errors
-    if it is not one)."""
-    path = model_path(path)
+def weights_digest(weights: dict[str, torch.Tensor]) -> str:
+    """sha256 of a state dict: each tensor's name, dtype, shape and values, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(weights):
+        tensor = weights[name].detach().cpu().contiguous()
+        digest.update(f"{name} {tensor.dtype} {tuple(tensor.shape)};".encode())
+        digest.update(tensor.numpy().tobytes())
+    return digest.hexdigest()
+
+
+def read_model_file(path: Path) -> dict[str, Any]:
+    """The contents of a ``model.pt`` file as saved (clear errors if it is not one)."""
     try:
         stored = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for a damaged file
         raise ValueError(f"{path} is not a readable model.pt: {exc}") from None
     if not isinstance(stored, dict) or stored.get("format") != MODEL_FORMAT:
         raise ValueError(f"{path} is not a paper_repro model (expected format {MODEL_FORMAT})")
+    return stored
+
+
+def prior_weights(q_single_model: Path) -> dict[str, torch.Tensor]:
+    """The Q_single of a model file (its online network) under the names a residual network's prior
+    gives it."""
+    return {PRIOR_WEIGHTS + k: v for k, v in read_model_file(q_single_model)["networks"][0].items()}
+
+
+def _with_prior_weights(stored: dict[str, Any], path: Path) -> dict[str, Any]:
+    """A stored residual model that names the model file of its frozen Q_single (``prior_from``, relative
+    to its own directory: paper_repro.run.store) instead of holding its weights: those weights put back
+    into each network, checked against the digest stored with the name."""
+    source = path.parent / stored[PRIOR_FROM]
+    if not source.is_file():
+        raise FileNotFoundError(
+            f"{path}: the model file of its frozen Q_single, {source} (prior_from), is missing"
+        )
+    weights = prior_weights(source)
+    if weights_digest(weights) != stored[PRIOR_DIGEST]:
+        raise ValueError(
+            f"{path}: {source} (prior_from) is not the Q_single it was trained on ({PRIOR_DIGEST} differs)"
+        )
+    whole = {k: v for k, v in stored.items() if k not in (PRIOR_FROM, PRIOR_DIGEST)}
+    return {**whole, "networks": [{**net, **weights} for net in stored["networks"]]}
+
+
+def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
+    """The networks and the stored file contents of a ``model.pt`` or of a run directory's (clear errors
+    if it is not one); a stored residual model's frozen Q_single read from the file it names."""
+    path = model_path(path)
+    stored = read_model_file(path)
+    if PRIOR_FROM in stored:
+        stored = _with_prior_weights(stored, path)
     nets, experiment = [], stored["experiment"]
     shape = (stored["n_inputs"], stored["n_actions"], tuple(experiment["hidden"]))
     residual = experiment.get("residual_prior", "none") != "none"

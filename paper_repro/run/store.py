@@ -8,6 +8,10 @@ The stored form holds the run's files (no checkpoint) with
 - each network once: ``model.pt`` a relative symlink to the file it equals (``model_last.pt`` or
   ``model_best.pt``, as ``train`` writes it), and ``model_best.pt`` one to ``model_last.pt`` where the best
   validated network is the final one; files are compared by their loaded contents, not their bytes.
+- a residual Q_multi's frozen Q_single once: where its weights equal the online network of the model file
+  the run reused (``reuse_from``, or ``prior_from``), the stored model names that file relative to itself
+  (``prior_from``, with the weights' sha256) instead of holding them again, and ``load_model`` reads them
+  back from it (a residual model file is 92% its prior's weights).
 
 ``evaluations`` (the workflow's ``data/eval``) adds the run's evaluations
 ``{evaluations}/{experiment}/seed{seed}_{policy}.json`` / ``.csv`` as ``eval_{policy}.json`` /
@@ -18,6 +22,7 @@ reference mode reads).
 
 from __future__ import annotations
 
+import io
 import json
 import lzma
 import os
@@ -28,6 +33,7 @@ from typing import Any
 
 import torch
 
+from paper_repro.learn import policy
 from paper_repro.run.files import COMPRESSED
 
 PER_EPISODE_TABLES = ("episodes.csv", "updates.csv")
@@ -115,9 +121,48 @@ def _network_links(run: Path) -> dict[str, Link]:
     return links
 
 
-def stored_form(directory: Path) -> dict[str, Stored]:
+@dataclass(frozen=True)
+class PriorSource:
+    """Where a stored residual model finds its frozen Q_single: ``model``, a Q_single's model file, named
+    relative to the stored model's directory as ``reference``; ``required``: a residual model whose prior
+    is another Q_single is an error (else it is stored whole)."""
+
+    model: Path
+    reference: str
+    required: bool
+
+    @classmethod
+    def of(cls, q_single_run: str | Path, dest: str | Path, required: bool) -> PriorSource:
+        """The model file of the Q_single run (or model file) ``q_single_run``, seen from ``dest``."""
+        model = policy.model_path(q_single_run)
+        return cls(model, os.path.relpath(model.absolute(), Path(dest).absolute()), required)
+
+
+def _without_prior(path: Path, prior: PriorSource) -> bytes | None:
+    """The model file ``path`` with its frozen Q_single's weights replaced by ``prior``'s name (and their
+    digest), where ``path`` is a residual model whose prior equals ``prior``'s Q_single; ``None`` else."""
+    stored = policy.read_model_file(path)
+    if "prior" not in stored:
+        return None
+    weights = policy.prior_weights(prior.model)
+    for net in stored["networks"]:
+        held = {k: v for k, v in net.items() if k.startswith(policy.PRIOR_WEIGHTS)}
+        if not _equal(held, weights):
+            if prior.required:
+                raise ValueError(f"{path}: its frozen Q_single is not the one of {prior.model} (prior_from)")
+            return None
+    networks = [{k: v for k, v in net.items() if k not in weights} for net in stored["networks"]]
+    digest = policy.weights_digest(weights)
+    slim = {**stored, "networks": networks, policy.PRIOR_FROM: prior.reference, policy.PRIOR_DIGEST: digest}
+    buffer = io.BytesIO()
+    torch.save(slim, buffer)  # the same bytes for the same contents
+    return buffer.getvalue()
+
+
+def stored_form(directory: Path, prior: PriorSource | None = None) -> dict[str, Stored]:
     """The files of ``directory`` as stored (its regular files and sibling symlinks; no subdirectory, no
-    ``.tmp`` left by a killed write): per-episode tables compressed, each network once."""
+    ``.tmp`` left by a killed write): per-episode tables compressed, each network once, a residual model's
+    frozen Q_single named by ``prior`` where it is that one."""
     directory = Path(directory)
     links = _network_links(directory)
     form: dict[str, Stored] = {}
@@ -125,8 +170,11 @@ def stored_form(directory: Path) -> dict[str, Stored]:
         if path.is_dir() or path.suffix == ".tmp":
             continue
         link = links.get(path.name) or _sibling_link(path)
+        slim = _without_prior(path, prior) if link is None and prior and path.suffix == ".pt" else None
         if link is not None:
             form[path.name] = link
+        elif slim is not None:
+            form[path.name] = slim
         elif is_per_episode_table(path):
             form[path.name + COMPRESSED] = compress(path.read_bytes())
         elif path.name.endswith(".csv" + COMPRESSED):
@@ -196,13 +244,31 @@ def write_form(form: dict[str, Stored], directory: Path) -> None:
             (directory / name).write_bytes(stored)
 
 
-def store_run(run: str | Path, dest: str | Path, evaluations: str | Path | None = None) -> bool:
+def _prior_source(run: Path, dest: Path, prior_from: str | Path | None) -> PriorSource | None:
+    """Where the stored models of ``run`` find their frozen Q_single: ``prior_from``, else the run's
+    ``reuse_from`` where that is still there; ``None`` for a run without policy reuse."""
+    if prior_from is not None:
+        return PriorSource.of(prior_from, dest, required=True)
+    reuse_from = json.loads((run / "config.json").read_text()).get("reuse_from")
+    if reuse_from is None or not (Path(reuse_from) / MODEL).is_file():
+        return None
+    return PriorSource.of(reuse_from, dest, required=False)
+
+
+def store_run(
+    run: str | Path,
+    dest: str | Path,
+    evaluations: str | Path | None = None,
+    prior_from: str | Path | None = None,
+) -> bool:
     """Store the finished run ``run`` (and its evaluations in ``evaluations``) into ``dest`` in the stored
-    form; ``False`` where ``dest`` already holds exactly that, an error naming the files where it holds
-    something else. ``dest`` is written whole or not at all (a temporary directory, then one rename)."""
+    form, a residual model naming the Q_single of ``prior_from`` (default: the run's ``reuse_from``) where
+    its prior is that one; ``False`` where ``dest`` already holds exactly that, an error naming the files
+    where it holds something else. ``dest`` is written whole or not at all (a temporary directory, then
+    one rename)."""
     run, dest = Path(run), Path(dest)
     _finished_run(run)
-    form = stored_form(run)
+    form = stored_form(run, _prior_source(run, dest, prior_from))
     if evaluations is not None:
         for name, stored in _evaluations_of(run, Path(evaluations)).items():
             if name in form and form[name] != stored:
