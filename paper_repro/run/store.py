@@ -38,6 +38,7 @@ from paper_repro.run.files import COMPRESSED
 
 PER_EPISODE_TABLES = ("episodes.csv", "updates.csv")
 MODEL, LAST, BEST = "model.pt", "model_last.pt", "model_best.pt"
+NETWORKS = (MODEL, LAST, BEST)
 
 
 @dataclass(frozen=True)
@@ -170,7 +171,7 @@ def stored_form(directory: Path, prior: PriorSource | None = None) -> dict[str, 
         if path.is_dir() or path.suffix == ".tmp":
             continue
         link = links.get(path.name) or _sibling_link(path)
-        slim = _without_prior(path, prior) if link is None and prior and path.suffix == ".pt" else None
+        slim = _without_prior(path, prior) if link is None and prior and path.name in NETWORKS else None
         if link is not None:
             form[path.name] = link
         elif slim is not None:

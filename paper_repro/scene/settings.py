@@ -34,7 +34,7 @@ def check_control_period(control_period: float, physics_timestep: float = PHYSIC
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSettings:
-    """The scene's nine parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
+    """The scene's ten parameters; the defaults are one robot and the light pallet of Sec. 7.2 at the
     calibrated control period. Every value is checked here, once; a bad one is a ``ValueError`` that
     names it."""
 
