@@ -278,9 +278,12 @@ screening:
       on_current_default: true
       noise: [0.5, 1]
       experiments:
+        - {name: multi_region_reuse_residual_centred_l2_jump_start, seeds: [0]}
         - {name: multi_region_reuse_residual_centred_l2_pallet_yaw_partner, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_train_noise_levels, seeds: [0, 1]}
+        - {name: multi_region_reuse_residual_centred_l2_strong, seeds: [0]}
         - {name: multi_region_reuse_residual_centred_l2_together, seeds: [0, 1]}
+        - {name: multi_region_reuse_residual_centred_l2_weak, seeds: [0]}
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
