@@ -505,10 +505,12 @@ def _add_analyses(commands: argparse._SubParsersAction) -> None:
 
 
 def _store(args: argparse.Namespace) -> int:
-    from paper_repro.run.store import store_run
+    from paper_repro.run.store import named_priors, store_run
 
     written = store_run(args.run, args.dest, args.evaluations, args.prior_from)
     print(f"{args.dest}: {'stored' if written else 'already holds it, unchanged'} ({args.run})")
+    for name, reference in named_priors(args.dest).items():
+        print(f"{args.dest}/{name}: its frozen Q_single read from {reference}")
     return 0
 
 

@@ -246,7 +246,9 @@ def test_a_residual_q_multi_starts_as_the_pair_of_q_single(single_run, tmp_path)
     assert residual["success_rate"] == pair["success_rate"]
 
 
-def test_a_stored_residual_q_multi_names_its_frozen_q_single_instead_of_holding_it(single_run, tmp_path):
+def test_a_stored_residual_q_multi_names_its_frozen_q_single_instead_of_holding_it(
+    single_run, tmp_path, capsys
+):
     """`store`: a residual model's frozen Q_single is named (its model file, relative to the stored model,
     with the weights' digest), not stored again; the stored model loads to the same networks; a Q_single
     that is not the one it was trained on, missing or another one named by --prior-from, is an error."""
@@ -256,8 +258,10 @@ def test_a_stored_residual_q_multi_names_its_frozen_q_single_instead_of_holding_
     )  # fmt: skip
     dest = tmp_path / "stored" / "seed0"
     assert paper_repro.__main__.main(["store", str(run), str(dest)]) == 0
+    reference = os.path.relpath(single_run / "model.pt", dest)
+    assert f"model_last.pt: its frozen Q_single read from {reference}" in capsys.readouterr().out
     stored = torch.load(dest / "model_last.pt", weights_only=True)
-    assert stored["prior_from"] == os.path.relpath(single_run / "model.pt", dest)
+    assert stored["prior_from"] == reference
     assert not any(k.startswith("prior.") for k in stored["networks"][0])
     assert (dest / "model_last.pt").stat().st_size < (run / "model_last.pt").stat().st_size / 2
     for name in ("model_last.pt", "model_best.pt"):

@@ -245,6 +245,18 @@ def write_form(form: dict[str, Stored], directory: Path) -> None:
             (directory / name).write_bytes(stored)
 
 
+def named_priors(directory: str | Path) -> dict[str, str]:
+    """The stored model files of ``directory`` that name their frozen Q_single's model file, with it."""
+    found = {}
+    for name in NETWORKS:
+        path = Path(directory) / name
+        if path.is_file() and not path.is_symlink():
+            reference = policy.read_model_file(path).get(policy.PRIOR_FROM)
+            if reference is not None:
+                found[name] = reference
+    return found
+
+
 def _prior_source(run: Path, dest: Path, prior_from: str | Path | None) -> PriorSource | None:
     """Where the stored models of ``run`` find their frozen Q_single: ``prior_from``, else the run's
     ``reuse_from`` where that is still there; ``None`` for a run without policy reuse."""
