@@ -27,7 +27,7 @@ import json
 import lzma
 import os
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -125,18 +125,21 @@ def _network_links(run: Path) -> dict[str, Link]:
 @dataclass(frozen=True)
 class PriorSource:
     """Where a stored residual model finds its frozen Q_single: ``model``, a Q_single's model file, named
-    relative to the stored model's directory as ``reference``; ``required``: a residual model whose prior
-    is another Q_single is an error (else it is stored whole)."""
+    relative to the stored model's directory as ``reference``, its ``weights`` under the prior's names;
+    ``required``: a residual model whose prior is another Q_single is an error (else it is stored whole)."""
 
     model: Path
     reference: str
+    weights: dict[str, torch.Tensor] = field(compare=False, repr=False)
     required: bool
 
     @classmethod
     def of(cls, q_single_run: str | Path, dest: str | Path, required: bool) -> PriorSource:
-        """The model file of the Q_single run (or model file) ``q_single_run``, seen from ``dest``."""
+        """The model file of the Q_single run (or model file) ``q_single_run``, seen from ``dest``, read
+        once for every model file stored."""
         model = policy.model_path(q_single_run)
-        return cls(model, os.path.relpath(model.absolute(), Path(dest).absolute()), required)
+        reference = os.path.relpath(model.absolute(), Path(dest).absolute())
+        return cls(model, reference, policy.prior_weights(model), required)
 
 
 def _without_prior(path: Path, prior: PriorSource) -> bytes | None:
@@ -145,7 +148,7 @@ def _without_prior(path: Path, prior: PriorSource) -> bytes | None:
     stored = policy.read_model_file(path)
     if "prior" not in stored:
         return None
-    weights = policy.prior_weights(prior.model)
+    weights = prior.weights
     for net in stored["networks"]:
         held = {k: v for k, v in net.items() if k.startswith(policy.PRIOR_WEIGHTS)}
         if not _equal(held, weights):
