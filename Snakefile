@@ -5,6 +5,7 @@
 #   snakemake --cores 2 --configfile config/smoke.yaml    the reduced smoke configuration (CI)
 #   snakemake --cores 2 --config source=reference         rebuild from the committed data/reference runs
 #   snakemake --cores 2 screening                          every screen (config screening), or screen_NAME
+#   snakemake --cores 2 many_robots                        three and four robots (config many_robots)
 #   snakemake --report report.html                        after a run: Snakemake's browsable report of it
 
 from snakemake.utils import min_version
@@ -32,3 +33,4 @@ include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/record.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/screening.smk"
+include: "workflow/rules/many_robots.smk"

@@ -285,6 +285,10 @@ screening:
         - {name: multi_region_reuse_residual_centred_l2_together, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_weak, seeds: [0]}
 
+# Beyond the paper: three and four robots (docs/many_robots.md), `snakemake --cores 2 many_robots`.
+many_robots:
+  robots: [3, 4]             # each on the pallet built for it, which one robot fewer cannot move
+
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
 workflow:

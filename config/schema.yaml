@@ -18,6 +18,13 @@ properties:
   overrides:
     allOf: [{$ref: "#/$defs/partial_experiment"}]
     description: keys applied to every experiment after inheritance (the smoke config's reductions)
+  many_robots:
+    type: object
+    additionalProperties: false
+    required: [robots]
+    description: "three and four robots (docs/many_robots.md): the target many_robots, beside the tables"
+    properties:
+      robots: {type: array, items: {enum: [3, 4]}, minItems: 1, uniqueItems: true, description: "N: the pallet built for N robots (scene.pallet.pallet_for), probed by N - 1 robots and driven by teams of N - 1 and N Q_singles"}
   source:
     enum: [train, reference]
     description: train every run from scratch, or rebuild tables and figures from data/reference

@@ -11,7 +11,7 @@ python -m paper_repro report screen --runs RUN... [--q-singles RUN...] [--pairs 
 python -m paper_repro plot-run DIR
 python -m paper_repro bench sim|learn|all [--json]
 python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
-python -m paper_repro probe-pallet [--json]
+python -m paper_repro probe-pallet [--robots K] [--pallet-mass M] [--json]
 python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval] [--prior-from Q_SINGLE_RUN]
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
@@ -126,7 +126,7 @@ def _record(args: argparse.Namespace) -> int:
 
     paths = record_run(
         args.run, args.episodes, args.out_dir, total=args.total, noise=args.noise, epsilon=args.epsilon,
-        nthread=args.threads,
+        nthread=args.threads, pallet_mass=args.pallet_mass, num_robots=args.robots,
     )  # fmt: skip
     for path in paths:
         print(path)
@@ -226,16 +226,18 @@ def _probe_pallet(args: argparse.Namespace) -> int:
     from paper_repro.probes import probe_report
 
     experiment = load_experiment(args.config, args.experiment)
+    pallet_mass = experiment.pallet_mass if args.pallet_mass is None else args.pallet_mass
+    floor_friction = experiment.floor_friction if args.floor_friction is None else args.floor_friction
     rows = probe_report(
-        experiment.control_period, experiment.pallet_mass, floor_friction=experiment.floor_friction
+        experiment.control_period, pallet_mass, floor_friction=floor_friction, num_robots=args.robots
     )
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
-    e = experiment
+    team = "one robot" if args.robots == 1 else f"{args.robots} robots"
     print(
-        f"one robot, pallet {e.pallet_mass} (paper kg), control period {e.control_period} s, "
-        f"floor friction {e.floor_friction}:"
+        f"{team}, pallet {pallet_mass} (paper kg), control period {experiment.control_period} s, "
+        f"floor friction {floor_friction}:"
     )
     print(f"{'probe':<80} {'max m':>7} {'net m':>7}")
     for row in rows:
@@ -333,13 +335,15 @@ def _add_evaluate(commands: argparse._SubParsersAction) -> None:
         "--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon"
     )
     evaluate.add_argument(
-        "--pallet-mass", type=float, help="the pallet (paper kg, 0.1 or 0.3) instead of the run's"
+        "--pallet-mass",
+        type=float,
+        help="the pallet (paper kg: 0.1, 0.3; 0.6, 1.0 for 3, 4 robots) instead of the run's",
     )
     evaluate.add_argument(
         "--floor-friction", help="the pallet's floor friction (axes or isotropic) instead of the run's"
     )
     evaluate.add_argument(
-        "--robots", type=int, help="2 for a one-robot run: its Q_single on each robot, on its own frames"
+        "--robots", type=int, help="2-4 for a one-robot run: its Q_single on each robot, on its own frames"
     )
     evaluate.add_argument("--name", help="the evaluation's name in the tables (default: the experiment)")
     evaluate.add_argument("--out", help="summary JSON (a per-episode CSV is written beside it)")
@@ -372,6 +376,8 @@ def _add_record(commands: argparse._SubParsersAction) -> None:
     )
     record.add_argument("--noise", type=float, default=0.0, help="eq. 8 sigma on v and w (evaluate --noise)")
     record.add_argument("--epsilon", type=float, default=None, help="default: the experiment's eval_epsilon")
+    record.add_argument("--robots", type=int, help="2-4 for a one-robot run: its Q_single on each robot")
+    record.add_argument("--pallet-mass", type=float, help="the pallet (paper kg) instead of the run's")
     _add_sim_threads(record)
     record.set_defaults(handler=_record)
 
@@ -462,7 +468,8 @@ def _add_bench(commands: argparse._SubParsersAction) -> None:
 
 def _add_probe_pallet(commands: argparse._SubParsersAction) -> None:
     probe = commands.add_parser(
-        "probe-pallet", help="how far one robot moves a pallet: pushes, pivots, rams, walls, random search"
+        "probe-pallet",
+        help="how far one robot (or a team) moves a pallet: pushes, pivots, rams, walls, random search",
     )
     probe.add_argument(
         "--config", default=DEFAULT_CONFIG, help=f"config file (default: {DEFAULT_CONFIG}: every experiment)"
@@ -472,6 +479,11 @@ def _add_probe_pallet(commands: argparse._SubParsersAction) -> None:
         default="multi_region_reuse",
         help="its pallet and control period (default: the heavy one)",
     )
+    probe.add_argument(
+        "--robots", type=int, default=1, help="robots pushing together, 1-4 (default 1: the paper's premise)"
+    )
+    probe.add_argument("--pallet-mass", type=float, help="the pallet (paper kg: 0.1, 0.3, 0.6, 1.0) instead")
+    probe.add_argument("--floor-friction", help="the floor friction (axes or isotropic) instead")
     probe.add_argument("--json", action="store_true", help="print the rows as JSON")
     probe.set_defaults(handler=_probe_pallet)
 

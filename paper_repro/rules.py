@@ -63,7 +63,7 @@ NUM_STAGES = 4  # H in Algorithm 1 and Table 2
 SPAWN_CLEARANCE = 0.05  # minimum gap between spawned bodies and between a body and a wall, m
 SPAWN_MAX_TRIES = 10_000
 
-NUM_ROBOTS_ALLOWED = (1, 2)
+NUM_ROBOTS_ALLOWED = (1, 2, 3, 4)
 
 # --- What a robot's frame holds (the state of the Q-network input; eq. 5 and beyond) -------------------
 # "paper": eq. 5 as printed. Beyond the paper, each state appends parts to eq. 5, in this order:

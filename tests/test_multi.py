@@ -402,10 +402,12 @@ def test_q_single_on_each_robot_acts_by_q_single_on_each_robots_own_frames(singl
 def test_evaluation_overrides_name_what_is_wrong(single_run, tmp_path):
     from paper_repro.run.evaluate import evaluation_setup
 
-    with pytest.raises(ValueError, match="pallet_mass must be one of 0.1 .light. or 0.3 .heavy."):
+    with pytest.raises(
+        ValueError, match="pallet_mass must be one of 0.1 .light., 0.3 .heavy., 0.6 .3-robot., 1.0 .4-robot."
+    ):
         evaluation_setup(single_run, 4, pallet_mass=0.2)
     with pytest.raises(ValueError, match="num_robots must be one of"):
-        evaluation_setup(single_run, 4, num_robots=3)
+        evaluation_setup(single_run, 4, num_robots=5)
     with pytest.raises(ValueError, match="floor_friction must be one of"):
         evaluation_setup(single_run, 4, floor_friction="square")
     axes = evaluation_setup(single_run, 4, floor_friction="axes")  # trained on the calibrated isotropic floor

@@ -9,7 +9,7 @@ import pytest
 
 from paper_repro import rules
 from paper_repro.config import load_experiment
-from paper_repro.report import report
+from paper_repro.report import figures, report
 from paper_repro.run.evaluate import TEST_SEED, evaluate_run, fixed_starts
 from paper_repro.run.record import Trajectory, record, record_run, trace_episodes
 from paper_repro.run.train import train
@@ -94,6 +94,18 @@ def test_a_trace_of_q_single_on_each_robot_is_that_evaluations_episode(single_ru
         assert _path_length(t.pallet_pose[:, :2]) == pytest.approx(
             rows.loc[t.episode, "pallet_distance"], abs=1e-9
         )
+
+
+def test_a_recording_and_the_sample_paths_of_a_four_robot_team(single_run, tmp_path):
+    """A one-robot run's Q_single on each of four robots and the four robots' pallet: recorded, and drawn
+    with a path for each robot."""
+    (path,) = record_run(single_run, [3], tmp_path, total=8, pallet_mass=1.0, num_robots=4)
+    assert path == tmp_path / "single_region_4robots_seed0_ep3.rrd" and path.stat().st_size > 0
+    (trace,) = trace_episodes(single_run, [3], total=8, pallet_mass=1.0, num_robots=4)
+    assert trace.num_robots == 4 and trace.robot_poses.shape[1:] == (4, 3)
+    drawn = figures.fig7_sample_paths([trace], tmp_path / "paths")
+    assert all(p.is_file() and p.stat().st_size > 0 for p in drawn)
+    _verify(path)
 
 
 def test_traces_are_deterministic_and_read_only(single_run):

@@ -278,7 +278,9 @@ def test_bad_input_names_the_argument():
     with pytest.raises(ValueError, match="stage must be an integer in 1..4"):
         rules.region(0)
     with pytest.raises(ValueError, match="num_robots must be one of"):
-        rules.check_num_robots(3)
+        rules.check_num_robots(5)
+    with pytest.raises(ValueError, match="num_robots must be one of"):
+        rules.check_num_robots(0)
     with pytest.raises(ValueError, match="action_noise must be"):
         rules.check_non_negative("action_noise", -0.1)
 

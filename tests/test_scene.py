@@ -104,7 +104,7 @@ def test_action_noise_changes_the_motion():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"num_robots": 3}, "num_robots must be one of"),
+        ({"num_robots": 5}, "num_robots must be one of"),
         ({"pallet_mass": -0.1}, "pallet_mass must be"),
         ({"action_noise": -1.0}, "action_noise must be"),
         ({"stage": 5}, "stage must be an integer in 1..4"),

@@ -11,6 +11,13 @@ from paper_repro.sim import BatchedTransport
 PUSH_INTO_WALL = {
     "one robot, south wall": (1, 0.1, [[3.0, -2.4 + 0.4 + 0.08, -np.pi / 2]], [3.0, -2.4, 0.0]),
     "two robots, east wall": (2, 0.3, [[4.22, 0.6, 0.0], [4.22, 1.0, 0.0]], [4.9, 0.8, 0.0]),
+    "three robots, east wall": (3, 0.3, [[4.22, y, 0.0] for y in (0.52, 0.8, 1.08)], [4.9, 0.8, 0.0]),
+    "four robots, north wall": (
+        4,
+        1.0,
+        [[x, 1.82, np.pi / 2] for x in (1.58, 1.86, 2.14, 2.42)],
+        [2.0, 2.3, 0.0],
+    ),
 }
 
 
@@ -34,6 +41,8 @@ def test_batched_equals_composer_over_300_steps_with_contacts(
     num_robots, mass, robots, pallet = PUSH_INTO_WALL[case]
     if rules.has_partner(state) and num_robots == 1:
         pytest.skip("a state that shows the partner needs two robots")
+    if floor_friction == "axes" and mass == 1.0:
+        pytest.skip("the four robots' pallet is defined on the isotropic floor only")
     actions = np.random.default_rng(3).integers(0, 6, (300, num_robots))  # one that also hits a wall
     actions[:40] = 0  # push straight into the wall first
     settings = SceneSettings(
@@ -163,7 +172,7 @@ def test_bad_input_raises_value_errors():
     with pytest.raises(ValueError, match="num_envs must be a positive integer"):
         BatchedTransport(0)
     with pytest.raises(ValueError, match="num_robots must be one of"):
-        BatchedTransport(1, SceneSettings(num_robots=3))
+        BatchedTransport(1, SceneSettings(num_robots=5))
     with pytest.raises(ValueError, match="pallet_mass must be"):
         BatchedTransport(1, SceneSettings(pallet_mass=-1.0))
     with pytest.raises(ValueError, match="action_noise must be"):

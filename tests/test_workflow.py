@@ -42,6 +42,12 @@ SCREEN_JOBS = {  # config screening: 59 runs listed, 2 Q_single runs of the reme
     "screen_table": 4,
     "screening": 1,
 }
+MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robots against N's pallet, and
+    "probe_team": 2,  # the Q_single teams of N - 1 and N robots of each seed (3) on it
+    "evaluate_team": 12,
+    "train": 3,  # those Q_singles
+    "many_robots": 1,
+}
 # The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as
 # data/reference stores them (model.pt a symlink, the per-episode tables compressed).
 REFERENCE = "data/reference"
@@ -201,6 +207,21 @@ def test_the_screens_plan_every_committed_run(tmp_path):
     assert committed <= {
         path.removeprefix("data/screens/") for path in trained
     }  # every committed run a target
+
+
+def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
+    result = _snakemake(_workdir(tmp_path), "-n", "--cores", "2", "many_robots")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert _planned(result.stdout) == MANY_ROBOT_JOBS
+    outputs = {out for job in _jobs(result.stdout) for out in job["output"]}
+    assert {
+        "data/many_robots/probes_2robots_pallet_for3.json",
+        "data/many_robots/probes_3robots_pallet_for4.json",
+    } <= outputs
+    for robots, pallet_for in ((2, 3), (3, 3), (3, 4), (4, 4)):
+        for seed in (0, 1, 2):
+            stem = f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}/seed{seed}"
+            assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json"} <= outputs
 
 
 def test_reference_source_tables_the_committed_screens_without_training(tmp_path):

@@ -1,6 +1,6 @@
-"""The two-robot task as a PettingZoo ``ParallelEnv``: one agent per robot, each observing its own last
-``frames`` frames (eq. 5, or ``settings.state``'s) and choosing one of Table 1's actions; both receive
-the team reward of eq. 7."""
+"""The many-robot task as a PettingZoo ``ParallelEnv``: one agent per robot (two in Sec. 7.3; beyond the
+paper up to four), each observing its own last ``frames`` frames (eq. 5, or ``settings.state``'s) and
+choosing one of Table 1's actions; every agent receives the team reward of eq. 7."""
 
 from __future__ import annotations
 
@@ -14,12 +14,16 @@ from paper_repro import rules
 from paper_repro.envs.transport import RENDER_MODES, TransportCore, check_render_mode, frame_space
 from paper_repro.scene.settings import TWO_ROBOTS, SceneSettings
 
-AGENTS = ("robot_0", "robot_1")
+
+def agent_names(num_robots: int) -> list[str]:
+    """The agents of a scene of ``num_robots`` robots: ``robot_0``, ``robot_1``, ..."""
+    return [f"robot_{i}" for i in range(num_robots)]
 
 
 class TransportParallelEnv(ParallelEnv):
     """Two robots and, by default, the heavy pallet (``settings``: :class:`SceneSettings` with
-    ``num_robots=2``), one episode at a time; ``state()`` is the joint observation Q_multi reads (Fig. 3)."""
+    ``num_robots`` 2 to 4, one agent each), one episode at a time; ``state()`` is the joint observation
+    Q_multi reads (Fig. 3)."""
 
     metadata = {"name": "paper_repro_transport_v0", "render_modes": list(RENDER_MODES), "render_fps": 2}
 
@@ -28,14 +32,14 @@ class TransportParallelEnv(ParallelEnv):
         start_frames: str = rules.DEFAULT_START_FRAMES,
     ) -> None:  # fmt: skip
         check_render_mode(render_mode)
-        if settings.num_robots != len(AGENTS):
+        if settings.num_robots < 2:
             raise ValueError(
-                f"settings.num_robots must be {len(AGENTS)} (one agent per robot), got {settings.num_robots}"
+                f"settings.num_robots must be 2 or more (one agent per robot), got {settings.num_robots}"
             )
         self._core = TransportCore(
             1, settings, frames, "multi_discrete", nthread=1, start_frames=start_frames
         )
-        self.possible_agents = list(AGENTS)
+        self.possible_agents = agent_names(settings.num_robots)
         self.agents: list[str] = []
         self.render_mode = render_mode
         self._observation_space = frame_space(settings, frames)

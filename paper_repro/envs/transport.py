@@ -4,10 +4,11 @@ Observation: each robot's last ``frames`` frames, oldest first (Fig. 3; a new ep
 frame, or with ``start_frames="zeros"`` starts from zeros), robot 1's before robot 2's, flattened:
 ``Box((R * frames * F,))``; a frame is eq. 5 (F = 6) or what ``settings.state`` adds (``rules.frame``).
 Action: Table 1's six for one robot (``Discrete(6)``); for two, the joint action ``a1 * 6 + a2`` of
-Q_multi (``Discrete(36)``, Fig. 3) or one action per robot (``MultiDiscrete([6, 6])``). Reward: eq. 7
-(the team's, for two robots); ``terminated`` on success, ``truncated`` at T; ``info`` holds the poses and
-the wall contacts. The region-growing stage: ``reset(options={"stage": j})`` sets it for this episode and
-the ones after (also those an autoreset starts) until it is set again; H, the whole arena, to begin with.
+Q_multi (``Discrete(36)``, Fig. 3), for R robots (beyond the paper: up to four) the same in base 6
+(``Discrete(6**R)``), or one action per robot (``MultiDiscrete([6] * R)``). Reward: eq. 7 (the team's);
+``terminated`` on success, ``truncated`` at T; ``info`` holds the poses and the wall contacts. The
+region-growing stage: ``reset(options={"stage": j})`` sets it for this episode and the ones after (also
+those an autoreset starts) until it is set again; H, the whole arena, to begin with.
 """
 
 from __future__ import annotations
@@ -115,10 +116,10 @@ class TransportCore:
 class TransportEnv(gymnasium.Env):
     """One episode of the paper's task (module docstring): ``settings`` the scene (:class:`SceneSettings`:
     robots, pallet, noise, control period, T, wall penalty, state; default one robot and the light pallet),
-    ``frames`` frames per robot (Fig. 3: 3), ``joint_action`` ``discrete`` (36 joint actions) or
-    ``multi_discrete`` (two robots), ``start_frames`` ``repeat`` or ``zeros`` (a new episode's older
-    frames). The numbers are those of ``BatchedTransport`` with one env; ``reset(seed=s)`` gives the same
-    episode for the same s."""
+    ``frames`` frames per robot (Fig. 3: 3), ``joint_action`` ``discrete`` (6^R joint actions: 36 for
+    two robots) or ``multi_discrete`` (two or more robots), ``start_frames`` ``repeat`` or ``zeros`` (a
+    new episode's older frames). The numbers are those of ``BatchedTransport`` with one env;
+    ``reset(seed=s)`` gives the same episode for the same s."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 2}
 

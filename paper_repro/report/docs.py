@@ -29,6 +29,7 @@ from paper_repro.report import paper_values as pv
 from paper_repro.report import tables
 from paper_repro.report.stats import mean_ci
 from paper_repro.run.files import run_file
+from paper_repro.scene.pallet import PALLETS, pallet_for
 from paper_repro.workflow_tables import Q_SINGLE_EACH, Screen, Tables, screens_of, tables_of
 
 BLOCK = re.compile(r"<!-- generated: (?P<name>[\w-]+) -->\n(?P<body>.*?)\n?<!-- end: (?P=name) -->", re.S)
@@ -788,6 +789,43 @@ def cooperation_screen_anatomy_block(root: Path) -> str:
     return cooperation_rows(rows + _pair_cooperation(today(root), seeds))
 
 
+MANY_ROBOTS = Path("data", "reference", "many_robots")  # the target many_robots' files, committed
+
+
+def _team_cell(paths: list[Path]) -> str:
+    """Success of a Q_single team: mean [interval] (per seed) over the seeds it has, "-" for none."""
+    found = [path for path in paths if path.exists()]
+    return _mean_cell(_rates(found)) if found else "-"
+
+
+def many_robots_block(root: Path) -> str:
+    """For each N of the committed target many_robots: the pallet built for N robots, the worst probe of
+    N - 1 robots against it (60 s, m), and each seed's Q_single on each of N - 1 and of N robots on it,
+    greedy and at epsilon 0.05."""
+    here = root / MANY_ROBOTS
+    out = [
+        "| N | pallet | N - 1 robots' worst probe: largest / net (m) | N - 1 Q_singles, greedy | "
+        "at epsilon 0.05 | N Q_singles, greedy | at epsilon 0.05 |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for probes in sorted(here.glob("probes_*robots_pallet_for*.json")):
+        n = int(re.search(r"pallet_for(\d+)", probes.name).group(1))
+        label = pallet_for(n)
+        physics = PALLETS[label]
+        pallet = (
+            f"{label} ({physics.mass:.0f} kg, {physics.sliding_friction('isotropic'):.1f} N, "
+            f"turning radius {1000 * physics.turning_radius:.0f} mm)"
+        )
+        worst = max(_json(probes), key=lambda row: row["max_m"])
+        cells = [str(n), pallet, f"{worst['max_m']:.3f} / {worst['net_m']:.3f} ({worst['probe']})"]
+        for robots in (n - 1, n):
+            team = here / "q_single_team" / f"{robots}robots_pallet_for{n}"
+            for policy in ("noise0", "noise0_eps0.05"):
+                cells.append(_team_cell(sorted(team.glob(f"seed*_{policy}.json"))))
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -820,6 +858,7 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "cooperation": lambda: cooperation_block(now),
         "cooperation_screen": lambda: cooperation_screen_block(root),
         "cooperation_screen_anatomy": lambda: cooperation_screen_anatomy_block(root),
+        "many_robots": lambda: many_robots_block(root),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(

@@ -349,7 +349,7 @@ def fig7_sample_paths(
         rows, cols, figsize=(6.2 * cols, 5.2 * rows), squeeze=False, constrained_layout=True
     )
     (x0, x1), (y0, y1) = rules.ARENA_X, rules.ARENA_Y
-    robot_colors = ("tab:blue", "tab:red")
+    robot_colors = ("tab:blue", "tab:red", "tab:purple", "tab:cyan")
     for ax, trajectory in zip(axes.flat, trajectories, strict=False):
         ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.2", lw=2.5)
         ax.add_patch(

@@ -133,7 +133,7 @@ def evaluation_setup(
 
     ``pallet_mass`` replaces the experiment's pallet (e.g. 0.3: can one robot move the heavy pallet?),
     ``floor_friction`` its floor friction (``scene.pallet.FLOOR_FRICTIONS``).
-    ``num_robots=2`` for a one-robot run puts its Q_single on each of two robots, each acting on its own
+    ``num_robots`` 2-4 for a one-robot run puts its Q_single on each of those robots, each acting on its own
     frames (eq. 5, or the run's ``state``: its own previous action, its own walls; the zero-shot reuse a
     trained Q_multi has to beat); a two-robot run needs its own 2."""
     if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:

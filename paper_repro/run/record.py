@@ -27,7 +27,7 @@ GOAL_SEGMENTS = 64  # vertices of the goal circle
 WALL_COLOR = (120, 120, 120, 255)
 GOAL_COLOR = (40, 170, 70, 255)
 PALLET_COLOR = (180, 120, 50, 255)
-ROBOT_COLORS = ((40, 110, 220, 255), (220, 60, 60, 255))
+ROBOT_COLORS = ((40, 110, 220, 255), (220, 60, 60, 255), (150, 70, 200, 255), (20, 160, 160, 255))
 REWARD_COLOR = (200, 80, 200, 255)
 DISTANCE_COLOR = (180, 120, 50, 255)
 
@@ -312,9 +312,17 @@ def record_run(
     noise: float = 0.0,
     epsilon: float | None = None,
     nthread: int | None = None,
+    pallet_mass: float | None = None,
+    num_robots: int | None = None,
 ) -> list[Path]:
     """``python -m paper_repro record``: ``out_dir/{experiment}_seed{seed}_ep{k}.rrd`` for each episode
-    ``k`` of the run's evaluation on ``total`` fixed test starts (see :func:`trace_episodes`)."""
-    trajectories = trace_episodes(run, episodes, noise=noise, epsilon=epsilon, total=total, nthread=nthread)
+    ``k`` of the run's evaluation on ``total`` fixed test starts (see :func:`trace_episodes`; with
+    ``num_robots``, a one-robot run's Q_single on each of that many robots:
+    ``{experiment}_{num_robots}robots_seed{seed}_ep{k}.rrd``)."""
+    trajectories = trace_episodes(
+        run, episodes, noise=noise, epsilon=epsilon, total=total, nthread=nthread, pallet_mass=pallet_mass,
+        num_robots=num_robots,
+    )  # fmt: skip
     out_dir = Path(out_dir)
-    return [record(t, out_dir / f"{t.name}.rrd") for t in trajectories]
+    team = "" if num_robots is None else f"_{num_robots}robots"
+    return [record(t, out_dir / f"{t.experiment}{team}_seed{t.seed}_ep{t.episode}.rrd") for t in trajectories]

@@ -22,6 +22,19 @@ against sliding and mu * m * g times a radius against turning, in one of two mod
   25.3 N, the least that no push of one robot (15.2 N at most, at most 0.721 m from the centre) overcomes
   anywhere; two robots keep 5.1 N to spare (docs/heavy_pallet.md).
 
+Beyond the paper, the heavy pallet's rule for three and four robots (``PALLETS`` 0.6 and 1.0, isotropic
+floor only): a pallet that N - 1 robots cannot move anywhere and N side by side can. On the heavy
+pallet's floor two robots could beat three's push: pushing obliquely at corners (the contact's friction
+lets a push lean 45 degrees from a face's normal) their strongest wrench is 47.0 N against three's
+45.6 N, because the blocks' turning radius (0.543 m) is shorter than the corners' lever (0.721 m). So these
+pallets rest on their four corner blocks, turning radius ``CORNER_RADIUS``, and their sliding friction is
+``TEAM_HOLD[N - 1]``, the strongest push of N - 1 robots (``paper_repro.probes.strongest_push``):
+40.2 N for three robots (they keep 5.5 N to spare), 57.6 N for four (3.4 N to spare). N - 1 robots
+ramming in step hand the pallet N - 1 times one robot's momentum, so 60 kg no longer holds it: each
+weighs the least multiple of 60 kg that holds it under 0.10 m against every probe of N - 1 robots
+(tests/test_many_robots.py), 240 kg for three robots and 360 kg for four. With so little to spare N
+robots push it slowly: side by side from rest, three move theirs 1.2 m in 10 s, four 0.54 m.
+
 The paper's masses (0.1 kg for one robot, 0.3 kg for two; Sec. 7.1) name the two pallets here,
 ``PALLETS``; what each is physically follows from the paper's premise, "a single robot can push a
 lightweight pallet ... but cannot push a heavyweight pallet" (Sec. 7.1, 7.3):
@@ -63,6 +76,10 @@ CORNER_RADIUS = math.hypot(0.6, 0.4)  # m: the farthest a push can act from the 
 # N: on the isotropic floor, the least sliding friction that one robot's push (DRIVE_FORCE at most, at most
 # CORNER_RADIUS from the centre) cannot overcome anywhere: (F / f)^2 + (F r / (f BLOCK_RADIUS))^2 <= 1
 ONE_ROBOT_HOLD = DRIVE_FORCE * math.hypot(1.0, CORNER_RADIUS / BLOCK_RADIUS)
+# N: on the isotropic floor with the corners' turning radius, the strongest push of k robots (each at most
+# DRIVE_FORCE, leaning at most 45 degrees from a face's normal, no two overlapping on a face), from
+# ``paper_repro.probes.strongest_push`` rounded up to 0.1 N (tests/test_many_robots.py searches again)
+TEAM_HOLD = {2: 40.2, 3: 57.6}
 # Softness of the friction constraint: stiff enough that a force below the friction limit leaves the
 # pallet still (creep well under 1 cm in 5 s), see tests/test_drive.py.
 FRICTION_SOLREF = [0.005, 1.0]
@@ -85,22 +102,36 @@ class PalletPhysics:
     """``light`` or ``heavy``."""
     mass: float
     """kg."""
-    friction: float
-    """N of floor friction against sliding on the ``axes`` floor (times ``MEAN_RADIUS`` against turning)."""
+    friction: float | None
+    """N of floor friction against sliding on the ``axes`` floor (times ``MEAN_RADIUS`` against turning);
+    None: the pallet is defined on the isotropic floor only."""
     contact: dict = field(default_factory=dict)
     """Attributes of its geom for its contacts (MuJoCo's default when empty)."""
     isotropic_friction: float | None = None
-    """N against sliding on the isotropic floor where it is not ``friction`` (times ``BLOCK_RADIUS``
+    """N against sliding on the isotropic floor where it is not ``friction`` (times ``turning_radius``
     against turning; module docstring)."""
+    turning_radius: float = BLOCK_RADIUS
+    """m: on the isotropic floor, its turning friction over its sliding friction (where its load rests)."""
+    num_robots: int = 1
+    """The robots it is built for: one fewer cannot move it (the light pallet: one robot moves it)."""
 
     def sliding_friction(self, floor_friction: str) -> float:
-        """N of floor friction against sliding on ``floor_friction``."""
+        """N of floor friction against sliding on ``floor_friction``; ``ValueError`` naming both where the
+        pallet is not defined on that floor."""
         if floor_friction == "isotropic" and self.isotropic_friction is not None:
             return self.isotropic_friction
+        if self.friction is None:
+            raise ValueError(
+                f"the {self.name} pallet is defined on the isotropic floor only, got floor_friction "
+                f"{floor_friction!r}"
+            )
         return self.friction
 
 
-PALLETS = {  # the paper's mass (kg, Sec. 7.1) -> the pallet it names here (module docstring)
+# The paper's mass (kg, Sec. 7.1) -> the pallet it names here (module docstring); beyond the paper, 0.6 and
+# 1.0 label the pallets of three and four robots (0.1 N (N + 1) / 2, the paper's two extended): labels, not
+# masses
+PALLETS = {
     0.1: PalletPhysics("light", mass=0.1, friction=2.0 * 0.1 * GRAVITY),
     0.3: PalletPhysics(
         "heavy",
@@ -108,7 +139,21 @@ PALLETS = {  # the paper's mass (kg, Sec. 7.1) -> the pallet it names here (modu
         friction=1.5 * DRIVE_FORCE,
         contact=HEAVY_CONTACT,
         isotropic_friction=ONE_ROBOT_HOLD,
+        num_robots=2,
     ),
+    # Beyond the paper (module docstring): the heavy pallet's rule for three and four robots
+    **{
+        label: PalletPhysics(
+            f"{num_robots}-robot",
+            mass=mass,
+            friction=None,
+            contact=HEAVY_CONTACT,
+            isotropic_friction=TEAM_HOLD[num_robots - 1],
+            turning_radius=CORNER_RADIUS,
+            num_robots=num_robots,
+        )
+        for label, num_robots, mass in ((0.6, 3, 240.0), (1.0, 4, 360.0))
+    },
 }
 
 
@@ -124,20 +169,31 @@ def pallet_physics(mass: float) -> PalletPhysics:
     for label, physics in PALLETS.items():
         if isinstance(mass, int | float) and math.isclose(mass, label):
             return physics
-    names = " or ".join(f"{label} ({physics.name})" for label, physics in PALLETS.items())
-    raise ValueError(f"pallet_mass must be one of {names}, the paper's two pallets; got {mass!r}")
+    names = ", ".join(f"{label} ({physics.name})" for label, physics in PALLETS.items())
+    raise ValueError(f"pallet_mass must be one of {names}; got {mass!r}")
+
+
+def pallet_for(num_robots: int) -> float:
+    """The label in ``PALLETS`` of the pallet built for ``num_robots`` (0.1 for one robot, 0.3 for two)."""
+    for label, physics in PALLETS.items():
+        if physics.num_robots == num_robots:
+            return label
+    raise ValueError(
+        f"num_robots must be one of {sorted(p.num_robots for p in PALLETS.values())}, got {num_robots!r}"
+    )
 
 
 class Pallet(composer.Entity):
     """The object to transport; ``mass``: the paper's mass in kg, 0.1 (light, for one robot) or 0.3
-    (heavy, for two: Sec. 7.2-7.3), simulated as ``PALLETS[mass]``; ``floor_friction``: how the floor
+    (heavy, for two: Sec. 7.2-7.3), or beyond the paper 0.6 and 1.0 (three and four robots), simulated
+    as ``PALLETS[mass]``; ``floor_friction``: how the floor
     holds it (``FLOOR_FRICTIONS``, module docstring)."""
 
     def _build(
         self, mass: float = 0.1, floor_friction: str = DEFAULT_FLOOR_FRICTION, name: str = "pallet"
     ) -> None:
         physics = pallet_physics(mass)
-        check_floor_friction(floor_friction)
+        physics.sliding_friction(check_floor_friction(floor_friction))
         self._mjcf_root = mjcf.RootElement(model=name)
         self._floor_contact = None
         lx, ly, lz = rules.PALLET_SIZE
@@ -167,7 +223,13 @@ class Pallet(composer.Entity):
             mu = physics.sliding_friction(floor_friction) / (physics.mass * GRAVITY)
             self._floor_contact = {
                 "geom": foot_geom,
-                "friction": [mu, mu, mu * BLOCK_RADIUS, 0.0, 0.0],  # sliding x2, turning, rolling x2
+                "friction": [
+                    mu,
+                    mu,
+                    mu * physics.turning_radius,
+                    0.0,
+                    0.0,
+                ],  # sliding x2, turning, rolling x2
             }
         self._box = body.add(
             "geom",

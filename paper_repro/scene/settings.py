@@ -39,9 +39,10 @@ class SceneSettings:
     names it."""
 
     num_robots: int = 1
-    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
+    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3); beyond the paper 3 or 4."""
     pallet_mass: float = 0.1
-    """The paper's pallet mass in kg, 0.1 (light) or 0.3 (heavy): ``scene.pallet.PALLETS``."""
+    """The paper's pallet mass in kg, 0.1 (light) or 0.3 (heavy), or beyond the paper 0.6 and 1.0, the
+    pallets of three and four robots (isotropic floor only): ``scene.pallet.PALLETS``."""
     action_noise: float | tuple[float, ...] = 0.0
     """Eq. 8 sigma on v and w (0: no noise); several values (beyond the paper): each episode draws its
     sigma from them, uniformly (``rules.draw_action_noise``)."""
@@ -67,7 +68,7 @@ class SceneSettings:
 
     def __post_init__(self) -> None:
         rules.check_num_robots(self.num_robots)
-        pallet_physics(self.pallet_mass)
+        pallet = pallet_physics(self.pallet_mass)
         object.__setattr__(self, "action_noise", rules.check_action_noise(self.action_noise))
         check_control_period(self.control_period)
         if (
@@ -82,7 +83,7 @@ class SceneSettings:
         rules.check_state(self.state)
         if rules.has_partner(self.state) and self.num_robots < 2:
             raise ValueError(f"state {self.state!r} shows each robot its partner: num_robots must be >= 2")
-        check_floor_friction(self.floor_friction)
+        pallet.sliding_friction(check_floor_friction(self.floor_friction))
 
     @classmethod
     def of(cls, experiment: Any) -> SceneSettings:

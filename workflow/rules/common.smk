@@ -6,6 +6,7 @@ from pathlib import Path
 
 from paper_repro.config import resolve, screened_config, validate_config, with_base
 from paper_repro.rules import frame_size
+from paper_repro.scene.pallet import pallet_for
 from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY, screens_of, tables_of
 
 _resolved = with_base(config, "config")  # extensions.yaml (or smoke.yaml) on top of the files they name
@@ -490,3 +491,31 @@ def screen_experiments(robots) -> list:
 def screen_best_model(wildcards) -> str:
     """The best validated network of a screen's run (written beside model.pt by the same training)."""
     return f"{screen_out_dir(wildcards)}/model_best.pt"
+
+
+# Three and four robots (config many_robots; workflow/rules/many_robots.smk): for each N the pallet built
+# for N robots, probed by teams of N - 1 and driven from the test starts by teams of N - 1 and N of each
+# seed's Q_single (the premise and the untrained team), into data/many_robots/.
+MANY_ROBOTS = config.get("many_robots", {}).get("robots", [])
+TEAM_CONDITIONS = GREEDY_AND_EPSILONS
+
+
+def team_dir(robots, pallet_for) -> str:
+    """Where the evaluations of a Q_single team of `robots` on the pallet built for `pallet_for` go."""
+    return f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}"
+
+
+def team_pallet(wildcards) -> float:
+    """The label (scene.pallet.PALLETS) of the pallet built for `pallet_for` robots."""
+    return pallet_for(int(wildcards.pallet_for))
+
+
+def many_robots_outputs() -> list:
+    """Every file of the target many_robots: each N's probes by N - 1 robots, and the evaluations of the
+    teams of N - 1 and of N Q_singles of every seed on N's pallet."""
+    files = [f"data/many_robots/probes_{n - 1}robots_pallet_for{n}.json" for n in MANY_ROBOTS]
+    for n in MANY_ROBOTS:
+        for robots in (n - 1, n):
+            for seed in seeds_of(Q_SINGLE_SOURCE):
+                files += condition_outputs(f"{team_dir(robots, n)}/seed{seed}", TEAM_CONDITIONS, ".json")
+    return files

@@ -1,0 +1,134 @@
+"""Three and four robots (beyond the paper): the scene for N = 1-4 and, for each N, a pallet that N - 1
+robots cannot move and N robots side by side can (scene/pallet.py, docs/many_robots.md)."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from paper_repro import probes, rules, scene
+from paper_repro.envs import TransportEnv, TransportParallelEnv
+from paper_repro.envs.render import COLORS
+from paper_repro.scene import pallet
+from paper_repro.scene.settings import SceneSettings
+from paper_repro.scene.turtlebot import DRIVE_FORCE
+from paper_repro.sim import BatchedTransport
+
+CONTROL_PERIOD = 0.5  # s, config/paper.yaml's
+LIMIT = 0.10  # m, as for one robot and the heavy pallet (tests/test_drive.py)
+TEAM_PALLETS = [(pallet.pallet_for(n), n) for n in (3, 4)]  # (label, robots it is built for)
+
+
+def _scene(num_robots: int, label: float, **changes) -> SceneSettings:
+    return SceneSettings(num_robots=num_robots, pallet_mass=label, floor_friction="isotropic", **changes)
+
+
+def test_each_number_of_robots_has_its_pallet_and_five_or_none_is_an_error():
+    assert [pallet.pallet_for(n) for n in (1, 2, 3, 4)] == [0.1, 0.3, 0.6, 1.0]
+    assert [pallet.PALLETS[pallet.pallet_for(n)].num_robots for n in (1, 2, 3, 4)] == [1, 2, 3, 4]
+    for bad in (0, 5):
+        with pytest.raises(ValueError, match="num_robots must be one of"):
+            SceneSettings(num_robots=bad)
+        with pytest.raises(ValueError, match="num_robots must be one of"):
+            pallet.pallet_for(bad)
+    with pytest.raises(ValueError, match="isotropic floor only, got floor_friction 'axes'"):
+        SceneSettings(num_robots=3, pallet_mass=0.6, floor_friction="axes")
+
+
+def test_the_team_pallets_friction_is_the_strongest_push_of_one_robot_fewer():
+    """``TEAM_HOLD``: a fresh search finds no push of two (three) robots above it and one within 0.1 N;
+    ``ONE_ROBOT_HOLD``, the heavy pallet's, is the same bound for one robot on the blocks' radius. On that
+    radius two robots leaning at the corners would beat three side by side: the team pallets rest on their
+    corners."""
+    assert probes.strongest_push(1, pallet.BLOCK_RADIUS, starts=4) == pytest.approx(
+        pallet.ONE_ROBOT_HOLD, abs=0.01
+    )
+    for k, starts in ((2, 6), (3, 2)):
+        found = probes.strongest_push(k, pallet.CORNER_RADIUS, starts=starts, seed=7)
+        assert pallet.TEAM_HOLD[k] - 0.1 <= found <= pallet.TEAM_HOLD[k], k
+    assert probes.strongest_push(2, pallet.BLOCK_RADIUS, starts=4) > 3 * DRIVE_FORCE
+    for label, n in TEAM_PALLETS:
+        physics = pallet.PALLETS[label]
+        assert physics.sliding_friction("isotropic") == pallet.TEAM_HOLD[n - 1] < n * DRIVE_FORCE
+        assert physics.turning_radius == pallet.CORNER_RADIUS
+
+
+@pytest.mark.parametrize(("label", "num_robots"), TEAM_PALLETS)
+def test_n_robots_side_by_side_push_their_pallet_and_one_fewer_do_not(label, num_robots):
+    """10 s of forward from contact at the 1.2 m face: N robots move it (1.2 m three, 0.54 m four, the
+    pallets being heavier), N - 1 leave it still."""
+    moved = {}
+    for k in (num_robots - 1, num_robots):
+        with BatchedTransport(1, _scene(k, label, max_steps=100), nthread=1) as sim:
+            sim.set_poses(probes.side_by_side(probes.OPEN_FLOOR, "-y", k)[None], probes.OPEN_FLOOR[None])
+            for _ in range(20):
+                sim.step(np.zeros((1, k), dtype=np.int64))
+            moved[k] = np.linalg.norm(sim.poses()[1][0, :2] - probes.OPEN_FLOOR[:2])
+    assert moved[num_robots] > 0.4 and moved[num_robots - 1] < 0.01, moved
+
+
+@pytest.mark.parametrize(("label", "num_robots"), TEAM_PALLETS)
+def test_no_probe_of_one_robot_fewer_moves_the_team_pallet(label, num_robots):
+    """Every named probe of the N - 1 team (pushes, pivots, rams in step, walls, couples, adjacent faces,
+    leaning at the corners) and 256 random sequences leave the pallet within ``LIMIT``."""
+    team = num_robots - 1
+    named = probes.named_probes(CONTROL_PERIOD, num_robots=team)
+    search = probes.search_probes(num_robots=team)
+    assert {p.robots.shape for p in named + search} == {(team, 3)}
+    for chosen in (named, search):
+        largest, net = probes.pallet_displacements(chosen, CONTROL_PERIOD, label, floor_friction="isotropic")
+        worst = int(np.argmax(largest))
+        assert largest[worst] < LIMIT and net.max() < LIMIT, (chosen[worst].name, largest[worst])
+
+
+def test_one_robot_probes_are_the_team_probes_of_one():
+    """The team probes with one robot are the one-robot probes: the same names, starts and actions."""
+    named = probes.named_probes(CONTROL_PERIOD)
+    assert len(named) == len({p.name for p in named}) and {p.actions.shape[1] for p in named} == {1}
+    team = probes.named_probes(CONTROL_PERIOD, num_robots=2)
+    assert [p.name for p in team[: len(named)]] == [p.name for p in named]
+    assert {"couple at opposite ends of the long faces: push", "adjacent faces: push"} <= {
+        p.name for p in team
+    }
+
+
+@pytest.mark.parametrize("num_robots", [3, 4])
+def test_spawns_of_many_robots_are_valid_in_every_stage(num_robots):
+    rng = np.random.default_rng(0)
+    for stage in range(1, rules.NUM_STAGES + 1):
+        robots, pallet_pose = rules.sample_spawn(rng, 64, num_robots, stage)
+        assert robots.shape == (64, num_robots, 3)
+        assert rules.spawn_is_valid(robots, pallet_pose).all()
+
+
+@pytest.mark.parametrize("num_robots", [3, 4])
+def test_the_composer_task_and_the_partner_state_for_many_robots(num_robots):
+    """Each robot's partner is its nearest other robot; the composer task observes N frames."""
+    settings = _scene(num_robots, pallet.pallet_for(num_robots), state="last_action_pallet_yaw_partner")
+    env = scene.load(settings)
+    step = env.reset()
+    assert step.observation["state"].shape == (num_robots, rules.frame_size(settings.state))
+    robots = np.array([[1.0, 0.0, 0.0], [1.5, 0.0, np.pi], [2.5, 0.5, 0.0], [4.0, 2.0, 0.0]])[:num_robots]
+    np.testing.assert_array_equal(rules.partner_index(robots), [1, 0, 1, 2][:num_robots])
+    env.task.set_poses(env.physics, robots, [3.0, -1.5, 0.0])
+    frames = env.task.observation(env.physics)
+    np.testing.assert_allclose(frames[0, -5:], [0.5, 1.0, 0.0, -1.0, 0.0], atol=1e-12)  # ahead, facing it
+    step = env.step(np.zeros(num_robots, dtype=np.int64))
+    assert np.isfinite(step.reward) and step.observation["state"].shape[0] == num_robots
+
+
+@pytest.mark.parametrize("num_robots", [3, 4])
+def test_gymnasium_and_pettingzoo_envs_of_many_robots(num_robots):
+    settings = _scene(num_robots, pallet.pallet_for(num_robots), max_steps=15)
+    joint = TransportEnv(settings)
+    assert joint.action_space.n == 6**num_robots
+    assert joint.reset(seed=0)[0].shape == (num_robots * 3 * 6,)
+    assert list(TransportEnv(settings, joint_action="multi_discrete").action_space.nvec) == [6] * num_robots
+    env = TransportParallelEnv(settings, render_mode="rgb_array")
+    parallel_api_test(env, num_cycles=20)
+    observations, _ = env.reset(seed=0)
+    assert list(observations) == [f"robot_{i}" for i in range(num_robots)]
+    np.testing.assert_array_equal(env.state(), np.concatenate(list(observations.values())))
+    _, rewards, *_ = env.step({agent: 0 for agent in observations})
+    assert len(set(rewards.values())) == 1
+    colours = {tuple(c) for c in env.render().reshape(-1, 3)}
+    assert set(COLORS["robots"][:num_robots]) <= colours  # each robot drawn in its own colour

@@ -1,0 +1,61 @@
+# Three and four robots (config many_robots, docs/many_robots.md): `snakemake --cores 2 many_robots`.
+# For each N, the pallet built for N robots on the isotropic floor: the probes of N - 1 robots (it must not
+# move) and each seed's Q_single on each of N - 1 robots (the learned premise check: it must fail) and on
+# each of N robots (the untrained team that a trained Q for N robots has to beat).
+
+
+rule probe_team:
+    """Every probe of a team of `robots` robots against the pallet built for `pallet_for` (paper_repro.probes):
+    how far each moves it in 60 s."""
+    wildcard_constraints:
+        robots=r"\d+",
+        pallet_for=r"\d+",
+    output:
+        "data/many_robots/probes_{robots}robots_pallet_for{pallet_for}.json",
+    params:
+        pallet=team_pallet,
+    log:
+        "logs/many_robots/probes_{robots}robots_pallet_for{pallet_for}.log",
+    benchmark:
+        "benchmarks/many_robots/probes_{robots}robots_pallet_for{pallet_for}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    shell:
+        "python -m paper_repro probe-pallet --config {CONFIG_FILE} --robots {wildcards.robots} "
+        "--pallet-mass {params.pallet} --floor-friction isotropic --json > {output} 2> {log}"
+
+
+rule evaluate_team:
+    """A seed's Q_single on each of `robots` robots, each on its own frames, against the pallet built for
+    `pallet_for`, from the fixed test starts: greedy and at each eval_epsilons."""
+    wildcard_constraints:
+        robots=r"\d+",
+        pallet_for=r"\d+",
+        seed=r"\d+",
+    input:
+        model=q_single_model,
+    output:
+        summaries=condition_outputs(team_dir("{robots}", "{pallet_for}") + "/seed{seed}", TEAM_CONDITIONS, ".json"),
+    params:
+        conditions=condition_arguments(TEAM_CONDITIONS),
+        pallet=team_pallet,
+    log:
+        "logs/many_robots/team_{robots}robots_pallet_for{pallet_for}_seed{seed}.log",
+    benchmark:
+        "benchmarks/many_robots/team_{robots}robots_pallet_for{pallet_for}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime(TEAM_CONDITIONS),
+    shell:
+        "python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "--robots {wildcards.robots} --pallet-mass {params.pallet} --floor-friction isotropic "
+        "--name q_single_team {params.conditions} > {log} 2>&1"
+
+
+rule many_robots:
+    """Three and four robots: every probe and team evaluation of config many_robots."""
+    input:
+        many_robots_outputs(),
