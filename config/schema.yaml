@@ -94,8 +94,8 @@ $defs:
     additionalProperties: false
     properties:
       inherit: {type: string, description: name of the experiment this one starts from}
-      num_robots: {enum: [1, 2], description: robots pushing the pallet}
-      pallet_mass: {enum: [0.1, 0.3], description: "the paper's kg, naming its two pallets: 0.1 light (one robot), 0.3 heavy (two; Sec. 7.2-7.3)"}
+      num_robots: {enum: [1, 2, 3, 4], description: "robots pushing the pallet: 1 or 2 (the paper), 3 or 4 (beyond it)"}
+      pallet_mass: {enum: [0.1, 0.3, 0.6, 1.0], description: "the paper's kg, naming its two pallets: 0.1 light (one robot), 0.3 heavy (two; Sec. 7.2-7.3); beyond it 0.6 and 1.0, the pallets of three and four robots (scene.pallet.PALLETS)"}
       curriculum: {enum: [none, region], description: region growing (Sec. 6.1) or the whole arena}
       learner: {enum: [dqn, iql], description: one Q-network over the joint action, or one per robot (IQL)}
       policy_reuse: {type: boolean, description: single- to multi-robot curriculum (Algorithm 2)}

@@ -45,14 +45,20 @@ def one_torch_thread():
     torch.set_num_threads(previous)
 
 
-def make_batch(gen: torch.Generator, batch: int = BATCH, float_terminal: bool = False):
+def make_batch(
+    gen: torch.Generator,
+    batch: int = BATCH,
+    float_terminal: bool = False,
+    n_in: int = N_IN,
+    n_act: int = N_ACT,
+):
     terminated = torch.rand(batch, generator=gen) < 0.3
     terminated[:2] = torch.tensor([True, False])  # both kinds always present
     return (
-        torch.randn(batch, N_IN, generator=gen),
-        torch.randint(0, N_ACT, (batch,), generator=gen),
+        torch.randn(batch, n_in, generator=gen),
+        torch.randint(0, n_act, (batch,), generator=gen),
         10.0 * torch.randn(batch, generator=gen),  # large TD errors: the clip case really clips
-        torch.randn(batch, N_IN, generator=gen),
+        torch.randn(batch, n_in, generator=gen),
         terminated.float() if float_terminal else terminated,
     )
 
@@ -167,11 +173,11 @@ def test_the_conservative_term_keeps_the_untaken_actions_below_the_taken_ones() 
     assert gaps[1] < gaps[0] - 1.0
 
 
-def pair_prior(kind: str = "advantages", seed: int = 50) -> PairPrior:
-    """A prior over N_IN = 2 robots x 3 frames x 6 and N_ACT = 36, its Q_single reading each robot's last
-    two frames."""
+def pair_prior(kind: str = "advantages", seed: int = 50, num_robots: int = 2) -> PairPrior:
+    """A prior over N_IN = 2 robots x 3 frames x 6 and N_ACT = 36 (or ``num_robots`` x 18 and 6 **
+    ``num_robots``), its Q_single reading each robot's last two frames."""
     torch.manual_seed(seed)
-    return PairPrior(QNetwork(12, 6, (8,)), num_robots=2, frames=3, frame_size=6, kind=kind)
+    return PairPrior(QNetwork(12, 6, (8,)), num_robots=num_robots, frames=3, frame_size=6, kind=kind)
 
 
 def assert_same_update(fast: FastLearner, reference: ReferenceLearner, batch: tuple) -> None:
@@ -193,14 +199,18 @@ def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tu
 
 
 @pytest.mark.parametrize(
-    ("pull", "double_dqn"), list(itertools.product([(0.0, False), (0.5, False), (0.5, True)], [False, True]))
+    ("pull", "double_dqn", "num_robots"),
+    [
+        *itertools.product([(0.0, False), (0.5, False), (0.5, True)], [False, True], [2]),
+        ((0.5, True), True, 3),
+    ],
 )
 def test_fast_update_equals_reference_with_a_residual_q_multi(
-    pull: tuple[float, bool], double_dqn: bool
+    pull: tuple[float, bool], double_dqn: bool, num_robots: int
 ) -> None:
     """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax), the L2
     term on R (``pull``: its weight and whether it is centred); both learners
-    start from R = 0 and stay equal. Adam's epsilon is 1e-6: R's output layer starts at zero, so in the
+    start from R = 0 and stay equal; also for three robots (216 joint actions, beyond the paper). Adam's epsilon is 1e-6: R's output layer starts at zero, so in the
     second step some first-layer gradients are float noise (1e-9 against 1e-5), and Adam's division by
     their own RMS would turn the two paths' rounding into visible differences."""
     residual_l2, centred = pull
@@ -208,17 +218,17 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
         residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn, grad_clip=5.0,
         adam_eps=1e-6,
     )  # fmt: skip
-    prior = pair_prior()
+    prior = pair_prior(num_robots=num_robots)
     learners = []
     for kind in (FastLearner, ReferenceLearner):
         torch.manual_seed(51)
-        learners.append(kind(N_IN, N_ACT, settings=settings, prior=prior))
+        learners.append(kind(prior.n_inputs, prior.n_actions, settings=settings, prior=prior))
     fast, reference = learners
     gen = torch.Generator().manual_seed(52)
     for step in range(5):
         if step == 2:
             fast.sync_target(), reference.sync_target()
-        batch = with_robot_values(make_batch(gen), prior, gen)
+        batch = with_robot_values(make_batch(gen, n_in=prior.n_inputs, n_act=prior.n_actions), prior, gen)
         assert_same_update(fast, reference, batch)
     assert fast.online.layers[-1].weight.abs().max() > 0  # R has left zero
     for learner in (fast, reference):

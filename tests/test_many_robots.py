@@ -3,11 +3,17 @@ robots cannot move and N robots side by side can (scene/pallet.py, docs/many_rob
 
 import numpy as np
 import pytest
+import torch
 from pettingzoo.test import parallel_api_test
 
 from paper_repro import probes, rules, scene
+from paper_repro.config import load_experiment
 from paper_repro.envs import TransportEnv, TransportParallelEnv
 from paper_repro.envs.render import COLORS
+from paper_repro.learn.networks import PairPrior, QNetwork
+from paper_repro.learn.policy import decode_joint_actions, encode_joint_actions, load_model
+from paper_repro.run.evaluate import evaluate_run
+from paper_repro.run.train import train
 from paper_repro.scene import pallet
 from paper_repro.scene.settings import SceneSettings
 from paper_repro.scene.turtlebot import DRIVE_FORCE
@@ -132,3 +138,56 @@ def test_gymnasium_and_pettingzoo_envs_of_many_robots(num_robots):
     assert len(set(rewards.values())) == 1
     colours = {tuple(c) for c in env.render().reshape(-1, 3)}
     assert set(COLORS["robots"][:num_robots]) <= colours  # each robot drawn in its own colour
+
+
+def test_the_team_prior_of_three_robots_is_the_sum_of_each_robots_advantages():
+    """P(S, a1 * 36 + a2 * 6 + a3) on a hand-built Q_single (Q_k(a) = the robot's last frame's a-th
+    number): the sum of the three robots' advantages, greedy where each robot is."""
+    q_single = QNetwork(6, 6, ())
+    with torch.no_grad():
+        q_single.layers[0].weight.copy_(torch.eye(6)), q_single.layers[0].bias.zero_()
+    q = torch.tensor(
+        [[0.1, 0.5, 0.2, 0.0, 0.3, 0.4], [0.6, 0.1, 0.0, 0.7, 0.2, 0.3], [0.0, 0.0, 0.9, 0.1, 0.2, 0.3]]
+    )
+    obs = torch.cat([torch.cat([torch.zeros(12), q[k]]) for k in range(3)])[None]  # each robot's 3 frames
+    prior = PairPrior(q_single, num_robots=3, frames=3, frame_size=6, kind="advantages")
+    p = prior(obs)[0]
+    advantages = q - q.max(dim=1, keepdim=True).values
+    for actions in ((1, 3, 2), (0, 0, 0), (5, 4, 3)):
+        index = int(encode_joint_actions(np.array(actions)))
+        assert index == actions[0] * 36 + actions[1] * 6 + actions[2]
+        assert p[index] == pytest.approx(float(sum(advantages[k, a] for k, a in enumerate(actions))))
+    assert decode_joint_actions(int(p.argmax()), 3).tolist() == [1, 3, 2] and p.shape == (216,)
+
+
+TINY = {
+    "episodes": 4, "max_steps": 15, "iterations": 5, "num_envs": 2, "batch_size": 16, "eval_every": 4,
+    "eval_episodes": 2, "checkpoint_every": 4,
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def q_single_run(tmp_path_factory):
+    experiment = load_experiment("config/extensions.yaml", "single_region", TINY)
+    return train(experiment, 0, tmp_path_factory.mktemp("q_single"), device="cpu", quiet=True, nthread=1)
+
+
+@pytest.mark.parametrize("num_robots", [3, 4])
+@pytest.mark.parametrize(
+    "name", ["multi_region_reuse", "multi_region_reuse_residual_centred_l2", "multi_iql"]
+)  # the paper's method (a joint Q_multi of 6^N outputs), the residual on the team, IQL
+def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_path, name, num_robots):
+    experiment = load_experiment(
+        "config/extensions.yaml",
+        name,
+        {**TINY, "num_robots": num_robots, "pallet_mass": pallet.pallet_for(num_robots)},
+    )
+    reuse = q_single_run if experiment.policy_reuse else None
+    run = train(experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse)
+    summary = evaluate_run(run, episodes=3, nthread=1)
+    assert (summary["num_robots"], summary["pallet_mass"], summary["episodes"]) == (
+        num_robots, pallet.pallet_for(num_robots), 3
+    )  # fmt: skip
+    nets, _ = load_model(run)
+    outputs = 6 if experiment.learner == "iql" else 6**num_robots
+    assert len(nets) == (num_robots if experiment.learner == "iql" else 1) and nets[0].n_actions == outputs

@@ -125,11 +125,12 @@ class TrainingSettings(LearnerSettings):
     name: str
     """Experiment name, a row of Tables 3-4 (e.g. ``single_region``)."""
     num_robots: int
-    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3)."""
+    """Robots pushing the pallet: 1 (Sec. 7.2) or 2 (Sec. 7.3); beyond the paper 3 or 4
+    (docs/many_robots.md)."""
     pallet_mass: float
     """Pallet mass as the paper gives it, in kg: 0.1 (light, one robot) or 0.3 (heavy, two). It names one
-    of the two simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; docs/modelling.md,
-    "Modelling decisions")."""
+    of the simulated pallets, ``scene.pallet.PALLETS`` (the heavy one weighs 60 kg; docs/modelling.md,
+    "Modelling decisions"); beyond the paper 0.6 and 1.0 name the pallets of three and four robots."""
     curriculum: str
     """``region``: region growing over H stages (Sec. 6.1); ``none``: the whole arena from the start."""
     learner: str
