@@ -85,11 +85,11 @@ def face_half(face: str) -> float:
     return float(rules.PALLET_HALF[1] if face in ("-x", "+x") else rules.PALLET_HALF[0])
 
 
-def side_by_side(pallet: np.ndarray, face: str, num_robots: int, shift: float = 0.0, turn: float = 0.0):
+def side_by_side(pallet: np.ndarray, face: str, num_robots: int, shift: float = 0.0) -> np.ndarray:
     """``num_robots`` robots side by side at ``face`` (``SIDE_BY_SIDE`` apart, facing it), their middle
-    ``shift`` m along it from its centre, each turned by ``turn`` rad: ``(num_robots, 3)``."""
+    ``shift`` m along it from its centre: ``(num_robots, 3)``."""
     offsets = (np.arange(num_robots) - (num_robots - 1) / 2) * SIDE_BY_SIDE + shift
-    return np.stack([contact_pose(pallet, face, offset, turn=turn) for offset in offsets])
+    return np.stack([contact_pose(pallet, face, offset) for offset in offsets])
 
 
 def ram_actions(backoff: int, forward: int, steps: int, num_robots: int = 1) -> np.ndarray:
@@ -104,8 +104,8 @@ def named_probes(control_period: float, seconds: float = PROBE_SECONDS, num_robo
     back-off to two steps more than twice it, centred and at one end), and pushes and rams along a wall and
     into a corner; ``seconds`` long each. ``num_robots`` > 1: the same by a team side by side
     (``side_by_side``, every robot acting alike), then what only a team can do: a couple (robots at
-    opposite ends of the two long faces), pushes on adjacent faces, and pushes leaning 45 degrees at the
-    corners (the arrangement of ``strongest_push``)."""
+    opposite ends of the two long faces), pushes on adjacent faces, and pushes leaning 45 degrees at
+    either end of a long face (where ``strongest_push`` finds the strongest)."""
     steps = round(seconds / control_period)
     k = num_robots
     out: list[Probe] = []
@@ -113,9 +113,8 @@ def named_probes(control_period: float, seconds: float = PROBE_SECONDS, num_robo
     def add(name: str, robots: np.ndarray, pallet: np.ndarray, actions: np.ndarray) -> None:
         out.append(Probe(name, robots, pallet, actions))
 
-    def end(
-        face: str,
-    ) -> float:  # the team's shift along ``face`` that puts its last robot flush with a corner
+    def end(face: str) -> float:
+        """The team's shift along ``face`` that puts its last robot flush with a corner."""
         return face_half(face) - rules.ROBOT_HALF[1] - (k - 1) / 2 * SIDE_BY_SIDE
 
     for face in ("-x", "-y"):

@@ -209,10 +209,11 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
     pull: tuple[float, bool], double_dqn: bool, num_robots: int
 ) -> None:
     """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax), the L2
-    term on R (``pull``: its weight and whether it is centred); both learners
-    start from R = 0 and stay equal; also for three robots (216 joint actions, beyond the paper). Adam's epsilon is 1e-6: R's output layer starts at zero, so in the
-    second step some first-layer gradients are float noise (1e-9 against 1e-5), and Adam's division by
-    their own RMS would turn the two paths' rounding into visible differences."""
+    term on R (``pull``: its weight and whether it is centred); both learners start from R = 0 and stay
+    equal, also for three robots (216 joint actions, beyond the paper). Adam's epsilon is 1e-6: R's output
+    layer starts at zero, so in the second step some first-layer gradients are float noise (1e-9 against
+    1e-5), and Adam's division by their own RMS would turn the two paths' rounding into visible
+    differences."""
     residual_l2, centred = pull
     settings = eq4(
         residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn, grad_clip=5.0,

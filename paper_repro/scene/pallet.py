@@ -25,8 +25,8 @@ against sliding and mu * m * g times a radius against turning, in one of two mod
 Beyond the paper, the heavy pallet's rule for three and four robots (``PALLETS`` 0.6 and 1.0, isotropic
 floor only): a pallet that N - 1 robots cannot move anywhere and N side by side can. On the heavy
 pallet's floor two robots could beat three's push: pushing obliquely at corners (the contact's friction
-lets a push lean 45 degrees from a face's normal) their strongest wrench is 47.0 N against three's
-45.6 N, because the blocks' turning radius (0.543 m) is shorter than the corners' lever (0.721 m). So these
+lets a push lean 45 degrees from a face's normal) their strongest wrench is 47.2 N against three's
+45.7 N, because the blocks' turning radius (0.543 m) is shorter than the corners' lever (0.721 m). So these
 pallets rest on their four corner blocks, turning radius ``CORNER_RADIUS``, and their sliding friction is
 ``TEAM_HOLD[N - 1]``, the strongest push of N - 1 robots (``paper_repro.probes.strongest_push``):
 40.2 N for three robots (they keep 5.5 N to spare), 57.6 N for four (3.4 N to spare). N - 1 robots
@@ -99,7 +99,7 @@ class PalletPhysics:
     """A pallet of the paper as simulated."""
 
     name: str
-    """``light`` or ``heavy``."""
+    """``light``, ``heavy``, or beyond the paper ``3-robot`` and ``4-robot``."""
     mass: float
     """kg."""
     friction: float | None
@@ -186,8 +186,8 @@ def pallet_for(num_robots: int) -> float:
 class Pallet(composer.Entity):
     """The object to transport; ``mass``: the paper's mass in kg, 0.1 (light, for one robot) or 0.3
     (heavy, for two: Sec. 7.2-7.3), or beyond the paper 0.6 and 1.0 (three and four robots), simulated
-    as ``PALLETS[mass]``; ``floor_friction``: how the floor
-    holds it (``FLOOR_FRICTIONS``, module docstring)."""
+    as ``PALLETS[mass]``; ``floor_friction``: how the floor holds it (``FLOOR_FRICTIONS``, module
+    docstring)."""
 
     def _build(
         self, mass: float = 0.1, floor_friction: str = DEFAULT_FLOOR_FRICTION, name: str = "pallet"
@@ -223,13 +223,8 @@ class Pallet(composer.Entity):
             mu = physics.sliding_friction(floor_friction) / (physics.mass * GRAVITY)
             self._floor_contact = {
                 "geom": foot_geom,
-                "friction": [
-                    mu,
-                    mu,
-                    mu * physics.turning_radius,
-                    0.0,
-                    0.0,
-                ],  # sliding x2, turning, rolling x2
+                # sliding twice, turning, rolling twice
+                "friction": [mu, mu, mu * physics.turning_radius, 0.0, 0.0],
             }
         self._box = body.add(
             "geom",
