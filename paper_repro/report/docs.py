@@ -793,9 +793,12 @@ MANY_ROBOTS = Path("data", "reference", "many_robots")  # the target many_robots
 
 
 def _team_cell(paths: list[Path]) -> str:
-    """Success of a Q_single team: mean [interval] (per seed) over the seeds it has, "-" for none."""
-    found = [path for path in paths if path.exists()]
-    return _mean_cell(_rates(found)) if found else "-"
+    """Success of a Q_single team over the seeds it has (``seed{k}_*.json``): mean [interval] (per seed),
+    for one seed its rate and seed, "-" for none."""
+    if len(paths) == 1:
+        seed = paths[0].name.split("_")[0].removeprefix("seed")
+        return f"{_rates(paths)[0]:.3f} (seed {seed})"
+    return _mean_cell(_rates(paths)) if paths else "-"
 
 
 def many_robots_block(root: Path) -> str:
@@ -804,7 +807,7 @@ def many_robots_block(root: Path) -> str:
     greedy and at epsilon 0.05."""
     here = root / MANY_ROBOTS
     out = [
-        "| N | pallet | N - 1 robots' worst probe: largest / net (m) | N - 1 Q_singles, greedy | "
+        "| N | pallet | N - 1 robots' worst probe: largest / net | N - 1 Q_singles, greedy | "
         "at epsilon 0.05 | N Q_singles, greedy | at epsilon 0.05 |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -817,7 +820,8 @@ def many_robots_block(root: Path) -> str:
             f"turning radius {1000 * physics.turning_radius:.0f} mm)"
         )
         worst = max(_json(probes), key=lambda row: row["max_m"])
-        cells = [str(n), pallet, f"{worst['max_m']:.3f} / {worst['net_m']:.3f} ({worst['probe']})"]
+        largest, net = (1000 * worst[key] for key in ("max_m", "net_m"))
+        cells = [str(n), pallet, f"{largest:.0f} / {net:.0f} mm ({worst['probe']})"]
         for robots in (n - 1, n):
             team = here / "q_single_team" / f"{robots}robots_pallet_for{n}"
             for policy in ("noise0", "noise0_eps0.05"):
