@@ -80,8 +80,9 @@ experiments:
   multi_region_reuse_residual_centred_l2_together:
     inherit: multi_region_reuse_residual_centred_l2
     together_weight: 0.2     # a fifth of the success reward for getting side by side behind the pallet
-  # Beyond the paper: the remedy's centred pull at a quarter and at four times its weight, and the remedy
-  # with jump-start reuse (the pair drives the first psi T steps of each episode instead of the coin).
+  # Beyond the paper: the remedy's centred pull at a quarter and at four times its weight, the remedy
+  # with jump-start reuse (the pair drives the first psi T steps of each episode instead of the coin), and
+  # both jump-start and the pull at four times its weight.
   multi_region_reuse_residual_centred_l2_weak:
     inherit: multi_region_reuse_residual_centred_l2
     residual_l2: 0.25        # R freer to leave the pair's ranking of the actions
@@ -91,6 +92,9 @@ experiments:
   multi_region_reuse_residual_centred_l2_jump_start:
     inherit: multi_region_reuse_residual_centred_l2
     reuse_choice: jump_start
+  multi_region_reuse_residual_centred_l2_jump_start_strong:
+    inherit: multi_region_reuse_residual_centred_l2_jump_start
+    residual_l2: 4.0         # jump-start's greedy gain with the strong pull's robustness to noise
   # Beyond the paper: kickstarting (Schmitt et al. 2018), a KL term towards the pair's joint softmax on
   # every replayed state, annealed by psi; and jump-start reuse (JSRL, Uchendu et al. 2022), the pair
   # driving the first psi T steps of each episode instead of the coin of every step.
@@ -278,10 +282,11 @@ screening:
       on_current_default: true
       noise: [0.5, 1]
       experiments:
-        - {name: multi_region_reuse_residual_centred_l2_jump_start, seeds: [0]}
+        - {name: multi_region_reuse_residual_centred_l2_jump_start, seeds: [0, 1]}
+        - {name: multi_region_reuse_residual_centred_l2_jump_start_strong, seeds: [0]}
         - {name: multi_region_reuse_residual_centred_l2_pallet_yaw_partner, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_train_noise_levels, seeds: [0, 1]}
-        - {name: multi_region_reuse_residual_centred_l2_strong, seeds: [0]}
+        - {name: multi_region_reuse_residual_centred_l2_strong, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_together, seeds: [0, 1]}
         - {name: multi_region_reuse_residual_centred_l2_weak, seeds: [0]}
 

@@ -31,12 +31,12 @@ PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "cooperation_q_single_each": 3,
     "all": 1,
 }
-SCREEN_JOBS = {  # config screening: 59 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
-    "train_screen": 62,  # listed by none, and the state screen's 3 x 256 one that the residual screen
-    "evaluate_screen": 62,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair,
+SCREEN_JOBS = {  # config screening: 62 runs listed, 2 Q_single runs of the remedies screen (seeds 0-1)
+    "train_screen": 65,  # listed by none, and the state screen's 3 x 256 one that the residual screen
+    "evaluate_screen": 65,  # reuses; each evaluated with its anatomy, a one-robot run also as a pair,
     "evaluate_screen_pair": 30,  # a two-robot one with where its robots push
-    "cooperation_screen": 32,
-    "evaluate_screen_noise": 18,  # the cooperation screen's nine runs at sigma 0.5 and 1
+    "cooperation_screen": 35,
+    "evaluate_screen_noise": 24,  # the cooperation screen's twelve runs at sigma 0.5 and 1
     "train": 2,  # their Q_single: the workflow's single_region seeds 0-1, and the workflow's pairs they face
     "evaluate_q_single_each": 2,
     "screen_table": 4,
