@@ -37,8 +37,6 @@ SEARCH_STEPS = 120
 RAM_BACKOFFS = (1, 2, 4)
 FRONT = rules.ROBOT_HALF[0] + rules.ROBOT_BOX_OFFSET  # from the robot's pose (axle) to its front face
 CONTACT_GAP = 0.01  # m between the robot's front face and the pallet at a probe's start
-# Offset along the 0.8 m face at which the robot's footprint is flush with the pallet's corner.
-END_OFFSET = float(rules.PALLET_HALF[1] - rules.ROBOT_HALF[1])
 SIDE_BY_SIDE = 2 * rules.ROBOT_HALF[1] + 0.01  # m between the centres of robots side by side at a face
 FACES = ("-x", "+x", "-y", "+y")
 LEAN = math.pi / 4  # the most a push leans from a face's normal: the robot-pallet contact's friction, 1
