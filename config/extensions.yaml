@@ -141,7 +141,38 @@ experiments:
   multi_region_reuse_margin_last_action_add_deep_isotropic:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     demo_margin_weight: 1.0
-  # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
+    # Beyond the paper's N <= 2 (docs/many_robots.md): three and four robots on the isotropic floor, each on
+  # the pallet built for it, which one robot fewer cannot move. The method: the remedy's residual on the
+  # team of frozen Q_singles, R one network shared by every pair of robots (a coordination graph); VDN:
+  # R shared by every robot, no pair terms; IQL from scratch; for three robots the paper's joint Q_multi
+  # (216 outputs) under Algorithm 2.
+  three_robots_residual_pairs:
+    inherit: multi_region_reuse_residual_centred_l2
+    <<: &three_robots
+      num_robots: 3
+      pallet_mass: 0.6         # scene.pallet.PALLETS["0.6"]: 240 kg, resting on its corners
+    residual_over: pairs
+  three_robots_vdn:
+    inherit: three_robots_residual_pairs
+    residual_over: robots
+  three_robots_iql:
+    inherit: multi_iql
+    <<: *three_robots
+  three_robots_joint:
+    inherit: multi_region_reuse
+    <<: *three_robots
+  four_robots_residual_pairs:
+    inherit: three_robots_residual_pairs
+    <<: &four_robots
+      num_robots: 4
+      pallet_mass: 1.0         # scene.pallet.PALLETS["1.0"]: 360 kg, resting on its corners
+  four_robots_vdn:
+    inherit: three_robots_vdn
+    <<: *four_robots
+  four_robots_iql:
+    inherit: three_robots_iql
+    <<: *four_robots
+# Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:
     inherit: multi_dqn

@@ -131,6 +131,7 @@ $defs:
       residual_prior: {enum: [none, sum, mean, mean_advantages, advantages], description: "Q_multi = P + R on the frozen Q_single pair P (policy reuse; none: one network, Fig. 3)"}
       residual_l2: {type: number, minimum: 0, description: "weight of the L2 term that pulls a residual Q_multi's R towards zero (0: off)"}
       residual_l2_centred: {type: boolean, description: "the L2 term on R(s, a) - mean_b R(s, b), leaving R's state value free"}
+      residual_over: {enum: [team, pairs, robots], description: "what a residual Q_multi's R sums over: one network over the team, or one shared by every pair (a coordination graph) or every robot (VDN)"}
       kickstart_weight: {type: number, minimum: 0, description: "lambda of kickstarting: the KL term towards the Q_single pair's joint softmax on every replayed state, annealed by psi (0: off)"}
       kickstart_temperature: {type: number, exclusiveMinimum: 0, description: "tau of kickstarting's softmaxes, in units of Q"}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0, description: max gradient L2 norm, null = off}

@@ -16,11 +16,13 @@ from paper_repro.learn.fast_update import FastLearner
 from paper_repro.learn.learner import UPDATE_STATS
 from paper_repro.learn.networks import (
     PRIORS,
+    FactoredResidual,
     PairPrior,
     QNetwork,
     ResidualQNetwork,
     action_gaps,
     reference_optimizer,
+    residual_network,
 )
 from paper_repro.learn.reference_update import ReferenceLearner, reference_update
 from paper_repro.learn.settings import UpdateSettings
@@ -199,25 +201,28 @@ def with_robot_values(batch: tuple, pair: PairPrior, gen: torch.Generator) -> tu
 
 
 @pytest.mark.parametrize(
-    ("pull", "double_dqn", "num_robots"),
+    ("pull", "double_dqn", "num_robots", "over"),
     [
-        *itertools.product([(0.0, False), (0.5, False), (0.5, True)], [False, True], [2]),
-        ((0.5, True), True, 3),
+        *itertools.product([(0.0, False), (0.5, False), (0.5, True)], [False, True], [2], ["team"]),
+        ((0.5, True), True, 3, "team"),
+        *itertools.product([(0.0, False), (0.5, True)], [False, True], [3], ["pairs"]),
+        ((0.5, True), True, 4, "pairs"),
+        ((0.5, True), True, 3, "robots"),
     ],
 )
 def test_fast_update_equals_reference_with_a_residual_q_multi(
-    pull: tuple[float, bool], double_dqn: bool, num_robots: int
+    pull: tuple[float, bool], double_dqn: bool, num_robots: int, over: str
 ) -> None:
     """Q_multi = P + R: the prior in every Q of the step (online, target, double DQN's argmax), the L2
     term on R (``pull``: its weight and whether it is centred); both learners start from R = 0 and stay
-    equal, also for three robots (216 joint actions, beyond the paper). Adam's epsilon is 1e-6: R's output
-    layer starts at zero, so in the second step some first-layer gradients are float noise (1e-9 against
-    1e-5), and Adam's division by their own RMS would turn the two paths' rounding into visible
-    differences."""
+    equal, also for three robots (216 joint actions, beyond the paper), and with R a sum over the pairs of
+    three and four robots or over three robots (``over``). Adam's epsilon is 1e-6: R's output layer starts
+    at zero, so in the second step some first-layer gradients are float noise (1e-9 against 1e-5), and
+    Adam's division by their own RMS would turn the two paths' rounding into visible differences."""
     residual_l2, centred = pull
     settings = eq4(
         residual_l2=residual_l2, residual_l2_centred=centred, double_dqn=double_dqn, grad_clip=5.0,
-        adam_eps=1e-6,
+        adam_eps=1e-6, residual_over=over,
     )  # fmt: skip
     prior = pair_prior(num_robots=num_robots)
     learners = []
@@ -231,10 +236,59 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
             fast.sync_target(), reference.sync_target()
         batch = with_robot_values(make_batch(gen, n_in=prior.n_inputs, n_act=prior.n_actions), prior, gen)
         assert_same_update(fast, reference, batch)
-    assert fast.online.layers[-1].weight.abs().max() > 0  # R has left zero
+    assert fast.online.linear_blocks()[-1].weight.abs().max() > 0  # R has left zero
     for learner in (fast, reference):
         with pytest.raises(ValueError, match="robot_values"):
             learner.update(*batch[:6])
+
+
+@pytest.mark.parametrize(("num_robots", "over"), [(3, "pairs"), (4, "pairs"), (3, "robots")])
+def test_a_factored_residual_by_hand(num_robots: int, over: str) -> None:
+    """R(S, a_1..a_N) = sum over the groups of the shared network on the group's frames (in robot order),
+    at the group's actions (a_i * 6 + a_j for a pair), for every joint action of a few random states."""
+    size = {"pairs": 2, "robots": 1}[over]
+    torch.manual_seed(58)
+    residual = residual_network(num_robots * 18, 6**num_robots, (8,), False, over, num_robots)
+    assert isinstance(residual, FactoredResidual) and residual.n_inputs == num_robots * 18
+    obs = torch.randn(4, num_robots * 18, generator=torch.Generator().manual_seed(59))
+    frames = obs.view(4, num_robots, 18)
+    wanted = torch.zeros(4, *(6,) * num_robots)
+    with torch.no_grad():
+        for group in itertools.combinations(range(num_robots), size):
+            table = residual.net(torch.cat([frames[:, k] for k in group], dim=1)).view(4, *(6,) * size)
+            for joint in itertools.product(range(6), repeat=num_robots):
+                wanted[(slice(None), *joint)] += table[(slice(None), *(joint[k] for k in group))]
+        torch.testing.assert_close(residual(obs), wanted.view(4, -1))
+    with pytest.raises(ValueError, match="not one over groups of 2 of 3 robots"):
+        FactoredResidual(QNetwork(35, 36, (8,)), 3, 2)
+    with pytest.raises(ValueError, match="residual_over must be one of"):
+        eq4(residual_over="triples")
+    with pytest.raises(ValueError, match="residual_over needs the prior"):
+        FastLearner(N_IN, N_ACT, settings=eq4(residual_over="pairs"))
+
+
+def test_with_two_robots_the_pairs_residual_is_the_teams() -> None:
+    """With two robots R over the one pair is the team's network: from the same torch seed both learners
+    start from the same weights and make the same updates, bit for bit (the fast update's one group is a
+    copy in and out)."""
+    prior = pair_prior(num_robots=2)
+    learners = []
+    for over in ("team", "pairs"):
+        settings = eq4(residual_l2=0.5, residual_l2_centred=True, double_dqn=True, residual_over=over)
+        torch.manual_seed(60)
+        learners.append(FastLearner(prior.n_inputs, prior.n_actions, settings=settings, prior=prior))
+    team, pairs = learners
+    gen = torch.Generator().manual_seed(61)
+    for _ in range(4):
+        batch = with_robot_values(make_batch(gen, n_in=prior.n_inputs, n_act=prior.n_actions), prior, gen)
+        team.update(*batch), pairs.update(*batch)
+        assert team.pop_stats() == pairs.pop_stats()
+    weights = [learner.online.state_dict().values() for learner in (team, pairs)]
+    for mine, theirs in zip(*weights, strict=True):
+        assert torch.equal(mine, theirs)
+    obs = batch[0]
+    with torch.no_grad():
+        assert torch.equal(team.policy_network()(obs), pairs.policy_network()(obs))
 
 
 def test_pair_prior_by_hand() -> None:
@@ -311,6 +365,22 @@ def test_a_residual_learner_starts_at_its_prior() -> None:
         FastLearner(N_IN, N_ACT, settings=eq4(residual_l2=1.0))
     with pytest.raises(ValueError, match="the prior maps 36 inputs"):
         FastLearner(N_IN + 1, N_ACT, prior=prior)
+
+
+@pytest.mark.parametrize("over", ["pairs", "robots"])
+def test_a_factored_residual_starts_at_the_teams_greedy_joint_action(over: str) -> None:
+    """R over the pairs (or the robots) of three robots starts at zero in both learners: Q_multi = P, and
+    its greedy joint action is each robot's Q_single's on every state."""
+    prior = pair_prior(num_robots=3)
+    obs = torch.randn(256, prior.n_inputs, generator=torch.Generator().manual_seed(62))
+    with torch.no_grad():
+        q = prior.q_single(obs.view(256, 3, 3, 6)[:, :, 1:].reshape(768, 12)).view(256, 3, 6)
+    team = (q.argmax(dim=2) * torch.tensor([36, 6, 1])).sum(dim=1)
+    for kind in (FastLearner, ReferenceLearner):
+        learner = kind(prior.n_inputs, prior.n_actions, settings=eq4(residual_over=over), prior=prior)
+        with torch.no_grad():
+            assert torch.equal(learner.policy_network()(obs), prior(obs))
+        assert torch.equal(learner.q_values(obs).argmax(dim=1), team)
 
 
 def test_the_l2_term_keeps_the_residual_near_zero() -> None:

@@ -172,16 +172,19 @@ def q_single_run(tmp_path_factory):
     return train(experiment, 0, tmp_path_factory.mktemp("q_single"), device="cpu", quiet=True, nthread=1)
 
 
-@pytest.mark.parametrize("num_robots", [3, 4])
-@pytest.mark.parametrize(
-    "name", ["multi_region_reuse", "multi_region_reuse_residual_centred_l2", "multi_iql"]
-)  # the paper's method (a joint Q_multi of 6^N outputs), the residual on the team, IQL
-def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_path, name, num_robots):
-    experiment = load_experiment(
-        "config/extensions.yaml",
-        name,
-        {**TINY, "num_robots": num_robots, "pallet_mass": pallet.pallet_for(num_robots)},
-    )
+MANY_ROBOT_EXPERIMENTS = [
+    "three_robots_residual_pairs", "three_robots_vdn", "three_robots_iql", "three_robots_joint",
+    "four_robots_residual_pairs", "four_robots_vdn", "four_robots_iql",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", MANY_ROBOT_EXPERIMENTS)
+def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_path, name):
+    """The config's experiments of three and four robots (the residual over pairs, VDN, IQL, the paper's
+    joint Q_multi of 6^N outputs), tiny: each trains, evaluates on its own pallet and loads back."""
+    experiment = load_experiment("config/extensions.yaml", name, TINY)
+    num_robots = experiment.num_robots
+    assert experiment.pallet_mass == pallet.pallet_for(num_robots)
     reuse = q_single_run if experiment.policy_reuse else None
     run = train(experiment, 0, tmp_path / "run", device="cpu", quiet=True, nthread=1, reuse_from=reuse)
     summary = evaluate_run(run, episodes=3, nthread=1)
@@ -191,3 +194,6 @@ def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_pat
     nets, _ = load_model(run)
     outputs = 6 if experiment.learner == "iql" else 6**num_robots
     assert len(nets) == (num_robots if experiment.learner == "iql" else 1) and nets[0].n_actions == outputs
+    if experiment.residual_over != "team":  # R shared by the groups: the pairs', or each robot's
+        groups = {"pairs": num_robots * (num_robots - 1) // 2, "robots": num_robots}
+        assert len(nets[0].residual.groups) == groups[experiment.residual_over]

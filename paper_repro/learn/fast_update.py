@@ -30,7 +30,7 @@ import torch
 from torch import nn
 
 from paper_repro.learn.learner import UPDATE_STATS, Learner
-from paper_repro.learn.networks import QNetwork
+from paper_repro.learn.networks import FactoredResidual, QNetwork
 from paper_repro.learn.settings import UpdateSettings
 
 _ALIGN = 16  # floats; each weight/bias block of the flat buffer starts on a 64-byte boundary
@@ -73,7 +73,7 @@ class FastLearner(Learner):
     IMPLEMENTS = frozenset(
         {
             "gamma", "lr", "loss", "huber_delta", "double_dqn", "grad_clip", "n_step", "residual_l2",
-            "residual_l2_centred", "adam_betas", "adam_eps",
+            "residual_l2_centred", "residual_over", "adam_betas", "adam_eps",
         }
     )  # fmt: skip
     STATE_KEYS = ("online", "target", "exp_avg", "exp_avg_sq", "step", "stat_sum")
@@ -111,7 +111,11 @@ class FastLearner(Learner):
         the construction order of the reference learner (the same initial weights)."""
         f32 = {"dtype": torch.float32, "device": self.device}
         # Flat layout: [W_0 | b_0 | W_1 | b_1 | ... (| w_V | b_V)], each block 64-byte aligned.
-        online = QNetwork(self.n_inputs, self.n_actions, self.hidden)  # on the CPU: the same init
+        online = self._new_network()
+        # the MLP that runs: the network itself, or the one a factored R shares by its groups (G rows a state)
+        mlp = online.net if isinstance(online, FactoredResidual) else online
+        self._groups = len(online.groups) if isinstance(online, FactoredResidual) else 1
+        self._mlp_inputs, self._mlp_actions = mlp.n_inputs, mlp.n_actions
         self._offsets: list[tuple[int, int]] = []
         size = 0
         for layer in online.linear_blocks():
@@ -122,9 +126,9 @@ class FastLearner(Learner):
         self._theta, self._theta_target, self._grad = (torch.zeros(size, **f32) for _ in range(3))
         self._exp_avg, self._exp_avg_sq = torch.zeros(size, **f32), torch.zeros(size, **f32)
         self._adam_step = torch.zeros((), **f32)  # Adam step count (a tensor, as torch.optim keeps it)
-        self.online = online.to(self.device)
+        self.online = online
         _bind_flat(self.online, self._theta, self._offsets)
-        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden).to(self.device)
+        self.target = self._new_network()
         _bind_flat(self.target, self._theta_target, self._offsets)
         self.sync_target()
         self.behaviour = None  # discrete BCQ's G: the reference update's
@@ -147,12 +151,19 @@ class FastLearner(Learner):
     def _alloc(self, b: int) -> None:
         """Allocate the work buffers for batch size ``b`` and the views the update walks through."""
         f32 = {"dtype": torch.float32, "device": self.device}
-        s = self.settings
+        s, g = self.settings, self._groups
         rows = 2 * b if s.double_dqn else b  # the online net runs on [s; s'] for double DQN
-        widths = (*self.hidden, self.n_actions)
+        widths = (*self.hidden, self._mlp_actions)
         self._x = torch.empty(rows, self.n_inputs, **f32)
-        self._act = [torch.empty(rows, w, **f32) for w in widths]  # online net: post-ReLU, then Q
-        self._act_target = [torch.empty(b, w, **f32) for w in widths]
+        # the MLP's rows: those of the states, or (a factored R) G rows a state, one for each group
+        self._x_mlp = self._x if g == 1 else torch.empty(rows * g, self._mlp_inputs, **f32)
+        self._x_mlp_target = None if g == 1 else torch.empty(b * g, self._mlp_inputs, **f32)
+        self._act = [torch.empty(rows * g, w, **f32) for w in widths]  # online net: post-ReLU, then Q
+        self._act_target = [torch.empty(b * g, w, **f32) for w in widths]
+        # the joint Q of the rows (a factored R: its groups' tables combined into it)
+        self._q_rows = self._act[-1] if g == 1 else torch.empty(rows, self.n_actions, **f32)
+        self._q_target = self._act_target[-1] if g == 1 else torch.empty(b, self.n_actions, **f32)
+        self._g_joint = None if g == 1 else torch.empty(b, self.n_actions, **f32)  # dL/dQ(s, .)
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa = (
             torch.empty(b, **f32) for _ in range(5)
@@ -166,20 +177,19 @@ class FastLearner(Learner):
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
-        self._q = self._act[-1][:b]
-        self._q_next_online = self._act[-1][b:]  # double DQN: the online net's Q(s', .)
-        self._q_target = self._act_target[-1]
-        self._x_s = self._x[:b]
+        self._q = self._q_rows[:b]
+        self._q_next_online = self._q_rows[b:]  # double DQN: the online net's Q(s', .)
+        self._x_s = self._x_mlp[: b * g]
         self._alloc_prior(b)
         self._q_next_col, self._q_sa_col, self._dq_sa_col = (
             t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
         )
         # Backward plan, last layer first: (g, g^T, layer input (None: obs), dW, db, W, dL/d(input)),
         # g being dL/d(pre-activation) of the layer (dL/dQ(s, .) for the last one).
-        grads = [torch.empty(b, w, **f32) for w in widths]
+        grads = [torch.empty(b * g, w, **f32) for w in widths]
         self._backward = []
         for i in range(len(widths) - 1, -1, -1):
-            h_in, g_in = (self._act[i - 1][:b], grads[i - 1]) if i > 0 else (None, None)
+            h_in, g_in = (self._act[i - 1][: b * g], grads[i - 1]) if i > 0 else (None, None)
             self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
         self._batch_size = b
 
@@ -303,23 +313,31 @@ class FastLearner(Learner):
         self, obs: torch.Tensor, next_obs: torch.Tensor, robot_values: torch.Tensor | None,
         next_robot_values: torch.Tensor | None,
     ) -> torch.Tensor:  # fmt: skip
-        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s'; a residual Q_multi
-        adds the prior P to each (R's Q-values become P + R; ``_r`` keeps R(s, .) for the L2 term). Returns
-        the online net's input of the rows of s."""
+        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s'; a factored R runs
+        its MLP on each group's rows and combines their tables; a residual Q_multi adds the prior P to each
+        (R's Q-values become P + R; ``_r`` keeps R(s, .) for the L2 term). Returns the online MLP's input
+        of the rows of s."""
         s = self.settings
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
+        x_target = next_obs
+        if self._groups > 1:
+            x = self.online.group_inputs(x, out=self._x_mlp)
+            x_target = self.online.group_inputs(next_obs, out=self._x_mlp_target)
         self._forward(self._wt, x, self._act)
-        self._forward(self._wt_target, next_obs, self._act_target)
+        self._forward(self._wt_target, x_target, self._act_target)
+        if self._groups > 1:
+            self.online.combine(self._act[-1], out=self._q_rows)
+            self.online.combine(self._act_target[-1], out=self._q_target)
         if self.prior is not None:
             self._combine_prior(robot_values, next_robot_values)
             if s.residual_l2 > 0.0:
                 self._r.copy_(self._q)
             if s.double_dqn:
-                self._act[-1].add_(self._p)  # the rows [s; s'] of both
+                self._q_rows.add_(self._p)  # the rows [s; s'] of both
             else:
                 self._q.add_(self._p_s)
             self._q_target.add_(self._p_next)
-        return self._x_s if s.double_dqn else obs
+        return self._x_s if s.double_dqn or self._groups > 1 else obs
 
     def _td_target(self, rewards: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
         """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net; n > 1:
@@ -357,17 +375,35 @@ class FastLearner(Learner):
     def _loss_gradient(self, a: torch.Tensor) -> bool:
         """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; a residual Q_multi's L2 term adds
         2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant; centred: R(s, .) - mean_a
-        R(s, a), the deviations summing to zero over a). Returns whether it is nonzero only in column a
-        (the sparse backward)."""
+        R(s, a), the deviations summing to zero over a). A factored R's groups each take the sum of
+        dL/dQ over the other robots' actions (:meth:`_spread`). Returns whether it is nonzero only in column
+        a (the sparse backward)."""
         s, b = self.settings, self._batch_size
-        g_q = self._backward[0][0]
+        g_q = self._backward[0][0] if self._groups == 1 else self._g_joint
         g_q.zero_().scatter_(1, a, self._dq_sa_col)
         if s.residual_l2 > 0.0:
             if s.residual_l2_centred:
                 torch.mean(self._r, dim=1, keepdim=True, out=self._r_mean)
                 self._r.sub_(self._r_mean)
             g_q.add_(self._r, alpha=2.0 * s.residual_l2 / (b * self.n_actions))
+        if self._groups > 1:
+            self._spread(g_q, self._backward[0][0])
+            return False
         return not s.residual_l2 > 0.0
+
+    def _spread(self, g_joint: torch.Tensor, g_groups: torch.Tensor) -> None:
+        """dL/d(each group's table) ``(B * G, 6^group_size)`` from dL/dQ ``(B, 6^N)``: the joint table is the
+        groups' tables broadcast over the other robots' actions, so each takes the sum over those axes."""
+        net, b = self.online, g_joint.shape[0]
+        joint = g_joint.view(b, *(net.robot_actions,) * net.num_robots)
+        per_group = g_groups.view(b, self._groups, -1)
+        for k, group in enumerate(net.groups):
+            others = [1 + r for r in range(net.num_robots) if r not in group]
+            out = per_group[:, k].view(b, *(net.robot_actions,) * net.group_size)
+            if others:
+                torch.sum(joint, dim=others, out=out)
+            else:
+                out.copy_(joint)
 
     def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
         """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.

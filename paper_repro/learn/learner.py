@@ -32,11 +32,13 @@ import torch.nn.functional as F
 
 from paper_repro.learn.networks import (
     BehaviourCloning,
+    FactoredResidual,
     PairPrior,
     QFunction,
     QNetwork,
     ResidualQNetwork,
     reference_optimizer,
+    residual_network,
 )
 from paper_repro.learn.settings import UpdateSettings
 
@@ -53,8 +55,8 @@ class Learner:
     STATE_KEYS: ClassVar[tuple[str, ...]]
     """The subclass's own entries of :meth:`state_dict` (besides the architecture, the number of updates
     not yet popped and G)."""
-    online: QNetwork
-    target: QNetwork
+    online: QNetwork | FactoredResidual
+    target: QNetwork | FactoredResidual
     behaviour: BehaviourCloning | None
 
     def __init__(
@@ -80,6 +82,8 @@ class Learner:
                 )
         if prior is None and settings.residual_l2 > 0.0:
             raise ValueError("residual_l2 needs the prior of a residual Q_multi (residual_prior)")
+        if prior is None and settings.residual_over != "team":
+            raise ValueError("residual_over needs the prior of a residual Q_multi (residual_prior)")
         if (teacher is None) != (settings.kickstart_weight == 0.0):
             raise ValueError("kickstart_weight > 0 needs a teacher (the Q_single pair), and only then")
         self.n_inputs, self.n_actions, self.hidden = n_inputs, n_actions, tuple(hidden)
@@ -98,6 +102,14 @@ class Learner:
         """Make the networks (online, target, then :meth:`_new_behaviour`), the optimizer state and the
         statistics' sums."""
         raise NotImplementedError
+
+    def _new_network(self) -> QNetwork | FactoredResidual:
+        """An online or target network: over the inputs and actions, or a residual Q_multi's R over the
+        groups of robots of ``residual_over`` (``networks.residual_network``)."""
+        robots = 1 if self.prior is None else self.prior.num_robots
+        return residual_network(
+            self.n_inputs, self.n_actions, self.hidden, self.dueling, self.settings.residual_over, robots
+        ).to(self.device)
 
     def _new_behaviour(self) -> BehaviourCloning | None:
         """Discrete BCQ's G when ``bcq_threshold > 0`` (made after the online and the target net, in
@@ -132,7 +144,9 @@ class Learner:
         return out
 
     def _arch(self) -> list:
-        return [self.n_inputs, self.n_actions, list(self.hidden), self.dueling]
+        over = self.settings.residual_over  # a factored R's groups (absent for the team's, as before them)
+        factored = [over] if over != "team" else []
+        return [self.n_inputs, self.n_actions, list(self.hidden), self.dueling, *factored]
 
     def _own_state(self) -> dict:
         """The subclass's entries of :meth:`state_dict` (:attr:`STATE_KEYS`, the statistics' sums last)."""

@@ -12,13 +12,16 @@
   Residual Policy Learning; Li et al. 2023, Residual Q-Learning): Q_multi(S, a1, a2) = P(S, a1, a2) +
   R(S, a1, a2), P the frozen Q_single on each robot's own frames (:class:`PairPrior`), R the learnt
   Q-network, its output layer starting at zero (:class:`ResidualQNetwork`: what acts and what
-  ``model.pt`` holds), so that the greedy joint action at the start is the pair's.
+  ``model.pt`` holds), so that the greedy joint action at the start is the pair's. For more robots,
+  R may be a sum of terms over groups of robots, one network shared by every group
+  (:class:`FactoredResidual`): over pairs, a coordination graph; over single robots, VDN's sum.
 * :func:`reference_optimizer`: the ``torch.optim.Adam`` of every network trained by autograd (the
   reference update's, G's, the regression of ``Learner.regress``).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -26,7 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from paper_repro.learn.settings import UpdateSettings
+from paper_repro.learn.settings import RESIDUAL_TERMS, UpdateSettings
 
 
 class QNetwork(nn.Module):
@@ -213,7 +216,7 @@ class ResidualQNetwork(nn.Module):
     """A residual Q_multi: Q(S, .) = P(S, .) + R(S, .), ``prior`` P frozen (:class:`PairPrior`),
     ``residual`` R the Q-network that trains (module docstring)."""
 
-    def __init__(self, residual: QNetwork, prior: PairPrior) -> None:
+    def __init__(self, residual: QNetwork | FactoredResidual, prior: PairPrior) -> None:
         super().__init__()
         if (residual.n_inputs, residual.n_actions) != (prior.n_inputs, prior.n_actions):
             raise ValueError(
@@ -232,6 +235,95 @@ class ResidualQNetwork(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.prior(obs) + self.residual(obs)
+
+
+class FactoredResidual(nn.Module):
+    """R of a residual Q_multi as a sum of terms over groups of robots, one network ``net`` shared by every
+    group (beyond the paper): over pairs (``group_size`` 2), R(S, a_1..a_N) = sum_{i<j} R(s_i, s_j, a_i,
+    a_j), a coordination graph (Boehmer, Kurin and Whiteson 2020, Deep Coordination Graphs); over robots
+    (1), sum_i R(s_i, a_i), the sum of VDN (Sunehag et al. 2018). A group's input is its robots' frames in
+    the order of their index, its output column a_i * 6 + a_j, so that each pair is one term, seen once;
+    with two robots the one pair's input is the whole stack and R is the team's network. The joint table
+    over the 6^N joint actions is each group's table broadcast over the other robots' actions and summed
+    (:meth:`combine`): the greedy joint action exactly, by its argmax."""
+
+    def __init__(self, net: QNetwork, num_robots: int, group_size: int) -> None:
+        super().__init__()
+        robot_inputs, rest = divmod(net.n_inputs, group_size)
+        actions = round(net.n_actions ** (1 / group_size))
+        if rest or actions**group_size != net.n_actions or not 1 <= group_size <= num_robots:
+            raise ValueError(
+                f"a network of {net.n_inputs} inputs and {net.n_actions} actions is not one over groups of "
+                f"{group_size} of {num_robots} robots"
+            )
+        self.net, self.num_robots, self.group_size = net, num_robots, group_size
+        self.robot_inputs, self.robot_actions = robot_inputs, actions
+        self.groups = list(itertools.combinations(range(num_robots), group_size))
+        members = torch.tensor([k for group in self.groups for k in group], dtype=torch.int64)
+        self.register_buffer("members", members, persistent=False)
+        # each group's table as a view broadcast over the joint table's axes (batch first)
+        self.broadcast_shapes = [
+            [-1, *(actions if k in group else 1 for k in range(num_robots))] for group in self.groups
+        ]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.num_robots * self.robot_inputs
+
+    @property
+    def n_actions(self) -> int:
+        return self.robot_actions**self.num_robots
+
+    @property
+    def dueling(self) -> bool:
+        return self.net.dueling
+
+    def linear_blocks(self) -> list[nn.Linear]:
+        """The shared network's Linear layers (:meth:`QNetwork.linear_blocks`)."""
+        return self.net.linear_blocks()
+
+    def group_inputs(self, obs: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B * G, group_size * robot_inputs)``: the frames of each group's robots, row b * G + g."""
+        b = obs.shape[0]
+        frames = obs.view(b, self.num_robots, self.robot_inputs)
+        if out is None:
+            return frames.index_select(1, self.members).reshape(b * len(self.groups), -1)
+        torch.index_select(frames, 1, self.members, out=out.view(b, -1, self.robot_inputs))
+        return out
+
+    def combine(self, group_q: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """The joint table ``(B, 6^N)`` (column ``policy.encode_joint_actions``) from the groups' tables
+        ``(B * G, 6^group_size)``: each broadcast over the other robots' actions, summed in group order."""
+        b = group_q.shape[0] // len(self.groups)
+        per_group = group_q.view(b, len(self.groups), -1)
+        if out is None:
+            out = torch.empty(b, self.n_actions, dtype=group_q.dtype, device=group_q.device)
+        joint = out.view(b, *(self.robot_actions,) * self.num_robots)
+        for k, shape in enumerate(self.broadcast_shapes):
+            term = per_group[:, k].reshape(shape)
+            if k == 0:
+                joint.copy_(term)
+            else:
+                joint.add_(term)
+        return out
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """R(S, .), shape ``(B, 6^N)``."""
+        return self.combine(self.net(self.group_inputs(obs)))
+
+
+def residual_network(
+    n_inputs: int, n_actions: int, hidden: tuple[int, ...], dueling: bool, residual_over: str,
+    num_robots: int,
+) -> QNetwork | FactoredResidual:  # fmt: skip
+    """A Q_multi's network (R, for a residual one) over ``n_inputs`` and ``n_actions``: a QNetwork over the
+    team, or over ``residual_over``'s groups (:data:`RESIDUAL_TERMS`) of ``num_robots`` robots, shared."""
+    size = RESIDUAL_TERMS[residual_over]
+    if size is None:
+        return QNetwork(n_inputs, n_actions, hidden, dueling)
+    actions = round(n_actions ** (1 / num_robots))
+    net = QNetwork(size * n_inputs // num_robots, actions**size, hidden, dueling)
+    return FactoredResidual(net, num_robots, size)
 
 
 QFunction = QNetwork | SupportedQNetwork | ResidualQNetwork  # what acts (BCQ's may restrict a residual)

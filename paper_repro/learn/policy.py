@@ -15,7 +15,14 @@ import numpy as np
 import torch
 
 from paper_repro import rules
-from paper_repro.learn.networks import PairPrior, QFunction, QNetwork, ResidualQNetwork, SupportedQNetwork
+from paper_repro.learn.networks import (
+    PairPrior,
+    QFunction,
+    QNetwork,
+    ResidualQNetwork,
+    SupportedQNetwork,
+    residual_network,
+)
 
 MODEL_FORMAT = "paper_repro.model/2"  # /2: a list of networks (IQL keeps one per robot)
 PRIOR_WEIGHTS = "prior.q_single."  # a residual network's frozen Q_single weights, under its prior's name
@@ -284,10 +291,13 @@ def load_model(path: str | Path) -> tuple[list[QFunction], dict[str, Any]]:
         held = "holds" if "prior" in stored else "lacks"
         kind = experiment.get("residual_prior")
         raise ValueError(f"{path}: the experiment's residual_prior is {kind!r} and the file {held} a prior")
+    dueling, over = experiment.get("dueling", False), experiment.get("residual_over", "team")
     for weights in stored["networks"]:
-        net = QNetwork(*shape, experiment.get("dueling", False))
         if residual:  # P + R, P rebuilt from its stored architecture and loaded with the weights
-            net = ResidualQNetwork(net, PairPrior.from_arch(stored["prior"]))
+            prior = PairPrior.from_arch(stored["prior"])
+            net = ResidualQNetwork(residual_network(*shape, dueling, over, prior.num_robots), prior)
+        else:
+            net = QNetwork(*shape, dueling)
         if experiment.get("bcq_threshold", 0.0) > 0.0:  # discrete BCQ: Q among the actions G supports
             net = SupportedQNetwork(net, QNetwork(*shape), experiment["bcq_threshold"])
         net.load_state_dict(weights)

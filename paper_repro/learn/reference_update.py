@@ -50,7 +50,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from paper_repro.learn.learner import UPDATE_STATS, Learner
-from paper_repro.learn.networks import BehaviourCloning, QNetwork, action_gaps, reference_optimizer
+from paper_repro.learn.networks import BehaviourCloning, action_gaps, reference_optimizer
 from paper_repro.learn.settings import UpdateSettings
 
 # (obs, actions, rewards, next_obs, terminated[, demonstration]): ReplayMemory.sample's tensors
@@ -155,8 +155,9 @@ def _kickstart_term(q: torch.Tensor, teacher_logits: torch.Tensor, settings: Upd
 
 
 class ReferenceLearner(Learner):
-    """The learner of ``update: reference``: online and target :class:`QNetwork`, ``torch.optim.Adam``
-    and one :func:`reference_update` (autograd) per step: the specification, for every variant first.
+    """The learner of ``update: reference``: online and target networks (``Learner._new_network``),
+    ``torch.optim.Adam`` and one :func:`reference_update` (autograd) per step: the specification, for
+    every variant first.
     Same interface, same initial weights for a given torch seed and, to float32 round-off, the same
     results as ``FastLearner`` where that implements the terms (tested); 1.2-1.3x slower on Q_single's
     3 x 256, 2.6-3.1x on the 64-wide Q_multi (``bench learn``), and the only update of the screens'
@@ -166,8 +167,7 @@ class ReferenceLearner(Learner):
 
     def _build(self) -> None:
         # the construction order of FastLearner (online, target, behaviour): the same initial weights
-        self.online = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
-        self.target = QNetwork(self.n_inputs, self.n_actions, self.hidden, self.dueling).to(self.device)
+        self.online, self.target = self._new_network(), self._new_network()
         self.sync_target()
         self.behaviour = self._new_behaviour()
         self.optimizer = reference_optimizer(self.online, self.settings)

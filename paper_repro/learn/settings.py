@@ -19,6 +19,9 @@ from dataclasses import dataclass
 
 LOSSES = ("mse", "huber")
 CONSERVATIVE_DATA = ("all", "demonstrations")
+# What a residual Q_multi's R is a sum over (residual_over): the team (one network over every robot's frames
+# and the joint action), each pair of robots, or each robot; the number of robots in each term.
+RESIDUAL_TERMS = {"team": None, "pairs": 2, "robots": 1}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,6 +75,12 @@ class LearnerSettings:
     actions, leaving free the state value that a prior without one (``residual_prior: advantages``) needs
     R to learn, which the plain term shrinks (an R flat in a settles at 1 / (1 + 2 lambda) of what the TD
     target asks, y - P(s, a); docs/residual_q_multi.md). Needs ``residual_l2`` > 0."""
+    residual_over: str = "team"
+    """What a residual Q_multi's R is a sum over (beyond the paper; ``learn.networks.FactoredResidual``):
+    ``team``, one network over every robot's frames and the 6^N joint actions; ``pairs``, one network
+    shared by every pair of robots, R = sum_{i<j} R(s_i, s_j, a_i, a_j) (a coordination graph; with two
+    robots the team's); ``robots``, one shared by every robot, R = sum_i R(s_i, a_i) (VDN's sum). The L2
+    terms pull the joint table R(S, .) in each case."""
     kickstart_weight: float = 0.0
     """lambda of kickstarting (Schmitt et al. 2018; beyond the paper, 0: off): the loss gains lambda psi
     mean_batch KL(pi_pair(s) || softmax(Q_multi(s, .) / tau)) on every replayed state, pi_pair =
@@ -107,6 +116,10 @@ class LearnerSettings:
             raise ValueError(f"advantage_alpha must be in [0, 1), got {self.advantage_alpha!r}")
         if not self.residual_l2 >= 0.0:
             raise ValueError(f"residual_l2 must be >= 0, got {self.residual_l2!r}")
+        if self.residual_over not in RESIDUAL_TERMS:
+            raise ValueError(
+                f"residual_over must be one of {tuple(RESIDUAL_TERMS)}, got {self.residual_over!r}"
+            )
         if self.residual_l2_centred and not self.residual_l2 > 0.0:
             raise ValueError("residual_l2_centred needs residual_l2 > 0 (the L2 term it centres)")
         if not self.kickstart_weight >= 0.0:
