@@ -324,6 +324,14 @@ screening:
 # Beyond the paper: three and four robots (docs/many_robots.md), `snakemake --cores 2 many_robots`.
 many_robots:
   robots: [3, 4]             # each on the pallet built for it, which one robot fewer cannot move
+  experiments:               # the runs of three and four robots, each with its seeds
+    three_robots_residual_pairs: [0, 1, 2]   # the method: the residual over pairs of robots
+    three_robots_vdn: [0, 1, 2]
+    three_robots_iql: [0, 1, 2]
+    three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
+    four_robots_residual_pairs: [0, 1, 2]
+    four_robots_vdn: [0]
+    four_robots_iql: [0]
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

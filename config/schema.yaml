@@ -25,6 +25,10 @@ properties:
     description: "three and four robots (docs/many_robots.md): the target many_robots, beside the tables"
     properties:
       robots: {type: array, items: {enum: [3, 4]}, minItems: 1, uniqueItems: true, description: "N: the pallet built for N robots (scene.pallet.pallet_for), probed by N - 1 robots and driven by teams of N - 1 and N Q_singles"}
+      experiments:
+        type: object
+        additionalProperties: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
+        description: "the trained runs of three and four robots: experiment -> its seeds (each reusing that seed's Q_single where it reuses one)"
   source:
     enum: [train, reference]
     description: train every run from scratch, or rebuild tables and figures from data/reference

@@ -46,6 +46,8 @@ MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robo
     "probe_team": 2,  # the Q_single teams of N - 1 and N robots of each seed (3) on it
     "evaluate_team": 12,
     "train": 3,  # those Q_singles
+    "train_team": 15,  # the runs of many_robots.experiments (3 + 3 + 3 + 1 for N = 3, 3 + 1 + 1 for N = 4)
+    "evaluate_team_run": 15,
     "many_robots": 1,
 }
 # The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as
@@ -222,6 +224,10 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
         for seed in (0, 1, 2):
             stem = f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}/seed{seed}"
             assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json"} <= outputs
+    for seed in (0, 1, 2):
+        stem = f"data/many_robots/eval/four_robots_residual_pairs/seed{seed}"
+        assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json", f"{stem}_best_noise0.json"} <= outputs
+        assert f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/model.pt" in outputs
 
 
 def test_reference_source_tables_the_committed_screens_without_training(tmp_path):

@@ -5,8 +5,11 @@ The networks are those the workflow trains, read from its config (``config/exten
 ``paper_repro.config`` and its tables, ``paper_repro.workflow_tables``): Q_multi of the paper's method
 (Table 5's, ``multi_region_reuse``: 72 inputs, 2 x 64, 36 joint actions) and of each remedy (today
 ``multi_region_reuse_residual_centred_l2``: the same shape, a residual P + R with its centred L2 term),
-the Q_single they reuse (their ``q_single_source``, ``single_region``: 36 inputs, 3 x 256, 6 actions)
-and IQL's per-robot network (Table 4's ``multi_iql``: 36 inputs, 2 x 64, 6 actions), each with its own
+the Q_single they reuse (their ``q_single_source``, ``single_region``: 36 inputs, 3 x 256, 6 actions),
+IQL's per-robot network (Table 4's ``multi_iql``: 36 inputs, 2 x 64, 6 actions) and the networks of the
+runs of three and four robots (config ``many_robots.experiments``: the residual over pairs of robots, a
+72-64-64-36 network on each of the 3 or 6 pairs, VDN's 36-64-64-6 on each robot, IQL's, the joint
+Q_multi of 216 outputs: how one update grows with the number of robots), each with its own
 learner keys (Huber loss, double DQN, clipping, n-step targets, the remedy's terms) and batch size; a
 network whose shape and learner keys repeat one before it is timed once.
 
@@ -21,7 +24,8 @@ learners.
 The *floor* of an update is the sum of the times of its own matrix products, each timed alone at its
 shape (``torch.mm`` of random operands into a preallocated output): for every layer of the Q-network,
 the online-net forward on s, the target-net forward on s' (plus the online-net forward on s' for double
-DQN), the weight gradient dL/dW = g^T h and, for every layer but the first, the input gradient dL/dh = g W.
+DQN), the weight gradient dL/dW = g^T h and, for every layer but the first, the input gradient dL/dh = g W;
+a residual over groups of robots runs its network on G rows a state (its groups: pairs or robots).
 What an update does beyond the floor (bias adds, ReLU and its backward, the TD target, the loss, the
 terms of the learner keys, the logged statistics, clipping, Adam) is elementwise or per-row work, and
 ``ratio_to_floor`` (fast / floor) is what it costs: no update of this network can take less than its
@@ -50,6 +54,7 @@ three rates ``updates_per_s``, ``floor_updates_per_s``, ``reference_updates_per_
 from __future__ import annotations
 
 import dataclasses
+import math
 import statistics
 import time
 from collections.abc import Callable
@@ -63,7 +68,7 @@ from paper_repro.config import Experiment, load_config, resolve
 from paper_repro.learn.dqn import Learners, make_learners, network_shape
 from paper_repro.learn.networks import QNetwork
 from paper_repro.learn.replay import ReplayMemory
-from paper_repro.learn.settings import LearnerSettings
+from paper_repro.learn.settings import RESIDUAL_TERMS, LearnerSettings
 from paper_repro.workflow_tables import tables_of
 
 ROOT = Path(__file__).resolve().parents[2]  # the project: what a relative config path starts from
@@ -120,11 +125,13 @@ def workflow_networks(config: dict, where: str = CONFIG) -> dict[str, tuple[str,
     tables = tables_of(config)
     q_multi = resolve(config, tables.table5, where)
     iql = [name for name in tables.table4 if resolve(config, name, where).learner == "iql"]
+    teams = config.get("many_robots", {}).get("experiments", {})
     roles = {
         q_multi.q_single_source: "Q_single",
         tables.table5: "Q_multi",
         **dict.fromkeys(tables.remedies, "Q_multi remedy"),
         **dict.fromkeys(iql, "IQL"),
+        **{name: f"{resolve(config, name, where).num_robots} robots" for name in teams},
     }
     out: dict[str, tuple[str, Experiment]] = {}
     seen = set()
@@ -143,6 +150,16 @@ def _shape(e: Experiment) -> tuple[int, tuple[int, ...], int, int]:
     """(inputs, hidden sizes, actions, learners per gradient iteration) of the experiment's Q-networks."""
     n_inputs, n_actions, n_learners = network_shape(e)
     return n_inputs, tuple(e.hidden), n_actions, n_learners
+
+
+def _mlp_shape(e: Experiment) -> tuple[int, int, int]:
+    """(rows a state, inputs, actions) of the MLP that an update of the experiment runs: its Q-network's,
+    or the network a residual over groups of robots shares (``learn.networks.FactoredResidual``)."""
+    n_inputs, _, n_actions, _ = _shape(e)
+    size = RESIDUAL_TERMS[e.residual_over]
+    if size is None:
+        return 1, n_inputs, n_actions
+    return math.comb(e.num_robots, size), size * n_inputs // e.num_robots, rules.NUM_ACTIONS**size
 
 
 def _learner_keys(e: Experiment) -> dict:
@@ -181,13 +198,15 @@ def _batch(made: Learners, n_actions: int, batch: int, device: torch.device) -> 
 def _products(e: Experiment, device: torch.device) -> dict[str, Callable[[], object]]:
     """The matrix products of one gradient iteration (module docstring), each a call into its own
     preallocated output."""
-    n_inputs, hidden, n_actions, n_learners = _shape(e)
+    _, hidden, _, n_learners = _shape(e)
+    groups, n_inputs, n_actions = _mlp_shape(e)
+    rows = groups * e.batch_size
     sizes = (n_inputs, *hidden, n_actions)
     layers = list(zip(sizes[:-1], sizes[1:], strict=True))
     forwards = 3 if e.double_dqn else 2
-    shapes = [(e.batch_size, fan_in, fan_out) for fan_in, fan_out in layers] * forwards
-    shapes += [(fan_out, e.batch_size, fan_in) for fan_in, fan_out in layers]  # dL/dW = g^T h
-    shapes += [(e.batch_size, fan_out, fan_in) for fan_in, fan_out in layers[1:]]  # dL/dh = g W
+    shapes = [(rows, fan_in, fan_out) for fan_in, fan_out in layers] * forwards
+    shapes += [(fan_out, rows, fan_in) for fan_in, fan_out in layers]  # dL/dW = g^T h
+    shapes += [(rows, fan_out, fan_in) for fan_in, fan_out in layers[1:]]  # dL/dh = g W
     fns = {}
     for i, (m, k, n) in enumerate(shapes * n_learners):
         a, b = torch.randn(m, k, device=device), torch.randn(k, n, device=device)
@@ -249,12 +268,17 @@ def bench_learn(
 def _row(role: str, e: Experiment, fast: float, floor: float, reference: float) -> dict:
     """A network's entry of the result (times in s in, ms out)."""
     n_inputs, hidden, n_actions, n_learners = _shape(e)
+    groups, mlp_inputs, mlp_actions = _mlp_shape(e)
     return {
         "role": role,
         "n_inputs": n_inputs,
         "hidden": list(hidden),
         "n_actions": n_actions,
         "learners": n_learners,
+        "num_robots": e.num_robots,
+        "residual_over": e.residual_over if e.residual_prior != "none" else None,
+        "groups": groups,
+        "group_network": [mlp_inputs, *hidden, mlp_actions],
         "batch": e.batch_size,
         "learner_keys": _learner_keys(e),
         "ms_per_update": 1e3 * fast,
@@ -277,8 +301,9 @@ def format_report(result: dict) -> str:
         f"{'fast/floor':>12}{'ref/fast':>10}",
     ]
     for name, r in result["networks"].items():
-        shape = "-".join(map(str, (r["n_inputs"], *r["hidden"], r["n_actions"])))
+        shape = "-".join(map(str, r["group_network"]))
         shape += f" x{r['learners']}" if r["learners"] > 1 else ""
+        shape += f" on {r['groups']} {r['residual_over']}" if r["groups"] > 1 else ""
         label = f"{name} ({r['role']})"
         lines.append(
             f"{label:<56}{shape:>18}{r['batch']:>7}{r['ms_per_update']:>9.3f}"

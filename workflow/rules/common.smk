@@ -510,12 +510,73 @@ def team_pallet(wildcards) -> float:
     return pallet_for(int(wildcards.pallet_for))
 
 
+# The trained runs of three and four robots (config many_robots.experiments): experiment -> its seeds.
+TEAM_RUNS = config.get("many_robots", {}).get("experiments", {})
+TEAM_EXPERIMENTS = {name: resolve(config, name, "snakemake config, many_robots") for name in TEAM_RUNS}
+
+
+def team_run_dir(experiment, seed) -> str:
+    """A run of three or four robots: trained here, or the committed one (source=reference)."""
+    root = f"{REFERENCE_DIR}/many_robots/runs" if REFERENCE else "data/many_robots/runs"
+    return f"{root}/{experiment}/seed{seed}"
+
+
+def team_seeds(experiment) -> list:
+    """The seeds of a run of three or four robots: all configured ones when training, those committed in
+    reference mode (a paper-scale run is long)."""
+    configured = TEAM_RUNS[experiment]
+    if not REFERENCE:
+        return configured
+    return [s for s in configured if Path(team_run_dir(experiment, s), "model.pt").exists()]
+
+
+def team_model(wildcards) -> str:
+    return f"{team_run_dir(wildcards.experiment, wildcards.seed)}/model.pt"
+
+
+def team_best_model(wildcards) -> str:
+    """The best validated network of a run of three or four robots (written beside model.pt by the same
+    training)."""
+    return f"{team_run_dir(wildcards.experiment, wildcards.seed)}/model_best.pt"
+
+
+def team_train_inputs(wildcards) -> dict:
+    """A run that reuses a policy (Algorithm 2) starts from the same seed's Q_single."""
+    if TEAM_EXPERIMENTS[wildcards.experiment].policy_reuse:
+        return {"q_single": q_single_model(wildcards)}
+    return {}
+
+
+def team_reuse_argument(wildcards) -> str:
+    if TEAM_EXPERIMENTS[wildcards.experiment].policy_reuse:
+        return f"--reuse-from {Path(q_single_model(wildcards)).parent}"
+    return ""
+
+
+def team_train_mem_mb(wildcards) -> int:
+    return memory_mb(TEAM_EXPERIMENTS[wildcards.experiment])
+
+
+def team_train_runtime(wildcards) -> int:
+    return runtime_minutes(TEAM_EXPERIMENTS[wildcards.experiment])
+
+
+def team_eval_stem(experiment, seed) -> str:
+    """Where the evaluations of a run of three or four robots go (in both modes: rebuilt from its model)."""
+    return f"data/many_robots/eval/{experiment}/seed{seed}"
+
+
 def many_robots_outputs() -> list:
-    """Every file of the target many_robots: each N's probes by N - 1 robots, and the evaluations of the
-    teams of N - 1 and of N Q_singles of every seed on N's pallet."""
+    """Every file of the target many_robots: each N's probes by N - 1 robots, the evaluations of the
+    teams of N - 1 and of N Q_singles of every seed on N's pallet, and of every trained run (its final
+    network greedy and at each eval_epsilons, its best validated one greedy)."""
     files = [f"data/many_robots/probes_{n - 1}robots_pallet_for{n}.json" for n in MANY_ROBOTS]
     for n in MANY_ROBOTS:
         for robots in (n - 1, n):
             for seed in seeds_of(Q_SINGLE_SOURCE):
                 files += condition_outputs(f"{team_dir(robots, n)}/seed{seed}", TEAM_CONDITIONS, ".json")
+    for experiment in TEAM_RUNS:
+        for seed in team_seeds(experiment):
+            stem = team_eval_stem(experiment, seed)
+            files += [*condition_outputs(stem, TEAM_CONDITIONS, ".json"), f"{stem}_best_noise0.json"]
     return files

@@ -55,7 +55,62 @@ rule evaluate_team:
         "--name q_single_team {params.conditions} > {log} 2>&1"
 
 
+rule train_team:
+    """One run of three or four robots (config many_robots.experiments), as rule train: resumes from its
+    checkpoint when rerun, model.pt its only declared output."""
+    wildcard_constraints:
+        experiment=experiment_pattern(sorted(TEAM_RUNS)),
+        seed=r"\d+",
+    input:
+        unpack(team_train_inputs),
+    output:
+        model="data/many_robots/runs/{experiment}/seed{seed}/model.pt",
+    params:
+        reuse=team_reuse_argument,
+    log:
+        "logs/many_robots/train_{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/many_robots/train_{experiment}_seed{seed}.tsv"
+    threads: THREADS
+    priority: TRAIN_PRIORITY
+    resources:
+        mem_mb=team_train_mem_mb,
+        runtime=team_train_runtime,
+    shell:
+        "python -m paper_repro train --config {CONFIG_FILE} --experiment {wildcards.experiment} "
+        "--seed {wildcards.seed} --out data/many_robots/runs/{wildcards.experiment}/seed{wildcards.seed} "
+        "--threads {threads} --quiet {params.reuse} > {log} 2>&1"
+
+
+rule evaluate_team_run:
+    """A run of three or four robots from the fixed test starts: its final network greedy and at each
+    eval_epsilons, its best validated network greedy."""
+    wildcard_constraints:
+        experiment=experiment_pattern(sorted(TEAM_RUNS)),
+        seed=r"\d+",
+    input:
+        model=team_model,
+    output:
+        summaries=condition_outputs("data/many_robots/eval/{experiment}/seed{seed}", TEAM_CONDITIONS, ".json"),
+        best="data/many_robots/eval/{experiment}/seed{seed}_best_noise0.json",
+    params:
+        conditions=condition_arguments(TEAM_CONDITIONS),
+        best_model=team_best_model,
+    log:
+        "logs/many_robots/evaluate_{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/many_robots/evaluate_{experiment}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=evaluate_runtime([*TEAM_CONDITIONS, (0, None)]),
+    shell:
+        "(python -m paper_repro evaluate --run {input.model} --episodes {EVAL_EPISODES} --threads {threads} "
+        "{params.conditions} && python -m paper_repro evaluate --run {params.best_model} "
+        "--episodes {EVAL_EPISODES} --threads {threads} --out {output.best}) > {log} 2>&1"
+
+
 rule many_robots:
-    """Three and four robots: every probe and team evaluation of config many_robots."""
+    """Three and four robots: every probe, team evaluation, run and its evaluations of config many_robots."""
     input:
         many_robots_outputs(),
