@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 
+from paper_repro.learn.fast_factored import FactoredFastLearner
 from paper_repro.learn.fast_update import FastLearner
 from paper_repro.learn.learner import UPDATE_STATS
 from paper_repro.learn.networks import (
@@ -226,10 +227,11 @@ def test_fast_update_equals_reference_with_a_residual_q_multi(
     )  # fmt: skip
     prior = pair_prior(num_robots=num_robots)
     learners = []
-    for kind in (FastLearner, ReferenceLearner):
+    for kind in (learner_class("fast", settings), ReferenceLearner):
         torch.manual_seed(51)
         learners.append(kind(prior.n_inputs, prior.n_actions, settings=settings, prior=prior))
     fast, reference = learners
+    assert isinstance(fast, FactoredFastLearner) == (over != "team")
     gen = torch.Generator().manual_seed(52)
     for step in range(5):
         if step == 2:
@@ -265,30 +267,47 @@ def test_a_factored_residual_by_hand(num_robots: int, over: str) -> None:
         eq4(residual_over="triples")
     with pytest.raises(ValueError, match="residual_over needs the prior"):
         FastLearner(N_IN, N_ACT, settings=eq4(residual_over="pairs"))
+    with pytest.raises(ValueError, match="learner_class picks the fast learner"):
+        FastLearner(N_IN, N_ACT, settings=eq4(residual_over="pairs"), prior=pair_prior())
 
 
 def test_with_two_robots_the_pairs_residual_is_the_teams() -> None:
-    """With two robots R over the one pair is the team's network: from the same torch seed both learners
-    start from the same weights and make the same updates, bit for bit (the fast update's one group is a
-    copy in and out)."""
+    """With two robots R over the one pair is the team's network: from the same torch seed both start
+    from the same weights and make the same updates, bit for bit on the reference update, to float32
+    round-off on the fast ones (the factored one adds P's terms in another order)."""
     prior = pair_prior(num_robots=2)
-    learners = []
+    learners = {}
     for over in ("team", "pairs"):
-        settings = eq4(residual_l2=0.5, residual_l2_centred=True, double_dqn=True, residual_over=over)
-        torch.manual_seed(60)
-        learners.append(FastLearner(prior.n_inputs, prior.n_actions, settings=settings, prior=prior))
-    team, pairs = learners
+        settings = eq4(
+            residual_l2=0.5, residual_l2_centred=True, double_dqn=True, residual_over=over, grad_clip=5.0,
+            adam_eps=1e-6,
+        )  # fmt: skip
+        for update in ("fast", "reference"):
+            torch.manual_seed(60)
+            kind = learner_class(update, settings)
+            learners[over, update] = kind(prior.n_inputs, prior.n_actions, settings=settings, prior=prior)
     gen = torch.Generator().manual_seed(61)
     for _ in range(4):
         batch = with_robot_values(make_batch(gen, n_in=prior.n_inputs, n_act=prior.n_actions), prior, gen)
-        team.update(*batch), pairs.update(*batch)
-        assert team.pop_stats() == pairs.pop_stats()
-    weights = [learner.online.state_dict().values() for learner in (team, pairs)]
-    for mine, theirs in zip(*weights, strict=True):
+        for learner in learners.values():
+            learner.update(*batch)
+        stats = {key: learner.pop_stats() for key, learner in learners.items()}
+        assert stats["team", "reference"] == stats["pairs", "reference"]
+        for key in UPDATE_STATS:
+            assert stats["pairs", "fast"][key] == pytest.approx(
+                stats["team", "fast"][key], rel=1e-5, abs=1e-6
+            )
+    weights = [
+        learners["team", "reference"].online.state_dict(),
+        learners["pairs", "reference"].online.state_dict(),
+    ]
+    for mine, theirs in zip(*(w.values() for w in weights), strict=True):
         assert torch.equal(mine, theirs)
+    assert_nets_close(learners["pairs", "fast"].online.net, learners["team", "fast"].online)
     obs = batch[0]
     with torch.no_grad():
-        assert torch.equal(team.policy_network()(obs), pairs.policy_network()(obs))
+        team, pairs = (learners[over, "reference"].policy_network()(obs) for over in ("team", "pairs"))
+    assert torch.equal(team, pairs)
 
 
 def test_pair_prior_by_hand() -> None:
@@ -367,6 +386,28 @@ def test_a_residual_learner_starts_at_its_prior() -> None:
         FastLearner(N_IN + 1, N_ACT, prior=prior)
 
 
+@pytest.mark.parametrize("num_robots", [2, 3, 4])
+def test_the_factored_updates_argmax_and_gap_are_torchs_on_ties(num_robots: int) -> None:
+    """The factored fast update's two-level argmax over the joint actions returns torch.argmax's first
+    index, and its action gap topk's, on tables with ties: the best value twice in one first level, in
+    two, everywhere, and a single best."""
+    prior = pair_prior(num_robots=num_robots)
+    learner = FactoredFastLearner(
+        prior.n_inputs, prior.n_actions, settings=eq4(residual_over="pairs"), prior=prior
+    )
+    b, actions = 8, prior.n_actions
+    learner._alloc(b)
+    q = torch.randn(b, actions, generator=torch.Generator().manual_seed(63)).round(decimals=1)
+    q[0, [5, actions - 3]] = 9.0  # two bests in different first levels
+    q[1, [actions - 2, actions - 1]] = 9.0  # in the last one
+    q[2] = 1.0  # every action ties
+    q[3, [1, 2]] = 9.0  # in the first level, next to each other
+    learner._best_joint(q.t().contiguous(), second=True)
+    assert torch.equal(learner._best_row[0], q.argmax(dim=1))
+    assert torch.equal(learner._q_best_row[0], q.amax(dim=1))
+    torch.testing.assert_close(learner._q_best_row[0] - learner._q_second_row[0], action_gaps(q))
+
+
 @pytest.mark.parametrize("over", ["pairs", "robots"])
 def test_a_factored_residual_starts_at_the_teams_greedy_joint_action(over: str) -> None:
     """R over the pairs (or the robots) of three robots starts at zero in both learners: Q_multi = P, and
@@ -376,7 +417,7 @@ def test_a_factored_residual_starts_at_the_teams_greedy_joint_action(over: str) 
     with torch.no_grad():
         q = prior.q_single(obs.view(256, 3, 3, 6)[:, :, 1:].reshape(768, 12)).view(256, 3, 6)
     team = (q.argmax(dim=2) * torch.tensor([36, 6, 1])).sum(dim=1)
-    for kind in (FastLearner, ReferenceLearner):
+    for kind in (FactoredFastLearner, ReferenceLearner):
         learner = kind(prior.n_inputs, prior.n_actions, settings=eq4(residual_over=over), prior=prior)
         with torch.no_grad():
             assert torch.equal(learner.policy_network()(obs), prior(obs))

@@ -89,11 +89,18 @@ class FastLearner(Learner):
         ]
         return [*keys, "dueling"] if dueling else keys
 
+    FACTORED = False  # whether R is a sum over groups of robots (learn.fast_factored)
+
     def _build(self) -> None:
         unknown = self.unimplemented(self.settings, self.dueling)
         if unknown:
             raise ValueError(
                 f"the fast update does not implement {', '.join(unknown)}: use update: reference"
+            )
+        if (self.settings.residual_over != "team") != self.FACTORED:
+            raise ValueError(
+                f"residual_over {self.settings.residual_over!r} is not {type(self).__name__}'s: "
+                "learn.updates.learner_class picks the fast learner of each"
             )
         self._flat_networks()
         self._parameter_views()
@@ -156,14 +163,8 @@ class FastLearner(Learner):
         widths = (*self.hidden, self._mlp_actions)
         self._x = torch.empty(rows, self.n_inputs, **f32)
         # the MLP's rows: those of the states, or (a factored R) G rows a state, one for each group
-        self._x_mlp = self._x if g == 1 else torch.empty(rows * g, self._mlp_inputs, **f32)
-        self._x_mlp_target = None if g == 1 else torch.empty(b * g, self._mlp_inputs, **f32)
         self._act = [torch.empty(rows * g, w, **f32) for w in widths]  # online net: post-ReLU, then Q
         self._act_target = [torch.empty(b * g, w, **f32) for w in widths]
-        # the joint Q of the rows (a factored R: its groups' tables combined into it)
-        self._q_rows = self._act[-1] if g == 1 else torch.empty(rows, self.n_actions, **f32)
-        self._q_target = self._act_target[-1] if g == 1 else torch.empty(b, self.n_actions, **f32)
-        self._g_joint = None if g == 1 else torch.empty(b, self.n_actions, **f32)  # dL/dQ(s, .)
         self._best = torch.empty(b, 1, dtype=torch.int64, device=self.device)
         self._q_next, self._not_done, self._y, self._q_sa, self._dq_sa = (
             torch.empty(b, **f32) for _ in range(5)
@@ -171,15 +172,10 @@ class FastLearner(Learner):
         # the action gap: best Q(s, .), the best action, Q without it, and its best (the second best)
         self._q_best, self._q_second = torch.empty(b, 1, **f32), torch.empty(b, 1, **f32)
         self._best_s = torch.empty(b, 1, dtype=torch.int64, device=self.device)
-        self._q_masked = torch.empty(b, self.n_actions, **f32)
-        self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
-        self._r_mean = torch.empty(b, 1, **f32)  # mean_a R(s, a), for the centred L2 term
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
-        self._q = self._q_rows[:b]
-        self._q_next_online = self._q_rows[b:]  # double DQN: the online net's Q(s', .)
-        self._x_s = self._x_mlp[: b * g]
+        self._alloc_joint(b, rows)
         self._alloc_prior(b)
         self._q_next_col, self._q_sa_col, self._dq_sa_col = (
             t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
@@ -192,6 +188,17 @@ class FastLearner(Learner):
             h_in, g_in = (self._act[i - 1][: b * g], grads[i - 1]) if i > 0 else (None, None)
             self._backward.append((grads[i], grads[i].t(), h_in, *self._dw[i], self._w[i][0], g_in))
         self._batch_size = b
+
+    def _alloc_joint(self, b: int, rows: int) -> None:
+        """The joint Q's buffers: the online net's Q of its rows ([s; s'] for double DQN) and the target
+        net's (their last layers' outputs), the action gap's masked copy, R(s, .) for the L2 term."""
+        f32 = {"dtype": torch.float32, "device": self.device}
+        self._q_rows, self._q_target = self._act[-1], self._act_target[-1]
+        self._q, self._q_next_online = self._q_rows[:b], self._q_rows[b:]  # double DQN: Q(s', .) online
+        self._x_s = self._x[:b]
+        self._q_masked = torch.empty(b, self.n_actions, **f32)
+        self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
+        self._r_mean = torch.empty(b, 1, **f32)  # mean_a R(s, a), for the centred L2 term
 
     def _alloc_prior(self, b: int) -> None:
         """A residual Q_multi's buffers: the robots' Q_single values of [s; s'] and what P of them takes
@@ -313,21 +320,13 @@ class FastLearner(Learner):
         self, obs: torch.Tensor, next_obs: torch.Tensor, robot_values: torch.Tensor | None,
         next_robot_values: torch.Tensor | None,
     ) -> torch.Tensor:  # fmt: skip
-        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s'; a factored R runs
-        its MLP on each group's rows and combines their tables; a residual Q_multi adds the prior P to each
-        (R's Q-values become P + R; ``_r`` keeps R(s, .) for the L2 term). Returns the online MLP's input
-        of the rows of s."""
+        """Online net on s (for double DQN on [s; s'], one 2B batch), target net on s'; a residual Q_multi
+        adds the prior P to each (R's Q-values become P + R; ``_r`` keeps R(s, .) for the L2 term). Returns
+        the online net's input of the rows of s."""
         s = self.settings
         x = torch.cat((obs, next_obs), out=self._x) if s.double_dqn else obs
-        x_target = next_obs
-        if self._groups > 1:
-            x = self.online.group_inputs(x, out=self._x_mlp)
-            x_target = self.online.group_inputs(next_obs, out=self._x_mlp_target)
         self._forward(self._wt, x, self._act)
-        self._forward(self._wt_target, x_target, self._act_target)
-        if self._groups > 1:
-            self.online.combine(self._act[-1], out=self._q_rows)
-            self.online.combine(self._act_target[-1], out=self._q_target)
+        self._forward(self._wt_target, next_obs, self._act_target)
         if self.prior is not None:
             self._combine_prior(robot_values, next_robot_values)
             if s.residual_l2 > 0.0:
@@ -337,26 +336,30 @@ class FastLearner(Learner):
             else:
                 self._q.add_(self._p_s)
             self._q_target.add_(self._p_next)
-        return self._x_s if s.double_dqn or self._groups > 1 else obs
+        return self._x_s if s.double_dqn else obs
 
     def _td_target(self, rewards: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
         """y = r + gamma^n (1 - terminated) Q_target(s', a*); a* = argmax of the target / online net; n > 1:
         the batch holds n-step returns (learn.nstep), n = 1 is eq. 4."""
         s = self.settings
-        if s.double_dqn:
+        self._bootstrap_value()
+        torch.logical_not(terminated, out=self._not_done)
+        return torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
+
+    def _bootstrap_value(self) -> None:
+        """Q_target(s', a*) into ``_q_next``: a* the online net's argmax (double DQN) or the target's."""
+        if self.settings.double_dqn:
             torch.argmax(self._q_next_online, dim=1, keepdim=True, out=self._best)
             torch.gather(self._q_target, 1, self._best, out=self._q_next_col)
         else:
             torch.amax(self._q_target, dim=1, keepdim=True, out=self._q_next_col)
-        torch.logical_not(terminated, out=self._not_done)
-        return torch.addcmul(rewards, self._q_next, self._not_done, value=s.gamma**s.n_step, out=self._y)
 
     def _loss(self, y: torch.Tensor, a: torch.Tensor) -> None:
         """dL/dQ(s, a) by the aten loss backward ops (the arithmetic of autograd), the loss itself, and the
         statistics of the step (the action gap: the max of Q with the best action's column, the first
         among ties, set to -inf; twice as fast as topk at 36 actions)."""
-        s, q, stat = self.settings, self._q, self._stat
-        torch.gather(q, 1, a, out=self._q_sa_col)
+        s, stat = self.settings, self._stat
+        self._gather_q_sa(a)
         q_sa, dq_sa = self._q_sa, self._dq_sa
         if s.loss == "mse":
             _MSE_BACKWARD(self._one, q_sa, y, _MEAN, grad_input=dq_sa)
@@ -365,6 +368,15 @@ class FastLearner(Learner):
             _HUBER_BACKWARD(self._one, q_sa, y, _MEAN, s.huber_delta, grad_input=dq_sa)
             stat[0].copy_(_HUBER(q_sa, y, _SUM, s.huber_delta))
         torch.sum(q_sa, dim=0, out=stat[1])
+        self._max_and_gap()
+
+    def _gather_q_sa(self, a: torch.Tensor) -> None:
+        """Q(s, a) of the batch into ``_q_sa``."""
+        torch.gather(self._q, 1, a, out=self._q_sa_col)
+
+    def _max_and_gap(self) -> None:
+        """The statistics max Q(s, .) and the summed action gap of the batch."""
+        q, stat = self._q, self._stat
         torch.amax(q, out=stat[2])
         torch.amax(q, dim=1, keepdim=True, out=self._q_best)
         torch.argmax(q, dim=1, keepdim=True, out=self._best_s)
@@ -375,35 +387,17 @@ class FastLearner(Learner):
     def _loss_gradient(self, a: torch.Tensor) -> bool:
         """dL/dQ(s, .) into the first backward buffer: dq_sa in column a; a residual Q_multi's L2 term adds
         2 lambda_R / (b A) R(s, .) to every row (dL/dR is dL/dQ: P is constant; centred: R(s, .) - mean_a
-        R(s, a), the deviations summing to zero over a). A factored R's groups each take the sum of
-        dL/dQ over the other robots' actions (:meth:`_spread`). Returns whether it is nonzero only in column
-        a (the sparse backward)."""
+        R(s, a), the deviations summing to zero over a). Returns whether it is nonzero only in column a
+        (the sparse backward)."""
         s, b = self.settings, self._batch_size
-        g_q = self._backward[0][0] if self._groups == 1 else self._g_joint
+        g_q = self._backward[0][0]
         g_q.zero_().scatter_(1, a, self._dq_sa_col)
         if s.residual_l2 > 0.0:
             if s.residual_l2_centred:
                 torch.mean(self._r, dim=1, keepdim=True, out=self._r_mean)
                 self._r.sub_(self._r_mean)
             g_q.add_(self._r, alpha=2.0 * s.residual_l2 / (b * self.n_actions))
-        if self._groups > 1:
-            self._spread(g_q, self._backward[0][0])
-            return False
         return not s.residual_l2 > 0.0
-
-    def _spread(self, g_joint: torch.Tensor, g_groups: torch.Tensor) -> None:
-        """dL/d(each group's table) ``(B * G, 6^group_size)`` from dL/dQ ``(B, 6^N)``: the joint table is the
-        groups' tables broadcast over the other robots' actions, so each takes the sum over those axes."""
-        net, b = self.online, g_joint.shape[0]
-        joint = g_joint.view(b, *(net.robot_actions,) * net.num_robots)
-        per_group = g_groups.view(b, self._groups, -1)
-        for k, group in enumerate(net.groups):
-            others = [1 + r for r in range(net.num_robots) if r not in group]
-            out = per_group[:, k].view(b, *(net.robot_actions,) * net.group_size)
-            if others:
-                torch.sum(joint, dim=others, out=out)
-            else:
-                out.copy_(joint)
 
     def _backward_pass(self, obs: torch.Tensor, actions: torch.Tensor, sparse: bool) -> None:
         """Per layer, last first: dW = g^T h, db = sum g, and the ReLU-masked gradient of the layer input.

@@ -245,7 +245,8 @@ class FactoredResidual(nn.Module):
     the order of their index, its output column a_i * 6 + a_j, so that each pair is one term, seen once;
     with two robots the one pair's input is the whole stack and R is the team's network. The joint table
     over the 6^N joint actions is each group's table broadcast over the other robots' actions and summed
-    (:meth:`combine`): the greedy joint action exactly, by its argmax."""
+    (:meth:`combine`): the greedy joint action exactly, by its argmax. The L2 terms pull each group's own
+    table (``learn.reference_update``): with two robots, the team's pull."""
 
     def __init__(self, net: QNetwork, num_robots: int, group_size: int) -> None:
         super().__init__()
@@ -307,9 +308,13 @@ class FactoredResidual(nn.Module):
                 joint.add_(term)
         return out
 
+    def terms(self, obs: torch.Tensor) -> torch.Tensor:
+        """Each group's table ``(B * G, 6^group_size)``, row b * G + g: the shared network on its frames."""
+        return self.net(self.group_inputs(obs))
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """R(S, .), shape ``(B, 6^N)``."""
-        return self.combine(self.net(self.group_inputs(obs)))
+        return self.combine(self.terms(obs))
 
 
 def residual_network(

@@ -28,7 +28,9 @@ And a residual Q_multi (``learn.networks.ResidualQNetwork``): with a ``prior`` P
 P(s, .) + R(s, .), the online and target networks being R's, and the loss gains
 lambda_R * mean_batch,a R(s, a; theta)^2 (``residual_l2``), which pulls R towards zero (with
 ``residual_l2_centred``: R(s, a) - mean_b R(s, b), so that only R's reordering of the actions is pulled,
-not its state value). And
+not its state value); where R is a sum over groups of robots (``learn.networks.FactoredResidual``), the
+term is lambda_R * mean_batch sum_g mean_a R_g(s, a)^2 over each group's own table (centred on its own
+mean). And
 kickstarting (Schmitt et al. 2018): with a ``teacher`` T (the pair's Q_single(s1, a1) + Q_single(s2, a2),
 ``learn.networks.PairPrior`` of kind ``sum``), the loss gains
 lambda_K * scale * mean_batch KL(softmax(T(s, .) / tau) || softmax(Q(s, .) / tau)), the product of the two
@@ -50,7 +52,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from paper_repro.learn.learner import UPDATE_STATS, Learner
-from paper_repro.learn.networks import BehaviourCloning, action_gaps, reference_optimizer
+from paper_repro.learn.networks import BehaviourCloning, FactoredResidual, action_gaps, reference_optimizer
 from paper_repro.learn.settings import UpdateSettings
 
 # (obs, actions, rewards, next_obs, terminated[, demonstration]): ReplayMemory.sample's tensors
@@ -99,7 +101,13 @@ def reference_update(
             q_target = target(obs) + p
             gap_sa = q_target.max(dim=1).values - q_target.gather(1, actions.unsqueeze(1)).squeeze(1)
             td_target = td_target - settings.advantage_alpha * gap_sa
-    residual = online(obs)
+    if isinstance(online, FactoredResidual):  # R the sum of the groups' terms, each pulled on its own
+        terms = online.terms(obs)
+        residual = online.combine(terms)
+        terms = terms.view(len(obs), len(online.groups), -1)
+    else:
+        residual = online(obs)
+        terms = residual[:, None]  # the team's one term
     q = residual + p
     q_sa = q.gather(1, actions.unsqueeze(1)).squeeze(1)
     if settings.loss == "mse":
@@ -111,8 +119,8 @@ def reference_update(
     margins = settings.demo_margin * (1.0 - F.one_hot(actions, q.shape[1]).float())
     above_demonstration = (q + margins).max(dim=1).values - q_sa
     margin_loss = settings.demo_margin_weight * (demonstration * above_demonstration).mean()
-    pulled = residual - residual.mean(dim=1, keepdim=True) if settings.residual_l2_centred else residual
-    pull_to_zero = settings.residual_l2 * pulled.square().mean()
+    pulled = terms - terms.mean(dim=2, keepdim=True) if settings.residual_l2_centred else terms
+    pull_to_zero = settings.residual_l2 * pulled.square().mean(dim=(0, 2)).sum()
     kickstart = 0.0 if teacher is None else _kickstart_term(q, teacher.combine(rest[1]), settings)
     optimizer.zero_grad()
     (loss + conservative + margin_loss + pull_to_zero + kickstart_scale * kickstart).backward()

@@ -80,7 +80,7 @@ class LearnerSettings:
     ``team``, one network over every robot's frames and the 6^N joint actions; ``pairs``, one network
     shared by every pair of robots, R = sum_{i<j} R(s_i, s_j, a_i, a_j) (a coordination graph; with two
     robots the team's); ``robots``, one shared by every robot, R = sum_i R(s_i, a_i) (VDN's sum). The L2
-    terms pull the joint table R(S, .) in each case."""
+    terms then pull each pair's (robot's) own table, summed over them."""
     kickstart_weight: float = 0.0
     """lambda of kickstarting (Schmitt et al. 2018; beyond the paper, 0: off): the loss gains lambda psi
     mean_batch KL(pi_pair(s) || softmax(Q_multi(s, .) / tau)) on every replayed state, pi_pair =

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from paper_repro.learn.fast_factored import FactoredFastLearner
 from paper_repro.learn.fast_update import FastLearner
 from paper_repro.learn.learner import Learner
 from paper_repro.learn.reference_update import ReferenceLearner
@@ -18,4 +19,6 @@ def learner_class(update: str, settings: UpdateSettings, dueling: bool = False) 
         raise ValueError(f"update must be one of {sorted(LEARNERS)}, got {update!r}")
     if update == "fast" and FastLearner.unimplemented(settings, dueling):
         return ReferenceLearner
+    if update == "fast" and settings.residual_over != "team":
+        return FactoredFastLearner  # R summed over groups of robots: its own joint tables
     return LEARNERS[update]
