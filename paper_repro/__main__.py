@@ -392,6 +392,7 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
         "fig6",
         "fig-success",
         "fig-noise",
+        "fig-many-robots",
         "fig7",
         "markdown",
         "docs",
@@ -431,7 +432,7 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     report.add_argument(
         "--record", type=int, nargs="+", metavar="K", help="fig7: episodes recorded (default: drawn)"
     )
-    report.add_argument("--config", help="markdown: the config file of the workflow")
+    report.add_argument("--config", help="markdown, fig-many-robots: the config file of the workflow")
     report.add_argument("--benchmarks", default="benchmarks", help="markdown: Snakemake benchmark folder")
     report.add_argument(
         "--source", choices=["train", "reference"], default="train", help="markdown: where the runs came from"

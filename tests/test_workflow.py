@@ -45,9 +45,13 @@ SCREEN_JOBS = {  # config screening: 62 runs listed, 2 Q_single runs of the reme
 MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robots against N's pallet, and
     "probe_team": 2,  # the Q_single teams of N - 1 and N robots of each seed (3) on it
     "evaluate_team": 12,
-    "train": 3,  # those Q_singles
+    "train": 12,  # those Q_singles, and the two-robot runs the figure draws (paper's method, remedy, IQL)
+    "evaluate": 6,  # Q_single's and IQL's greedy evaluations (the others' come from their noise sweeps)
+    "evaluate_noise_sweep": 6,
+    "evaluate_q_single_each": 3,  # the pair
     "train_team": 15,  # the runs of many_robots.experiments (3 + 3 + 3 + 1 for N = 3, 3 + 1 + 1 for N = 4)
     "evaluate_team_run": 15,
+    "figure_many_robots": 1,  # success against N
     "many_robots": 1,
 }
 # The committed runs of today's default (config/extensions.yaml's reference_dir): every one committed, as

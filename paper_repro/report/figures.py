@@ -21,7 +21,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from paper_repro.report import paper_values as pv  # noqa: E402
-from paper_repro.report.stats import seeds_phrase  # noqa: E402
+from paper_repro.report.stats import mean_ci, seeds_phrase, wilson_interval  # noqa: E402
 from paper_repro.report.tables import seed_columns  # noqa: E402
 from paper_repro.run.files import run_file  # noqa: E402
 
@@ -386,4 +386,47 @@ def fig7_sample_paths(
         f"Sample paths of {first.experiment} (seed {first.seed}); circles: start, squares: end, "
         f"pallet footprint every {footprint_every} steps"
     )
+    return _save(fig, stem)
+
+
+def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
+    """Greedy success against the number of robots (1-4), one line per method: ``points`` has a row per
+    evaluation (``method``, ``num_robots``, ``seed``, ``success_rate``, ``episodes``). Each point is the
+    mean over its seeds with the percentile-bootstrap 95% interval over them; where a method has one seed
+    at an N, the Wilson 95% interval over its test episodes (dashed), and the seeds as dots."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    methods = list(dict.fromkeys(points["method"]))
+    offsets = np.linspace(-0.12, 0.12, len(methods)) if len(methods) > 1 else np.zeros(1)
+    for (method, rows), dx, color in zip(
+        points.groupby("method", sort=False),
+        offsets,
+        itertools.cycle(["tab:olive", "tab:red", "tab:blue", "tab:brown", "tab:purple"]),
+        strict=False,
+    ):
+        by_n = rows.groupby("num_robots")
+        n = np.array(sorted(by_n.groups), dtype=float)
+        means, lows, highs, single = [], [], [], []
+        for k in n:
+            group = by_n.get_group(int(k))
+            rates = group["success_rate"].to_list()
+            mean, low, high = mean_ci(rates)
+            if len(rates) == 1:
+                low, high = wilson_interval(rates[0], int(group["episodes"].iloc[0]))
+            means.append(mean), lows.append(low), highs.append(high), single.append(len(rates) == 1)
+            ax.plot(np.full(len(rates), k + dx), rates, "o", ms=3.5, mfc="white", mec=color, ls="none")
+        means, lows, highs = (np.array(v) for v in (means, lows, highs))
+        ax.plot(n + dx, means, "-", marker="D", ms=6, color=color, label=method)
+        for k, m, lo, hi, one in zip(n, means, lows, highs, single, strict=True):
+            ax.errorbar(k + dx, m, yerr=[[m - lo], [hi - m]], color=color, capsize=4, lw=1.1, ls="none")
+            if one:
+                ax.plot([k + dx] * 2, [lo, hi], ls="--", color="white", lw=0.8)
+    ax.set_xticks([1, 2, 3, 4])
+    ax.set(
+        xlabel="robots N (each on the pallet that N - 1 robots cannot move)",
+        ylabel="greedy success rate (200 test starts)",
+        ylim=(-0.02, 1.02),
+        title="Success against the number of robots (final networks)",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", fontsize=8)
     return _save(fig, stem)

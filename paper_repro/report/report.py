@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from paper_repro.config import load_config
+from paper_repro.config import load_config, resolve
 from paper_repro.report import figures, tables
 from paper_repro.run.record import record, trace_episodes
 
@@ -216,6 +216,46 @@ def _fig7(
     return paths + [record(traces[k], Path(record_dir, f"{traces[k].name}.rrd")) for k in recorded]
 
 
+MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
+    "q_single": "Q_single on each robot (untrained as a team)",
+    "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
+    "vdn": "VDN on the frozen Q_singles (R over robots)",
+    "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
+    "iql": "IQL",
+}
+
+
+def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
+    """The greedy evaluations among ``inputs`` (summary JSONs) as the points of ``fig-many-robots``: each
+    with its method (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
+    experiment on N robots is a team of its Q_single), N, seed, success rate and test episodes."""
+    loaded = load_config(config)
+    rows = []
+    for path in inputs:
+        summary = json.loads(Path(path).read_text())
+        if summary["noise"] != 0.0 or summary["epsilon"] != 0.0:
+            continue
+        e = resolve(loaded, summary["experiment"], config)
+        if e.num_robots == 1:
+            kind = "q_single"
+        elif e.learner == "iql":
+            kind = "iql"
+        elif e.residual_prior == "none":
+            kind = "joint"
+        else:
+            kind = "vdn" if e.residual_over == "robots" else "residual"
+        rows.append({
+            "method": MANY_ROBOT_METHODS[kind], "num_robots": summary["num_robots"], "seed": summary["seed"],
+            "success_rate": summary["success_rate"], "episodes": summary["episodes"],
+        })  # fmt: skip
+    if not rows:
+        raise ValueError("fig-many-robots: no greedy evaluation among the inputs")
+    order = {label: k for k, label in enumerate(MANY_ROBOT_METHODS.values())}
+    return pd.DataFrame(rows).sort_values(
+        ["method", "num_robots"], key=lambda c: c.map(order) if c.name == "method" else c
+    )
+
+
 def build(
     what: str,
     inputs: list[str],
@@ -246,6 +286,10 @@ def build(
     if what in ("fig-success", "fig-noise"):
         plot = figures.fig_success_rates if what == "fig-success" else figures.fig_noise
         return list(plot(pd.read_csv(inputs[0]), out))
+    if what == "fig-many-robots":
+        if config is None:
+            raise ValueError("report fig-many-robots needs --config")
+        return list(figures.fig_many_robots(many_robots_points(inputs, config), out))
     if what == "fig7":
         return _fig7(run, episodes or [0, 1, 2, 3], total, out, record_dir, record_episodes, nthread)
     if what == "markdown":

@@ -566,6 +566,23 @@ def team_eval_stem(experiment, seed) -> str:
     return f"data/many_robots/eval/{experiment}/seed{seed}"
 
 
+def many_robots_figure_inputs() -> list:
+    """The greedy evaluations that the figure of success against N draws: one robot's Q_single (Table 3),
+    Table 4's two robots (the pair, the paper's method, IQL, the remedies), each N's team of Q_singles
+    and every run of config many_robots."""
+    q_single_seeds = seeds_of(Q_SINGLE_SOURCE)
+    files = [eval_json(Q_SINGLE_SOURCE, k, 0) for k in q_single_seeds]
+    files += [q_single_eval_json(Q_SINGLE_EACH, k, 0) for k in q_single_seeds]
+    iql = [e for e in TABLE4_PAPER if EXPERIMENTS[e].learner == "iql"]
+    for experiment in [NOISE_EXPERIMENT, *REMEDIES, *iql]:
+        files += [eval_json(experiment, k, 0) for k in seeds_of(experiment)]
+    for n in MANY_ROBOTS:
+        files += [f"{team_dir(n, n)}/seed{k}_noise0.json" for k in q_single_seeds]
+    for experiment in TEAM_RUNS:
+        files += [f"{team_eval_stem(experiment, k)}_noise0.json" for k in team_seeds(experiment)]
+    return files
+
+
 def many_robots_outputs() -> list:
     """Every file of the target many_robots: each N's probes by N - 1 robots, the evaluations of the
     teams of N - 1 and of N Q_singles of every seed on N's pallet, and of every trained run (its final
@@ -579,4 +596,4 @@ def many_robots_outputs() -> list:
         for seed in team_seeds(experiment):
             stem = team_eval_stem(experiment, seed)
             files += [*condition_outputs(stem, TEAM_CONDITIONS, ".json"), f"{stem}_best_noise0.json"]
-    return files
+    return [*files, "figures/many_robots.png"]

@@ -110,7 +110,26 @@ rule evaluate_team_run:
         "--episodes {EVAL_EPISODES} --threads {threads} --out {output.best}) > {log} 2>&1"
 
 
+rule figure_many_robots:
+    """Greedy success against the number of robots (1-4), one line per method (report fig-many-robots)."""
+    input:
+        many_robots_figure_inputs(),
+    output:
+        report("figures/many_robots.png", caption="../report/figure.rst", category="Figures", labels={"figure": "many_robots"}),
+        "figures/many_robots.pdf",
+    log:
+        "logs/report/many_robots.log",
+    benchmark:
+        "benchmarks/report/many_robots.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "python -m paper_repro report fig-many-robots {input} --config {CONFIG_FILE} --out figures/many_robots > {log} 2>&1"
+
+
 rule many_robots:
-    """Three and four robots: every probe, team evaluation, run and its evaluations of config many_robots."""
+    """Three and four robots: every probe, team evaluation, run and its evaluations of config many_robots, and
+    the figure of success against N."""
     input:
         many_robots_outputs(),
