@@ -332,6 +332,7 @@ many_robots:
     four_robots_residual_pairs: [0, 1, 2]
     four_robots_vdn: [0]
     four_robots_iql: [0]
+  record: four_robots_residual_pairs          # rerun recordings of its seed 0's test episodes
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

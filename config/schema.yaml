@@ -29,6 +29,7 @@ properties:
         type: object
         additionalProperties: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
         description: "the trained runs of three and four robots: experiment -> its seeds (each reusing that seed's Q_single where it reuses one)"
+      record: {type: string, description: "the run of many_robots.experiments whose first seed's test episodes (workflow.record_episodes) are recorded (rerun)"}
   source:
     enum: [train, reference]
     description: train every run from scratch, or rebuild tables and figures from data/reference

@@ -1,6 +1,9 @@
 """Three and four robots (beyond the paper): the scene for N = 1-4 and, for each N, a pallet that N - 1
 robots cannot move and N robots side by side can (scene/pallet.py, docs/many_robots.md)."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -12,6 +15,8 @@ from paper_repro.envs import TransportEnv, TransportParallelEnv
 from paper_repro.envs.render import COLORS
 from paper_repro.learn.networks import PairPrior, QNetwork
 from paper_repro.learn.policy import decode_joint_actions, encode_joint_actions, load_model
+from paper_repro.report.figures import fig_many_robots
+from paper_repro.report.report import MANY_ROBOT_METHODS, many_robots_points
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import train
 from paper_repro.scene import pallet
@@ -197,3 +202,33 @@ def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_pat
     if experiment.residual_over != "team":  # R shared by the groups: the pairs', or each robot's
         groups = {"pairs": num_robots * (num_robots - 1) // 2, "robots": num_robots}
         assert len(nets[0].residual.groups) == groups[experiment.residual_over]
+
+
+def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
+    """fig-many-robots: each greedy evaluation becomes a point of its method (a one-robot experiment on N
+    robots is the team of its Q_single), those at epsilon 0.05 are left out, and the figure is written."""
+    reference = Path("data/reference")
+    inputs = [
+        reference / "single_region/seed0/eval_noise0.json",
+        reference / "q_single_each/seed0_noise0.json",
+        reference / "multi_region_reuse_residual_centred_l2/seed0/eval_noise0.json",
+        reference / "multi_iql/seed0/eval_noise0.json",
+        reference / "multi_region_reuse/seed0/eval_noise0.json",
+        reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0.json",
+        reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0_eps0.05.json",
+    ]
+    for name in ("three_robots_vdn", "four_robots_residual_pairs"):  # runs of N robots, by hand
+        summary = {**json.loads(inputs[2].read_text()), "experiment": name}
+        summary["num_robots"] = load_experiment("config/extensions.yaml", name).num_robots
+        inputs.append(tmp_path / f"{name}.json")
+        inputs[-1].write_text(json.dumps(summary))
+    points = many_robots_points([str(path) for path in inputs], "config/extensions.yaml")
+    kinds = {k: MANY_ROBOT_METHODS[k] for k in ("q_single", "residual", "vdn", "joint", "iql")}
+    assert list(zip(points["method"], points["num_robots"], strict=True)) == [
+        (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
+        (kinds["residual"], 4), (kinds["vdn"], 3), (kinds["joint"], 2), (kinds["iql"], 2),
+    ]  # fmt: skip
+    png, pdf = fig_many_robots(points, tmp_path / "many_robots")
+    assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")
+    with pytest.raises(ValueError, match="no greedy evaluation"):
+        many_robots_points([str(inputs[-3])], "config/extensions.yaml")

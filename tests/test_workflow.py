@@ -51,6 +51,7 @@ MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robo
     "evaluate_q_single_each": 3,  # the pair
     "train_team": 15,  # the runs of many_robots.experiments (3 + 3 + 3 + 1 for N = 3, 3 + 1 + 1 for N = 4)
     "evaluate_team_run": 15,
+    "record_team_run": 1,  # many_robots.record: the four robots' method, seed 0
     "figure_many_robots": 1,  # success against N
     "many_robots": 1,
 }
@@ -232,6 +233,10 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
         stem = f"data/many_robots/eval/four_robots_residual_pairs/seed{seed}"
         assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json", f"{stem}_best_noise0.json"} <= outputs
         assert f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/model.pt" in outputs
+    assert {
+        "data/recordings/many_robots/four_robots_residual_pairs_seed0_ep0.rrd",
+        "figures/many_robots.png",
+    } <= outputs
 
 
 def test_reference_source_tables_the_committed_screens_without_training(tmp_path):

@@ -596,4 +596,10 @@ def many_robots_outputs() -> list:
         for seed in team_seeds(experiment):
             stem = team_eval_stem(experiment, seed)
             files += [*condition_outputs(stem, TEAM_CONDITIONS, ".json"), f"{stem}_best_noise0.json"]
+    recorded = config["many_robots"].get("record") if MANY_ROBOTS else None
+    if recorded is not None and recorded not in TEAM_RUNS:
+        raise ValueError(f"config many_robots.record: {recorded!r} is not among many_robots.experiments")
+    if recorded is not None and team_seeds(recorded):  # its first seed's test episodes
+        seed = team_seeds(recorded)[0]
+        files += [f"data/recordings/many_robots/{recorded}_seed{seed}_ep{k}.rrd" for k in RECORD_EPISODES]
     return [*files, "figures/many_robots.png"]

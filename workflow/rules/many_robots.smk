@@ -110,6 +110,31 @@ rule evaluate_team_run:
         "--episodes {EVAL_EPISODES} --threads {threads} --out {output.best}) > {log} 2>&1"
 
 
+rule record_team_run:
+    """Rerun recordings of a run of three or four robots: its final network's evaluation episodes
+    (record_episodes), from one re-simulation of its evaluation."""
+    wildcard_constraints:
+        experiment=experiment_pattern(sorted(TEAM_RUNS)),
+        seed=r"\d+",
+    input:
+        model=team_model,
+    output:
+        [f"data/recordings/many_robots/{{experiment}}_seed{{seed}}_ep{k}.rrd" for k in RECORD_EPISODES],
+    params:
+        episodes=episode_list(RECORD_EPISODES),
+    log:
+        "logs/many_robots/record_{experiment}_seed{seed}.log",
+    benchmark:
+        "benchmarks/many_robots/record_{experiment}_seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
+    shell:
+        "python -m paper_repro record --run {input.model} --episodes {params.episodes} --threads {threads} "
+        "--total {EVAL_EPISODES} --out-dir data/recordings/many_robots > {log} 2>&1"
+
+
 rule figure_many_robots:
     """Greedy success against the number of robots (1-4), one line per method (report fig-many-robots)."""
     input:
