@@ -68,6 +68,9 @@ class FactoredFastLearner(FastLearner):
         self._digits = torch.empty(net.num_robots, b, **i64)
         self._member_digits = torch.empty(g * net.group_size, b, **i64)
         self._columns = torch.empty(g, b, **i64)
+        self._rows = torch.empty(g, b, **i64)  # the columns as rows of the transposed groups' tables
+        self._group_offsets = torch.arange(g, **i64)[:, None] * width
+        self._target_at_best = torch.empty(g, b, **f32)
         self._r = torch.empty(b * g, width, **f32)  # each group's R(s, .) less its mean (the centred pull)
         self._r_mean = torch.empty(b * g, 1, **f32)
         # where each robot's term of P is added: the first group with it, and its place there
@@ -97,7 +100,8 @@ class FactoredFastLearner(FastLearner):
         self._fold(self._terms_t, self._robot_terms_t[:, :rows], self._offset[:rows])
         self._fold(self._terms_target_t, self._robot_terms_t[:, b:], self._offset[b:])
         self._combine_t(self._terms_t, self._q_t)
-        self._combine_t(self._terms_target_t, self._q_target_t)
+        if not s.double_dqn:  # its max over the joint actions (double DQN reads the groups' columns)
+            self._combine_t(self._terms_target_t, self._q_target_t)
         return self._x_s
 
     def _robot_terms(self, robot_values: torch.Tensor, next_robot_values: torch.Tensor) -> None:
@@ -162,11 +166,28 @@ class FactoredFastLearner(FastLearner):
             torch.amax(self._level_row, dim=1, out=self._q_second_row)
             torch.maximum(self._q_second_row, self._other_best, out=self._q_second_row)
 
+    def _group_columns(self, joint_actions: torch.Tensor) -> None:
+        """Each group's column of the joint actions ``(1, b)`` into ``_columns`` ``(G, b)``: the group's
+        robots' digits of the joint index (the first robot's most significant), a_i * 6 + a_j for a pair."""
+        net, g = self.online, self._groups
+        torch.div(joint_actions, self._powers, rounding_mode="floor", out=self._digits)
+        self._digits.remainder_(net.robot_actions)
+        torch.index_select(self._digits, 0, net.members, out=self._member_digits)
+        members = self._member_digits.view(g, net.group_size, -1)
+        self._columns.copy_(members[:, 0])
+        for k in range(1, net.group_size):
+            self._columns.mul_(net.robot_actions).add_(members[:, k])
+
     def _bootstrap_value(self) -> None:
+        """Q_target(s', a*): with double DQN the sum of the target's groups' tables (P folded in) at a*'s
+        columns, without its joint table; else the max of that table."""
         q_next = self._q_next.view(1, -1)
         if self.settings.double_dqn:
             self._best_joint(self._q_next_online_t)
-            torch.gather(self._q_target_t, 0, self._best_row, out=q_next)
+            self._group_columns(self._best_row)
+            torch.add(self._columns, self._group_offsets, out=self._rows)
+            torch.gather(self._terms_target_t, 0, self._rows, out=self._target_at_best)
+            torch.sum(self._target_at_best, dim=0, keepdim=True, out=q_next)
         else:
             torch.amax(self._q_target_t, dim=0, keepdim=True, out=q_next)
 
@@ -183,15 +204,9 @@ class FactoredFastLearner(FastLearner):
         """dL/d(each group's table of s): dq_sa in the column of the joint action a (a_i * 6 + a_j for a
         pair), and the L2 term's 2 lambda_R / (b A_g) R_g(s, .) (centred: less its mean) on every
         column. Dense: returns False."""
-        s, net, b, g = self.settings, self.online, self._batch_size, self._groups
+        s, b, g = self.settings, self._batch_size, self._groups
         grad = self._backward[0][0]  # (b * G, A_g): the shared network's output rows of s
-        torch.div(a.view(1, b), self._powers, rounding_mode="floor", out=self._digits)
-        self._digits.remainder_(net.robot_actions)
-        torch.index_select(self._digits, 0, net.members, out=self._member_digits)
-        members = self._member_digits.view(g, net.group_size, b)
-        self._columns.copy_(members[:, 0])
-        for k in range(1, net.group_size):
-            self._columns.mul_(net.robot_actions).add_(members[:, k])
+        self._group_columns(a.view(1, b))
         grad.zero_().view(b, g, -1).scatter_(
             2, self._columns.t()[:, :, None], self._dq_sa.view(b, 1, 1).expand(b, g, 1)
         )

@@ -23,7 +23,7 @@ import pandas as pd
 import yaml
 
 from paper_repro.analysis.cooperation import RELATIONS
-from paper_repro.config import Experiment, load_config
+from paper_repro.config import Experiment, load_config, resolve
 from paper_repro.learn.settings import LearnerSettings, TrainingSettings
 from paper_repro.report import paper_values as pv
 from paper_repro.report import tables
@@ -830,6 +830,74 @@ def many_robots_block(root: Path) -> str:
     return "\n".join(out)
 
 
+MANY_ROBOTS_BENCH = Path("data", "reference", "bench", "learn_many_robots.json")  # bench learn, one run
+
+
+def many_robots_update_block(root: Path) -> str:
+    """One update of each network of two to four robots (``bench learn``, side by side in one run): the
+    two-robot remedy (R over the team, which is the one pair's) and the runs of three and four robots,
+    with the time per group of a residual over groups."""
+    result = _json(root / MANY_ROBOTS_BENCH)
+    lines = [
+        f"Device {result['device']}, {result['torch_threads']} torch thread(s), clock {result['clock']}.",
+        "",
+        "| N | network | R over | terms a state | network of an update | fast, ms | ms per term | "
+        "floor, ms | fast / floor | reference, ms |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, r in result["networks"].items():
+        if r["num_robots"] < 2 or r["role"] not in ("Q_multi remedy", *(f"{n} robots" for n in (3, 4))):
+            continue
+        over = r["residual_over"] or "-"
+        terms = r["groups"] * r["learners"]
+        network = " - ".join(map(str, r["group_network"]))
+        lines.append(
+            f"| {r['num_robots']} | {name} | {over} | {terms} | {network} | {r['ms_per_update']:.2f} "
+            f"| {r['ms_per_update'] / terms:.2f} | {r['floor_ms']:.2f} | {r['ratio_to_floor']:.2f} "
+            f"| {r['reference_ms']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def _team_baseline(root: Path, num_robots: int, seed: int, policy: str) -> float | None:
+    """The untrained team's success (each robot the seed's Q_single) on N's pallet, where committed."""
+    path = root / MANY_ROBOTS / "q_single_team" / f"{num_robots}robots_pallet_for{num_robots}"
+    path = path / f"seed{seed}_{policy}.json"
+    return _json(path)["success_rate"] if path.exists() else None
+
+
+def many_robots_runs_block(root: Path) -> str:
+    """Every run of config many_robots.experiments: committed (final network greedy and at epsilon 0.05,
+    the best validated one greedy, the untrained team of the same seed, the wall time), or not yet."""
+    config = load_config(root / "config" / "extensions.yaml")
+    lines = [
+        "| N | experiment | seed | greedy | epsilon 0.05 | best validated, greedy | untrained team, greedy "
+        "/ epsilon 0.05 | greedy above the team | training wall time |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, seeds in config["many_robots"]["experiments"].items():
+        n = resolve(config, name).num_robots
+        for seed in seeds:
+            run = root / MANY_ROBOTS / "runs" / name / f"seed{seed}"
+            stem = root / MANY_ROBOTS / "eval" / name / f"seed{seed}"
+            team = [_team_baseline(root, n, seed, policy) for policy in ("noise0", "noise0_eps0.05")]
+            team_cell = " / ".join("-" if v is None else f"{v:.3f}" for v in team)
+            if not (run / "model.pt").exists():
+                lines.append(f"| {n} | {name} | {seed} | not run yet | | | {team_cell} | | |")
+                continue
+            greedy, eps, best = (
+                _json(Path(f"{stem}_{policy}.json"))["success_rate"]
+                for policy in ("noise0", "noise0_eps0.05", "best_noise0")
+            )
+            above = "-" if team[0] is None else f"{greedy - team[0]:+.3f}"
+            wall = _json(run / "timing.json")["total"]
+            lines.append(
+                f"| {n} | {name} | {seed} | {greedy:.3f} | {eps:.3f} | {best:.3f} | {team_cell} | {above} "
+                f"| {wall:.0f} s |"
+            )
+    return "\n".join(lines)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -863,6 +931,8 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "cooperation_screen": lambda: cooperation_screen_block(root),
         "cooperation_screen_anatomy": lambda: cooperation_screen_anatomy_block(root),
         "many_robots": lambda: many_robots_block(root),
+        "many_robots_update": lambda: many_robots_update_block(root),
+        "many_robots_runs": lambda: many_robots_runs_block(root),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
