@@ -8,7 +8,8 @@ views into one flat tensor, so gradient clipping is two vector ops and Adam is t
 ``torch.optim.Adam(fused=True)``. It is tested equal to the reference (float32 tolerance). The terms the
 screens tried beyond them (advantage learning, a dueling head, CQL(H), the large margin, discrete BCQ,
 kickstarting) are written once, in the reference: ``learn.updates.learner_class`` runs an experiment
-that sets one on the reference update.
+that sets one on the reference update. An R summed over groups of robots (``residual_over``) has its own fast
+update, ``learn.fast_factored``, on this one's parameters, products, clipping and Adam.
 
 Speed (CPU, one torch thread, batch 512: ``paper_repro.bench.learn`` on the workflow's networks, side
 by side): Q_single (36-256-256-256-6) about 1.1x the time of the update's own matrix products alone, the

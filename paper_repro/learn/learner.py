@@ -9,7 +9,8 @@ Two implementations of one gradient step (eq. 4 and the variants beyond the pape
 * ``fast`` (the default) -- :class:`~paper_repro.learn.fast_update.FastLearner`: the same arithmetic for
   the terms the workflow's tables train, written out by hand into buffers allocated once (1.2-1.3x faster
   on Q_single's 3 x 256, 2.6-3.1x on the 64-wide Q_multi: ``bench learn``); tested equal to the reference
-  (float32 tolerance). An experiment with another term runs the reference (``learn.updates.learner_class``).
+  (float32 tolerance), and ``learn.fast_factored.FactoredFastLearner`` for an R summed over groups of
+  robots. An experiment with another term runs the reference (``learn.updates.learner_class``).
 
 :class:`Learner` is their common part: the one constructor (the subclass builds the online net, the target
 net and discrete BCQ's G in that order, so both start from the same weights for a given torch seed),
