@@ -230,7 +230,7 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
             stem = f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}/seed{seed}"
             assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json"} <= outputs
     for seed in (0, 1, 2):
-        stem = f"data/many_robots/eval/four_robots_residual_pairs/seed{seed}"
+        stem = f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/eval"
         assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json", f"{stem}_best_noise0.json"} <= outputs
         assert f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/model.pt" in outputs
     assert {

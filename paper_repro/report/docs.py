@@ -879,7 +879,7 @@ def many_robots_runs_block(root: Path) -> str:
         n = resolve(config, name).num_robots
         for seed in seeds:
             run = root / MANY_ROBOTS / "runs" / name / f"seed{seed}"
-            stem = root / MANY_ROBOTS / "eval" / name / f"seed{seed}"
+            stem = run / "eval"
             team = [_team_baseline(root, n, seed, policy) for policy in ("noise0", "noise0_eps0.05")]
             team_cell = " / ".join("-" if v is None else f"{v:.3f}" for v in team)
             if not (run / "model.pt").exists():

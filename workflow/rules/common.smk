@@ -534,12 +534,6 @@ def team_model(wildcards) -> str:
     return f"{team_run_dir(wildcards.experiment, wildcards.seed)}/model.pt"
 
 
-def team_best_model(wildcards) -> str:
-    """The best validated network of a run of three or four robots (written beside model.pt by the same
-    training)."""
-    return f"{team_run_dir(wildcards.experiment, wildcards.seed)}/model_best.pt"
-
-
 def team_train_inputs(wildcards) -> dict:
     """A run that reuses a policy (Algorithm 2) starts from the same seed's Q_single."""
     if TEAM_EXPERIMENTS[wildcards.experiment].policy_reuse:
@@ -562,8 +556,9 @@ def team_train_runtime(wildcards) -> int:
 
 
 def team_eval_stem(experiment, seed) -> str:
-    """Where the evaluations of a run of three or four robots go (in both modes: rebuilt from its model)."""
-    return f"data/many_robots/eval/{experiment}/seed{seed}"
+    """The evaluations of a run of three or four robots, beside its model (committed with the run, as a
+    screen's: reference mode evaluates nothing)."""
+    return f"{team_run_dir(experiment, seed)}/eval"
 
 
 def many_robots_figure_inputs() -> list:

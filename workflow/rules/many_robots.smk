@@ -89,13 +89,13 @@ rule evaluate_team_run:
         experiment=experiment_pattern(sorted(TEAM_RUNS)),
         seed=r"\d+",
     input:
-        model=team_model,
+        model="data/many_robots/runs/{experiment}/seed{seed}/model.pt",
     output:
-        summaries=condition_outputs("data/many_robots/eval/{experiment}/seed{seed}", TEAM_CONDITIONS, ".json"),
-        best="data/many_robots/eval/{experiment}/seed{seed}_best_noise0.json",
+        summaries=condition_outputs("data/many_robots/runs/{experiment}/seed{seed}/eval", TEAM_CONDITIONS, ".json"),
+        best="data/many_robots/runs/{experiment}/seed{seed}/eval_best_noise0.json",
     params:
         conditions=condition_arguments(TEAM_CONDITIONS),
-        best_model=team_best_model,
+        best_model="data/many_robots/runs/{experiment}/seed{seed}/model_best.pt",
     log:
         "logs/many_robots/evaluate_{experiment}_seed{seed}.log",
     benchmark:
