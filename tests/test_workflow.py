@@ -239,6 +239,18 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
     } <= outputs
 
 
+def test_reference_source_draws_many_robots_from_the_committed_files(tmp_path):
+    """With source=reference the target many_robots evaluates nothing: the probes, teams and runs are the
+    committed ones, and only the figure of success against N is drawn."""
+    work = _workdir(tmp_path)
+    shutil.copytree(ROOT / REFERENCE, work / REFERENCE, symlinks=True)
+    result = _snakemake(work, "--cores", "1", "many_robots", *REFERENCE_CONFIG)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert _planned(result.stdout + result.stderr) == {"figure_many_robots": 1, "many_robots": 1}
+    assert (work / "figures" / "many_robots.png").read_bytes().startswith(b"\x89PNG")
+    assert not (work / "data" / "many_robots").exists()
+
+
 def test_reference_source_tables_the_committed_screens_without_training(tmp_path):
     work = _workdir(tmp_path)
     shutil.copytree(ROOT / REFERENCE, work / REFERENCE, symlinks=True)

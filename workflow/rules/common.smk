@@ -505,6 +505,19 @@ def team_dir(robots, pallet_for) -> str:
     return f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}"
 
 
+def many_robots_file(path) -> str:
+    """A file of the target many_robots (``data/many_robots/...``): in reference mode the committed copy
+    where there is one (``REFERENCE_DIR/many_robots/...``), else the one its job makes."""
+    committed = str(path).replace("data/many_robots", f"{REFERENCE_DIR}/many_robots", 1)
+    return committed if REFERENCE and Path(committed).exists() else str(path)
+
+
+def team_files(robots, pallet_for, seed, conditions) -> list:
+    """The evaluations of a seed's Q_single team of `robots` on the pallet built for `pallet_for`."""
+    stem = f"{team_dir(robots, pallet_for)}/seed{seed}"
+    return [many_robots_file(f) for f in condition_outputs(stem, conditions, ".json")]
+
+
 def team_pallet(wildcards) -> float:
     """The label (scene.pallet.PALLETS) of the pallet built for `pallet_for` robots."""
     return pallet_for(int(wildcards.pallet_for))
@@ -572,7 +585,7 @@ def many_robots_figure_inputs() -> list:
     for experiment in [NOISE_EXPERIMENT, *REMEDIES, *iql]:
         files += [eval_json(experiment, k, 0) for k in seeds_of(experiment)]
     for n in MANY_ROBOTS:
-        files += [f"{team_dir(n, n)}/seed{k}_noise0.json" for k in q_single_seeds]
+        files += [f for k in q_single_seeds for f in team_files(n, n, k, [(0, None)])]
     for experiment in TEAM_RUNS:
         files += [f"{team_eval_stem(experiment, k)}_noise0.json" for k in team_seeds(experiment)]
     return files
@@ -582,11 +595,11 @@ def many_robots_outputs() -> list:
     """Every file of the target many_robots: each N's probes by N - 1 robots, the evaluations of the
     teams of N - 1 and of N Q_singles of every seed on N's pallet, and of every trained run (its final
     network greedy and at each eval_epsilons, its best validated one greedy)."""
-    files = [f"data/many_robots/probes_{n - 1}robots_pallet_for{n}.json" for n in MANY_ROBOTS]
+    files = [many_robots_file(f"data/many_robots/probes_{n - 1}robots_pallet_for{n}.json") for n in MANY_ROBOTS]
     for n in MANY_ROBOTS:
         for robots in (n - 1, n):
             for seed in seeds_of(Q_SINGLE_SOURCE):
-                files += condition_outputs(f"{team_dir(robots, n)}/seed{seed}", TEAM_CONDITIONS, ".json")
+                files += team_files(robots, n, seed, TEAM_CONDITIONS)
     for experiment in TEAM_RUNS:
         for seed in team_seeds(experiment):
             stem = team_eval_stem(experiment, seed)
