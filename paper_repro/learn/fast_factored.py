@@ -9,8 +9,9 @@ table of 6^N actions is built once per row, from the groups' tables, in the tran
 which is what makes the 1296 columns of four robots cheap):
 
 * the joint Q of the online net's rows (Q(s, .) for the loss's statistics, Q(s', .) for double DQN's
-  argmax) and of the target net's, each robot's term of the prior P folded into one group's table first
-  (at 36 numbers a row, not 6^N);
+  argmax, found in two levels), each robot's term of the prior P folded into one group's table first
+  (at 36 numbers a row, not 6^N); the target's value at the argmax is the sum of its groups' columns
+  there (its joint table is built only for eq. 4's max, without double DQN);
 * the TD error's gradient goes straight to the column a_i * 6 + a_j of each group's table (every group
   of the joint action a takes part in Q(s, a)), and the L2 term pulls each group's own table (its
   centred form on its own mean), so that no gradient of the joint table is ever formed.
