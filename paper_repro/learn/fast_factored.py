@@ -41,7 +41,8 @@ class FactoredFastLearner(FastLearner):
 
     def _alloc_joint(self, b: int, rows: int) -> None:
         """The groups' inputs, their tables and the joint tables transposed (module docstring), and what
-        the gradient of the groups' columns is built from."""
+        the gradient of the groups' columns is built from (no table of P: its terms fold into the
+        groups')."""
         f32 = {"dtype": torch.float32, "device": self.device}
         i64 = {"dtype": torch.int64, "device": self.device}
         net, g, width = self.online, self._groups, self._mlp_actions
@@ -51,7 +52,8 @@ class FactoredFastLearner(FastLearner):
         self._terms_t = torch.empty(g * width, rows, **f32)  # each group's table of each row, transposed
         self._terms_target_t = torch.empty(g * width, b, **f32)
         self._q_t = torch.empty(self.n_actions, rows, **f32)  # the joint Q of the online net's rows
-        self._q_target_t = torch.empty(self.n_actions, b, **f32)
+        if not self.settings.double_dqn:  # eq. 4's max over the target's joint table
+            self._q_target_t = torch.empty(self.n_actions, b, **f32)
         self._q_s_t, self._q_next_online_t = self._q_t[:, :b], self._q_t[:, b:]
         # the argmax over the joint actions in two levels: the first robots' actions, then the others'
         lo = net.robot_actions ** (net.num_robots // 2)

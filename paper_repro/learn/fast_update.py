@@ -176,8 +176,8 @@ class FastLearner(Learner):
         # stat sums -> means; with MSE the loss slot holds sum(dq_sa^2) = (4 / b^2) sum(td^2)
         loss_scale = b / 4.0 if s.loss == "mse" else 1.0 / b
         self._stat_scale = torch.tensor([loss_scale, 1.0 / b, 1.0, 1.0, 1.0 / b], **f32)
-        self._alloc_joint(b, rows)
         self._alloc_prior(b)
+        self._alloc_joint(b, rows)
         self._q_next_col, self._q_sa_col, self._dq_sa_col = (
             t.view(b, 1) for t in (self._q_next, self._q_sa, self._dq_sa)
         )
@@ -192,7 +192,8 @@ class FastLearner(Learner):
 
     def _alloc_joint(self, b: int, rows: int) -> None:
         """The joint Q's buffers: the online net's Q of its rows ([s; s'] for double DQN) and the target
-        net's (their last layers' outputs), the action gap's masked copy, R(s, .) for the L2 term."""
+        net's (their last layers' outputs), the action gap's masked copy, R(s, .) for the L2 term, and a
+        residual Q_multi's P of [s; s'] with the views of its outer sums (:meth:`_combine_prior`)."""
         f32 = {"dtype": torch.float32, "device": self.device}
         self._q_rows, self._q_target = self._act[-1], self._act_target[-1]
         self._q, self._q_next_online = self._q_rows[:b], self._q_rows[b:]  # double DQN: Q(s', .) online
@@ -200,21 +201,10 @@ class FastLearner(Learner):
         self._q_masked = torch.empty(b, self.n_actions, **f32)
         self._r = torch.empty(b, self.n_actions, **f32)  # a residual Q_multi's R(s, .), for its L2 term
         self._r_mean = torch.empty(b, 1, **f32)  # mean_a R(s, a), for the centred L2 term
-
-    def _alloc_prior(self, b: int) -> None:
-        """A residual Q_multi's buffers: the robots' Q_single values of [s; s'] and what P of them takes
-        (:meth:`_combine_prior`), with the views of its outer sums."""
         if self.prior is None:
             return
-        f32 = {"dtype": torch.float32, "device": self.device}
-        robots, actions, kind = self.prior.num_robots, self.prior.q_single.n_actions, self.prior.kind
-        self._values = torch.empty(2 * b, robots * actions, **f32)
-        self._values_3d = values = self._values.view(2 * b, robots, actions)
-        self._value_max = torch.empty(2 * b, robots, 1, **f32)
-        self._value_argmax = torch.empty(2 * b, robots, 1, dtype=torch.int64, device=self.device)
-        self._advantages = torch.empty(2 * b, robots, actions, **f32)
-        self._offset = torch.zeros(2 * b, 1, **f32)
-        q = self._advantages if kind in ("mean_advantages", "advantages") else values
+        robots, actions = self.prior.num_robots, self.prior.q_single.n_actions
+        q = self._advantages if self.prior.kind in ("mean_advantages", "advantages") else self._values_3d
         # the outer sums, the first robot's action most significant: (joint so far, robot k, their sum)
         self._outer_sums = []
         joint = q[:, 0]
@@ -225,6 +215,20 @@ class FastLearner(Learner):
         self._joint = joint
         self._p = torch.empty(2 * b, self.n_actions, **f32)
         self._p_s, self._p_next = self._p[:b], self._p[b:]
+
+    def _alloc_prior(self, b: int) -> None:
+        """A residual Q_multi's buffers: the robots' Q_single values of [s; s'], their maxima, advantages
+        and P's offset (:meth:`_combine_prior`; P's table itself: :meth:`_alloc_joint`)."""
+        if self.prior is None:
+            return
+        f32 = {"dtype": torch.float32, "device": self.device}
+        robots, actions = self.prior.num_robots, self.prior.q_single.n_actions
+        self._values = torch.empty(2 * b, robots * actions, **f32)
+        self._values_3d = self._values.view(2 * b, robots, actions)
+        self._value_max = torch.empty(2 * b, robots, 1, **f32)
+        self._value_argmax = torch.empty(2 * b, robots, 1, dtype=torch.int64, device=self.device)
+        self._advantages = torch.empty(2 * b, robots, actions, **f32)
+        self._offset = torch.zeros(2 * b, 1, **f32)
 
     def _combine_prior(self, robot_values: torch.Tensor, next_robot_values: torch.Tensor) -> None:
         """P(s) and P(s') into ``_p`` (rows [s; s']): ``PairPrior.combine`` op for op, into the buffers,
