@@ -54,7 +54,6 @@ three rates ``updates_per_s``, ``floor_updates_per_s``, ``reference_updates_per_
 from __future__ import annotations
 
 import dataclasses
-import math
 import statistics
 import time
 from collections.abc import Callable
@@ -68,7 +67,7 @@ from paper_repro.config import Experiment, load_config, resolve
 from paper_repro.learn.dqn import Learners, make_learners, network_shape
 from paper_repro.learn.networks import QNetwork
 from paper_repro.learn.replay import ReplayMemory
-from paper_repro.learn.settings import RESIDUAL_TERMS, LearnerSettings
+from paper_repro.learn.settings import LearnerSettings, residual_terms
 from paper_repro.workflow_tables import tables_of
 
 ROOT = Path(__file__).resolve().parents[2]  # the project: what a relative config path starts from
@@ -156,10 +155,7 @@ def _mlp_shape(e: Experiment) -> tuple[int, int, int]:
     """(rows a state, inputs, actions) of the MLP that an update of the experiment runs: its Q-network's,
     or the network a residual over groups of robots shares (``learn.networks.FactoredResidual``)."""
     n_inputs, _, n_actions, _ = _shape(e)
-    size = RESIDUAL_TERMS[e.residual_over]
-    if size is None:
-        return 1, n_inputs, n_actions
-    return math.comb(e.num_robots, size), size * n_inputs // e.num_robots, rules.NUM_ACTIONS**size
+    return residual_terms(e.num_robots, e.residual_over, n_inputs, n_actions)
 
 
 def _learner_keys(e: Experiment) -> dict:

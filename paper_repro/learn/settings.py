@@ -15,6 +15,7 @@ what a learner takes (``learn.learner``). No torch here: the workflow reads the 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 LOSSES = ("mse", "huber")
@@ -22,6 +23,19 @@ CONSERVATIVE_DATA = ("all", "demonstrations")
 # What a residual Q_multi's R is a sum over (residual_over): the team (one network over every robot's frames
 # and the joint action), each pair of robots, or each robot; the number of robots in each term.
 RESIDUAL_TERMS = {"team": None, "pairs": 2, "robots": 1}
+
+
+def residual_terms(
+    num_robots: int, residual_over: str, n_inputs: int, n_actions: int
+) -> tuple[int, int, int]:
+    """(rows a state, inputs, actions) of the network one update of a Q-network over ``n_inputs`` and
+    ``n_actions`` runs: that network, or (an R summed over groups of robots, ``residual_over``) the one
+    every group shares, on one row per group (``learn.networks.FactoredResidual``)."""
+    size = RESIDUAL_TERMS[residual_over]
+    if size is None:
+        return 1, n_inputs, n_actions
+    actions = round(n_actions ** (size / num_robots))
+    return math.comb(num_robots, size), size * n_inputs // num_robots, actions
 
 
 @dataclass(frozen=True, kw_only=True)

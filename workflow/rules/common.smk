@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 from paper_repro.config import resolve, screened_config, validate_config, with_base
+from paper_repro.learn.settings import residual_terms
 from paper_repro.rules import frame_size
 from paper_repro.scene.pallet import pallet_for
 from paper_repro.workflow_tables import Q_SINGLE_EACH, SINGLE_ON_HEAVY, screens_of, tables_of
@@ -145,16 +146,21 @@ def out_dir_of(wildcards) -> str:
     return trained_run_dir(wildcards.experiment, wildcards.seed)
 
 
+def trained_experiment(name):
+    """A trained experiment of the workflow: one of the tables', or a run of three or four robots."""
+    return EXPERIMENTS[name] if name in EXPERIMENTS else TEAM_EXPERIMENTS[name]
+
+
 def train_inputs(wildcards) -> dict:
     """Policy reuse (Algorithm 2) starts from the same seed's run of the experiment's q_single_source."""
-    e = EXPERIMENTS[wildcards.experiment]
+    e = trained_experiment(wildcards.experiment)
     if e.policy_reuse:
         return {"q_single": f"{trained_run_dir(e.q_single_source, wildcards.seed)}/model.pt"}
     return {}
 
 
 def reuse_argument(wildcards) -> str:
-    e = EXPERIMENTS[wildcards.experiment]
+    e = trained_experiment(wildcards.experiment)
     if e.policy_reuse:
         return f"--reuse-from {trained_run_dir(e.q_single_source, wildcards.seed)}"
     return ""
@@ -177,19 +183,21 @@ def runtime_minutes(e) -> int:
     """Minutes, about 3x what the paper-scale runs take on one core here: M x L gradient steps of about
     1.24 ms + 83 ns per multiply-add of the network on one sample, fitted to a 64 x 64 Q_single's 360 s for
     2000 x 100 steps (1.8 ms a step) and a 3 x 256 one's about 5000 s for 4000 x 100 (13 ms; 7443-8108 s
-    with three runs on the 2 cores); the two-robot runs' 20-37 min for 4000 x 200 (Q_multi 64 x 64) fit."""
-    sizes = (network_inputs(e), *e.hidden, 6**e.num_robots)
-    multiply_adds = sum(a * b for a, b in zip(sizes, sizes[1:]))
+    with three runs on the 2 cores); the two-robot runs' 20-37 min for 4000 x 200 (Q_multi 64 x 64) fit.
+    An R summed over groups of robots runs its network on each group's row of a state."""
+    rows, n_inputs, n_actions = residual_terms(e.num_robots, e.residual_over, network_inputs(e), 6**e.num_robots)
+    sizes = (n_inputs, *e.hidden, n_actions)
+    multiply_adds = rows * sum(a * b for a, b in zip(sizes, sizes[1:]))
     step_ms = 1.24 + 8.3e-5 * multiply_adds
     return 5 + int(3 * e.episodes * e.iterations * step_ms / 60_000)
 
 
 def train_mem_mb(wildcards) -> int:
-    return memory_mb(EXPERIMENTS[wildcards.experiment])
+    return memory_mb(trained_experiment(wildcards.experiment))
 
 
 def train_runtime(wildcards) -> int:
-    return runtime_minutes(EXPERIMENTS[wildcards.experiment])
+    return runtime_minutes(trained_experiment(wildcards.experiment))
 
 
 def seeds_of(experiment) -> list:
@@ -545,27 +553,6 @@ def team_seeds(experiment) -> list:
 
 def team_model(wildcards) -> str:
     return f"{team_run_dir(wildcards.experiment, wildcards.seed)}/model.pt"
-
-
-def team_train_inputs(wildcards) -> dict:
-    """A run that reuses a policy (Algorithm 2) starts from the same seed's Q_single."""
-    if TEAM_EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return {"q_single": q_single_model(wildcards)}
-    return {}
-
-
-def team_reuse_argument(wildcards) -> str:
-    if TEAM_EXPERIMENTS[wildcards.experiment].policy_reuse:
-        return f"--reuse-from {Path(q_single_model(wildcards)).parent}"
-    return ""
-
-
-def team_train_mem_mb(wildcards) -> int:
-    return memory_mb(TEAM_EXPERIMENTS[wildcards.experiment])
-
-
-def team_train_runtime(wildcards) -> int:
-    return runtime_minutes(TEAM_EXPERIMENTS[wildcards.experiment])
 
 
 def team_eval_stem(experiment, seed) -> str:

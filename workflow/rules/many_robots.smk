@@ -62,11 +62,11 @@ rule train_team:
         experiment=experiment_pattern(sorted(TEAM_RUNS)),
         seed=r"\d+",
     input:
-        unpack(team_train_inputs),
+        unpack(train_inputs),
     output:
         model="data/many_robots/runs/{experiment}/seed{seed}/model.pt",
     params:
-        reuse=team_reuse_argument,
+        reuse=reuse_argument,
     log:
         "logs/many_robots/train_{experiment}_seed{seed}.log",
     benchmark:
@@ -74,8 +74,8 @@ rule train_team:
     threads: THREADS
     priority: TRAIN_PRIORITY
     resources:
-        mem_mb=team_train_mem_mb,
-        runtime=team_train_runtime,
+        mem_mb=train_mem_mb,
+        runtime=train_runtime,
     shell:
         "python -m paper_repro train --config {CONFIG_FILE} --experiment {wildcards.experiment} "
         "--seed {wildcards.seed} --out data/many_robots/runs/{wildcards.experiment}/seed{wildcards.seed} "
