@@ -141,7 +141,7 @@ experiments:
   multi_region_reuse_margin_last_action_add_deep_isotropic:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     demo_margin_weight: 1.0
-    # Beyond the paper's N <= 2 (docs/many_robots.md): three and four robots on the isotropic floor, each on
+  # Beyond the paper's N <= 2 (docs/many_robots.md): three and four robots on the isotropic floor, each on
   # the pallet built for it, which one robot fewer cannot move. The method: the remedy's residual on the
   # team of frozen Q_singles, R one network shared by every pair of robots (a coordination graph); VDN:
   # R shared by every robot, no pair terms; IQL from scratch; for three robots the paper's joint Q_multi
@@ -152,6 +152,9 @@ experiments:
       num_robots: 3
       pallet_mass: 0.6         # scene.pallet.PALLETS["0.6"]: 240 kg, resting on its corners
     residual_over: pairs
+  three_robots_residual_pairs_jump_start:
+    inherit: three_robots_residual_pairs
+    reuse_choice: jump_start   # the team drives the first psi T steps of each episode (the two robots' best)
   three_robots_vdn:
     inherit: three_robots_residual_pairs
     residual_over: robots
