@@ -351,8 +351,10 @@ workflow:
     table3_beyond: [single_region_paper_state]           # the state's own effect: eq. 5 in the calibrated default
     table3_as_written: [single_none_paper_as_written, single_region_paper_as_written]
     table4: [multi_iql, multi_dqn, multi_region, multi_reuse, multi_region_reuse]  # the paper's order
-    remedies: [multi_region_reuse_residual_centred_l2]   # beyond the paper, Tables 4 and 5: chosen by the
-                             # residual screen (docs/residual_q_multi.md)
+    remedies:                # beyond the paper, Tables 4 and 5: chosen by the residual screen
+                             # (docs/residual_q_multi.md), and with jump-start reuse by the cooperation
+                             # screen (docs/cooperation.md)
+      [multi_region_reuse_residual_centred_l2, multi_region_reuse_residual_centred_l2_jump_start]
     table4_as_written: [multi_iql_paper_as_written, multi_dqn_paper_as_written, multi_region_paper_as_written,
                         multi_reuse_paper_as_written, multi_region_reuse_paper_as_written]
     table5: multi_region_reuse  # the paper's noise sweep, its remedies and the baseline beside it

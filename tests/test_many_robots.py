@@ -212,23 +212,25 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
         reference / "single_region/seed0/eval_noise0.json",
         reference / "q_single_each/seed0_noise0.json",
         reference / "multi_region_reuse_residual_centred_l2/seed0/eval_noise0.json",
+        reference / "multi_region_reuse_residual_centred_l2_jump_start/seed0/eval_noise0.json",
         reference / "multi_iql/seed0/eval_noise0.json",
         reference / "multi_region_reuse/seed0/eval_noise0.json",
         reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0.json",
         reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0_eps0.05.json",
     ]
-    for name in ("three_robots_vdn", "four_robots_residual_pairs"):  # runs of N robots, by hand
+    for name in ("three_robots_vdn", "four_robots_residual_pairs", "four_robots_iql"):  # N robots, by hand
         summary = {**json.loads(inputs[2].read_text()), "experiment": name}
         summary["num_robots"] = load_experiment("config/extensions.yaml", name).num_robots
         inputs.append(tmp_path / f"{name}.json")
         inputs[-1].write_text(json.dumps(summary))
     points = many_robots_points([str(path) for path in inputs], "config/extensions.yaml")
-    kinds = {k: MANY_ROBOT_METHODS[k] for k in ("q_single", "residual", "vdn", "joint", "iql")}
+    kinds = MANY_ROBOT_METHODS
     assert list(zip(points["method"], points["num_robots"], strict=True)) == [
         (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
-        (kinds["residual"], 4), (kinds["vdn"], 3), (kinds["joint"], 2), (kinds["iql"], 2),
+        (kinds["residual"], 4), (kinds["residual_jump_start"], 2), (kinds["vdn"], 3), (kinds["joint"], 2),
+        (kinds["iql"], 2), (kinds["iql"], 4),
     ]  # fmt: skip
     png, pdf = fig_many_robots(points, tmp_path / "many_robots")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")
     with pytest.raises(ValueError, match="no greedy evaluation"):
-        many_robots_points([str(inputs[-3])], "config/extensions.yaml")
+        many_robots_points([str(inputs[7])], "config/extensions.yaml")

@@ -14,20 +14,20 @@ from paper_repro.report import docs
 from paper_repro.report import paper_values as pv
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER_JOBS = {  # 11 experiments x 3 seeds (Table 3 with eq. 5's state and the 2 as written, Table 4 with
-    "train": 38,  # 1 remedy) and the 5 two-robot as-written ones x seed 0; one evaluation job per network:
-    "evaluate": 32,  # greedy and at epsilon 0.05 (Tables 3 and 4), and for Table 5's 2 x 3 networks the 6
-    "evaluate_noise_sweep": 6,  # noisy levels
+PAPER_JOBS = {  # 12 experiments x 3 seeds (Table 3 with eq. 5's state and the 2 as written, Table 4 with
+    "train": 41,  # 2 remedies) and the 5 two-robot as-written ones x seed 0; one evaluation job per network:
+    "evaluate": 32,  # greedy and at epsilon 0.05 (Tables 3 and 4), and for Table 5's 3 x 3 networks the 6
+    "evaluate_noise_sweep": 9,  # noisy levels
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 3,  # Q_single on each robot, per seed: Table 5's 7 noise levels + epsilon
-    "record": 7,  # one job per method (its 2 episodes) but region + reuse, whose Figure 7 job records its 4
+    "record": 8,  # one job per method (its 2 episodes) but region + reuse, whose Figure 7 job records its 4
     "table": 3,  # Tables 3, 4, 5
     "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
     "fig7_sample_paths": 1,
     "report": 1,
-    "anatomy": 38,  # the failures' anatomy of every trained network
+    "anatomy": 41,  # the failures' anatomy of every trained network
     "anatomy_q_single_each": 3,  # and of each seed's Q_single on each robot
-    "cooperation": 23,  # where the two robots push, every two-robot network
+    "cooperation": 26,  # where the two robots push, every two-robot network
     "cooperation_q_single_each": 3,
     "all": 1,
 }
@@ -45,9 +45,9 @@ SCREEN_JOBS = {  # config screening: 62 runs listed, 2 Q_single runs of the reme
 MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robots against N's pallet, and
     "probe_team": 2,  # the Q_single teams of N - 1 and N robots of each seed (3) on it
     "evaluate_team": 12,
-    "train": 12,  # those Q_singles, and the two-robot runs the figure draws (paper's method, remedy, IQL)
+    "train": 15,  # those Q_singles, and the two-robot runs the figure draws (paper's method, remedies, IQL)
     "evaluate": 6,  # Q_single's and IQL's greedy evaluations (the others' come from their noise sweeps)
-    "evaluate_noise_sweep": 6,
+    "evaluate_noise_sweep": 9,
     "evaluate_q_single_each": 3,  # the pair
     "train_team": 15,  # the runs of many_robots.experiments (3 + 3 + 3 + 1 for N = 3, 3 + 1 + 1 for N = 4)
     "evaluate_team_run": 15,
@@ -350,12 +350,13 @@ def test_smoke_tables_figures_and_report(smoke):
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
         assert (figures / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     table4 = pd.read_csv(figures / "table4.csv")
-    assert list(dict.fromkeys(table4["experiment"]))[-3:] == [
-        "multi_region_reuse_residual_centred_l2", "q_single_each", "multi_region_reuse_paper_as_written",
-    ]  # fmt: skip  # the paper's five, then the remedy, the baseline, the as-written variant
+    remedies = ["multi_region_reuse_residual_centred_l2", "multi_region_reuse_residual_centred_l2_jump_start"]
+    assert list(dict.fromkeys(table4["experiment"]))[-4:] == [
+        *remedies, "q_single_each", "multi_region_reuse_paper_as_written",
+    ]  # fmt: skip  # the paper's five, then the remedies, the baseline, the as-written variant
     assert all(eps == [0.0, 0.05] for eps in table4.groupby("experiment")["epsilon"].apply(list))
     table5 = set(pd.read_csv(figures / "table5.csv")["experiment"])
-    assert table5 == {"multi_region_reuse", "multi_region_reuse_residual_centred_l2", "q_single_each"}
+    assert table5 == {"multi_region_reuse", *remedies, "q_single_each"}
     report = (figures / "REPORT.md").read_text()
     assert "One robot, heavy pallet" in report and "| at most 2%" in report
     assert "Table 3" in report and "fig7_sample_paths.png" in report and "Wall time of every rule" in report

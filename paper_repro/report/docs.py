@@ -752,12 +752,13 @@ def cooperation_rows(runs: Iterable[tuple[str, int, Path]]) -> str:
 
 def cooperation_screen_runs(root: Path) -> tuple[Screen, list[Path], list[Path]]:
     """The cooperation screen (config ``screening.screens.cooperation``, on today's default), its committed
-    runs, and beside them today's remedies and Table 5's method (the paper's) on the same seeds."""
+    runs, and beside them today's remedies that it does not list and Table 5's method (the paper's) on the
+    same seeds."""
     source = today(root)
     screen = screens_of(load_config(root / "config" / "extensions.yaml"))["cooperation"]
     runs = _screen_runs(source.reference / screen.directory)
     seeds = sorted({int(run.name.removeprefix("seed")) for run in runs})
-    methods = (*source.tables.remedies, source.tables.table5)
+    methods = [e for e in (*source.tables.remedies, source.tables.table5) if e not in screen.seeds]
     return screen, runs, [source.reference / e / f"seed{s}" for e in methods for s in seeds]
 
 

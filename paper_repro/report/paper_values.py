@@ -87,6 +87,9 @@ REMEDIES: dict[str, str] = {
     "multi_region_reuse_bcq": "discrete BCQ",
     "multi_region_reuse_init": "Q_multi initialised from Q_single",
     "multi_region_reuse_residual_centred_l2": "a residual on the frozen Q_single pair",
+    "multi_region_reuse_residual_centred_l2_jump_start": (
+        "a residual on the frozen Q_single pair, jump-start reuse"
+    ),
 }
 TABLE4_AS_WRITTEN = {f"{e}_paper_as_written": e for e in TABLE4}
 TABLE4_PAPER = TABLE4 | dict.fromkeys(REMEDIES, TABLE4["multi_region_reuse"])

@@ -219,6 +219,7 @@ def _fig7(
 MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "q_single": "Q_single on each robot (untrained as a team)",
     "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
+    "residual_jump_start": "the same with jump-start reuse",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
     "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
     "iql": "IQL",
@@ -244,6 +245,12 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             kind = "joint"
         else:
             kind = "vdn" if e.residual_over == "robots" else "residual"
+        if e.reuse_choice == "jump_start":
+            kind += "_jump_start"
+        if kind not in MANY_ROBOT_METHODS:
+            raise ValueError(
+                f"fig-many-robots: {path}: no line for a run like {summary['experiment']} ({kind})"
+            )
         rows.append({
             "method": MANY_ROBOT_METHODS[kind], "num_robots": summary["num_robots"], "seed": summary["seed"],
             "success_rate": summary["success_rate"], "episodes": summary["episodes"],
