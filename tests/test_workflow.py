@@ -365,7 +365,7 @@ def test_smoke_tables_figures_and_report(smoke):
 
 def test_smoke_recordings_verify(smoke):
     recordings = sorted((smoke / "data" / "recordings").glob("*.rrd"))
-    assert len(recordings) == 9  # 1 episode of each of 8 methods (the remedy too) + 1 more Figure 7 episode
+    assert len(recordings) == 10  # 1 episode of each of 9 methods (both remedies) + 1 more Figure 7 episode
     for path in recordings:
         result = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
