@@ -368,6 +368,8 @@ def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
     shutil.copytree(run_dir, run, symlinks=True)
     (run / "checkpoint").mkdir()
     (run / "checkpoint" / "state.pt").write_bytes(b"a checkpoint")
+    with open(run / "train.log", "a") as log:  # a resume of a run trained with an absolute --out
+        log.write(f"resume single_region seed 0 at episode 4 from {run.resolve()}/checkpoint/state.pt\n")
     evaluations = tmp_path / "eval"
     evaluate_run(run, episodes=3, out=evaluations / "single_region" / "seed0_noise0.json")
     (evaluations / "single_region" / "seed0_anatomy_noise0.json").write_text('{"summary": {}}\n')
@@ -382,6 +384,8 @@ def test_store_copies_a_finished_run_into_the_stored_form(run_dir, tmp_path):
     summary = evaluations / "single_region" / "seed0_noise0.json"
     assert (stored / "eval_noise0.json").read_bytes() == summary.read_bytes()
     assert (stored / "anatomy_noise0.json").read_text() == '{"summary": {}}\n'  # as reference mode reads it
+    logged = (run / "train.log").read_text().replace(str(run.resolve()), "<run>")
+    assert (stored / "train.log").read_text() == logged and "from <run>/checkpoint/state.pt" in logged
     assert os.readlink(stored / "model.pt") == "model_last.pt" and _same_weights(stored, run)
     best_is_last = _same_weights(run / "model_best.pt", run / "model_last.pt")
     assert (stored / "model_best.pt").is_symlink() == best_is_last

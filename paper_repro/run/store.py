@@ -8,6 +8,8 @@ The stored form holds the run's files (no checkpoint) with
 - each network once: ``model.pt`` a relative symlink to the file it equals (``model_last.pt`` or
   ``model_best.pt``, as ``train`` writes it), and ``model_best.pt`` one to ``model_last.pt`` where the best
   validated network is the final one; files are compared by their loaded contents, not their bytes.
+- ``train.log`` with the run directory's absolute path, where a resume names its checkpoint by it (a
+  run trained with an absolute ``--out``), written ``<run>``: nothing stored names the machine it ran on;
 - a residual Q_multi's frozen Q_single once: where its weights equal the online network of the model file
   the run reused (``reuse_from``, or ``prior_from``), the stored model names that file relative to itself
   (``prior_from``, with the weights' sha256) instead of holding them again, and ``load_model`` reads them
@@ -52,6 +54,8 @@ Stored = bytes | Link
 """What a stored file holds: its bytes (compressed for a ``.csv.xz``), or the sibling it links to."""
 
 
+TRAIN_LOG = "train.log"
+RUN_NAMED = "<run>"  # how the stored train.log names the run's own directory, wherever it was trained
 ANALYSES = ("anatomy_", "cooperation_")  # the analyses of its greedy test episodes (paper_repro.analysis)
 
 
@@ -166,7 +170,8 @@ def _without_prior(path: Path, prior: PriorSource) -> bytes | None:
 def stored_form(directory: Path, prior: PriorSource | None = None) -> dict[str, Stored]:
     """The files of ``directory`` as stored (its regular files and sibling symlinks; no subdirectory, no
     ``.tmp`` left by a killed write): per-episode tables compressed, each network once, a residual model's
-    frozen Q_single named by ``prior`` where it is that one."""
+    frozen Q_single named by ``prior`` where it is that one, the run's own absolute path in its log
+    ``<run>``."""
     directory = Path(directory)
     links = _network_links(directory)
     form: dict[str, Stored] = {}
@@ -183,6 +188,8 @@ def stored_form(directory: Path, prior: PriorSource | None = None) -> dict[str, 
             form[path.name + COMPRESSED] = compress(path.read_bytes())
         elif path.name.endswith(".csv" + COMPRESSED):
             form[path.name] = compress(decompress(path.read_bytes()))
+        elif path.name == TRAIN_LOG:  # a resume names the checkpoint by the path the run was given
+            form[path.name] = path.read_bytes().replace(os.fsencode(directory.resolve()), RUN_NAMED.encode())
         else:
             form[path.name] = path.read_bytes()
     return form
