@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 COMPRESSED = ".xz"  # the suffix of a stored per-episode table (``run.store``: xz, LZMA at preset 9)
+TRAIN_LOG = "train.log"  # the run's log (``run.train`` writes it, ``run.store`` stores it)
 
 
 def run_file(run: str | Path, name: str) -> Path:

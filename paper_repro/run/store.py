@@ -36,7 +36,7 @@ from typing import Any
 import torch
 
 from paper_repro.learn import policy
-from paper_repro.run.files import COMPRESSED
+from paper_repro.run.files import COMPRESSED, TRAIN_LOG
 
 PER_EPISODE_TABLES = ("episodes.csv", "updates.csv")
 MODEL, LAST, BEST = "model.pt", "model_last.pt", "model_best.pt"
@@ -54,7 +54,6 @@ Stored = bytes | Link
 """What a stored file holds: its bytes (compressed for a ``.csv.xz``), or the sibling it links to."""
 
 
-TRAIN_LOG = "train.log"
 RUN_NAMED = "<run>"  # how the stored train.log names the run's own directory, wherever it was trained
 ANALYSES = ("anatomy_", "cooperation_")  # the analyses of its greedy test episodes (paper_repro.analysis)
 

@@ -35,6 +35,7 @@ from paper_repro.learn.networks import QFunction
 from paper_repro.learn.policy import QPolicy, load_model, save_model
 from paper_repro.learn.replay import remove_unlisted
 from paper_repro.run.evaluate import VALIDATION_SEED, evaluate_policy, fixed_starts, summarize
+from paper_repro.run.files import TRAIN_LOG
 from paper_repro.scene.settings import SceneSettings
 
 EPISODE_COLUMNS = ("episode", "stage", "epsilon", "psi", *EPISODE_FIELDS)
@@ -149,7 +150,7 @@ def _logger(out: Path) -> logging.Logger:
     log.setLevel(logging.INFO)
     log.propagate = False
     if not log.handlers:
-        handler = logging.FileHandler(out / "train.log")
+        handler = logging.FileHandler(out / TRAIN_LOG)
         handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
         log.addHandler(handler)
     return log
