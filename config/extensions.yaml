@@ -361,5 +361,7 @@ workflow:
   as_written_seeds: [0]      # beside Table 4: one seed of each as-written two-robot experiment
   noise_sigmas: [0, 0.5, 1, 2, 3, 4, 5]   # Table 5, eq. 8 (0.5: between the paper's 0 and 1)
   record_episodes: [0, 1]    # evaluation episodes recorded (rerun) for every method and seed 0
-  fig7_episodes: [0, 1, 2, 3]        # multi_region_reuse evaluation episodes drawn in Figure 7
+  fig7_episodes: [0, 1, 2, 3]        # the evaluation episodes drawn in Figure 7 (and recorded)
+  fig7_experiments:                  # Figure 7's rows: the paper's method and the chosen remedy
+    [multi_region_reuse, multi_region_reuse_residual_centred_l2_jump_start]
   threads_per_run: 1

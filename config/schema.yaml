@@ -68,7 +68,7 @@ properties:
   workflow:
     type: object
     additionalProperties: false
-    required: [config_file, reference_dir, seeds, eval_episodes, eval_epsilons, tables, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, threads_per_run]
+    required: [config_file, reference_dir, seeds, eval_episodes, eval_epsilons, tables, as_written_seeds, noise_sigmas, record_episodes, fig7_episodes, fig7_experiments, threads_per_run]
     properties:
       config_file: {type: string, description: this config's path, handed to every CLI call of the workflow}
       reference_dir: {type: string, minLength: 1, description: "the committed runs that source=reference rebuilds from (data/reference: the calibrated default's)"}
@@ -92,6 +92,7 @@ properties:
       noise_sigmas: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: Table 5}
       record_episodes: {type: array, items: {type: integer, minimum: 0}, description: recorded per method}
       fig7_episodes: {type: array, items: {type: integer, minimum: 0}, minItems: 1, description: Figure 7 panels}
+      fig7_experiments: {type: array, items: {type: string, minLength: 1}, minItems: 1, uniqueItems: true, description: "the rows of Figure 7: two-robot rows of Table 4"}
       threads_per_run: {type: integer, minimum: 1, description: simulator threads of each training job}
 $defs:
   partial_experiment:

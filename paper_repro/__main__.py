@@ -143,7 +143,7 @@ def _report(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ValueError(f"report {args.what} needs --out")
     paths = report.build(
-        args.what, args.inputs, args.out, run=args.run, episodes=args.episodes, total=args.total,
+        args.what, args.inputs, args.out, runs=args.run, episodes=args.episodes, total=args.total,
         config=args.config, benchmarks=args.benchmarks, source=args.source, record_dir=args.record_dir,
         record_episodes=args.record, nthread=args.threads,
     )  # fmt: skip
@@ -425,7 +425,9 @@ def _add_report(commands: argparse._SubParsersAction) -> None:
     report.add_argument(
         "--noise", nargs="+", type=float, default=[], help="screen: eq. 8 sigmas its runs were evaluated at"
     )
-    report.add_argument("--run", help="fig7: the run whose evaluation episodes are drawn")
+    report.add_argument(
+        "--run", nargs="+", default=[], help="fig7: the runs whose evaluation episodes are drawn, a row each"
+    )
     report.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2, 3], help="fig7: episode indices")
     report.add_argument("--total", type=int, default=200, help="fig7: episodes of the evaluation")
     report.add_argument("--record-dir", help="fig7: also rerun recordings (.rrd) here, same simulation")

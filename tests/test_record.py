@@ -103,7 +103,7 @@ def test_a_recording_and_the_sample_paths_of_a_four_robot_team(single_run, tmp_p
     assert path == tmp_path / "single_region_4robots_seed0_ep3.rrd" and path.stat().st_size > 0
     (trace,) = trace_episodes(single_run, [3], total=8, pallet_mass=1.0, num_robots=4)
     assert trace.num_robots == 4 and trace.robot_poses.shape[1:] == (4, 3)
-    drawn = figures.fig7_sample_paths([trace], tmp_path / "paths")
+    drawn = figures.fig7_sample_paths([[trace]], tmp_path / "paths")
     assert all(p.is_file() and p.stat().st_size > 0 for p in drawn)
     _verify(path)
 
@@ -152,22 +152,26 @@ def _same_recording(a, b, tmp_path) -> bool:
     return subprocess.run(compare, capture_output=True, timeout=60).returncode == 0
 
 
-def test_fig7_records_its_episodes_as_record_run_does(multi_run, tmp_path):
-    """The workflow's Figure 7 job also writes the recordings of its run, from the same trace."""
+def test_fig7_records_its_episodes_as_record_run_does(multi_run, single_run, tmp_path):
+    """The workflow's Figure 7 job draws the same episodes of each run, a row each, and also writes the
+    recordings of every run, from the same traces."""
     out_dir = tmp_path / "with_fig7"
     paths = report.build(
-        "fig7", [], tmp_path / "fig7", run=str(multi_run), episodes=[2, 0], total=20, record_dir=out_dir,
-        record_episodes=[0, 1],
+        "fig7", [], tmp_path / "fig7", runs=[str(multi_run), str(single_run)], episodes=[2, 0], total=20,
+        record_dir=out_dir, record_episodes=[0, 1],
     )  # fmt: skip
     assert paths == [tmp_path / "fig7.png", tmp_path / "fig7.pdf"] + [
-        out_dir / f"multi_dqn_seed0_ep{k}.rrd" for k in (0, 1)
+        out_dir / f"{name}_seed0_ep{k}.rrd" for name in ("multi_dqn", "single_region") for k in (0, 1)
     ]
-    alone = record_run(multi_run, [1, 0], tmp_path / "alone", total=20)
-    for path in paths[2:]:
-        assert _same_recording(path, tmp_path / "alone" / path.name, tmp_path)
+    for run, recorded in ((multi_run, paths[2:4]), (single_run, paths[4:])):
+        alone = record_run(run, [1, 0], tmp_path / "alone", total=20)
+        for path in recorded:
+            assert _same_recording(path, tmp_path / "alone" / path.name, tmp_path)
     assert not _same_recording(*alone, tmp_path)  # two episodes differ
     with pytest.raises(ValueError, match="--record needs --record-dir"):
-        report.build("fig7", [], tmp_path / "x", run=str(multi_run), total=20, record_episodes=[0])
+        report.build("fig7", [], tmp_path / "x", runs=[str(multi_run)], total=20, record_episodes=[0])
+    with pytest.raises(ValueError, match="needs --run"):
+        report.build("fig7", [], tmp_path / "x", total=20)
 
 
 def test_record_writes_any_trajectory(tmp_path):

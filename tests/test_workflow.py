@@ -20,7 +20,8 @@ PAPER_JOBS = {  # 12 experiments x 3 seeds (Table 3 with eq. 5's state and the 2
     "evaluate_noise_sweep": 9,  # noisy levels
     "evaluate_single_on_heavy": 3,  # each seed's Q_single alone on the heavy pallet
     "evaluate_q_single_each": 3,  # Q_single on each robot, per seed: Table 5's 7 noise levels + epsilon
-    "record": 8,  # one job per method (its 2 episodes) but region + reuse, whose Figure 7 job records its 4
+    "record": 7,  # one job per method (its 2 episodes) but the two Figure 7 draws (region + reuse and the
+    # jump-start remedy), whose Figure 7 job records their 4 each
     "table": 3,  # Tables 3, 4, 5
     "figure": 4,  # Figures 5, 6, the success rates, the noise sweep
     "fig7_sample_paths": 1,
@@ -142,6 +143,26 @@ def test_trainings_run_before_evaluations_and_recordings(paper_plan):
     train = {job["priority"] for job in jobs if job["rule"] == "train"}
     others = {job["priority"] for job in jobs if job["rule"] != "train"}
     assert len(train) == 1 and min(train) > max(others)
+
+
+def test_figure_7_draws_the_papers_method_and_the_chosen_remedy_and_records_both(paper_plan):
+    (job,) = [job for job in _jobs(paper_plan) if job["rule"] == "fig7_sample_paths"]
+    drawn = ["multi_region_reuse", "multi_region_reuse_residual_centred_l2_jump_start"]
+    assert job["input"] == [f"data/runs/{e}/seed0/model.pt" for e in drawn]
+    assert sorted(p for p in job["output"] if p.endswith(".rrd")) == sorted(
+        f"data/recordings/{e}_seed0_ep{k}.rrd" for e in drawn for k in range(4)
+    )
+    recorded = {p for job in _jobs(paper_plan) if job["rule"] == "record" for p in job["output"]}
+    assert not any(e in Path(p).name for e in drawn[1:] for p in recorded)  # each recording made once
+
+
+def test_figure_7_of_a_method_outside_table_4_is_refused_naming_the_key(tmp_path):
+    work = _workdir(tmp_path)
+    (work / "fig7.yaml").write_text("workflow:\n  fig7_experiments: [single_region]\n")
+    result = _snakemake(work, "-n", "--cores", "1", "--configfile", str(work / "fig7.yaml"))
+    assert result.returncode != 0
+    refused = "workflow.fig7_experiments: ['single_region'] not among Table 4's rows"
+    assert refused in result.stdout + result.stderr
 
 
 def test_slurm_profile_plans_the_same_jobs(tmp_path):
@@ -365,7 +386,7 @@ def test_smoke_tables_figures_and_report(smoke):
 
 def test_smoke_recordings_verify(smoke):
     recordings = sorted((smoke / "data" / "recordings").glob("*.rrd"))
-    assert len(recordings) == 10  # 1 episode of each of 9 methods (both remedies) + 1 more Figure 7 episode
+    assert len(recordings) == 11  # 1 episode of each of 9 methods (both remedies) + 1 more of Figure 7's 2
     for path in recordings:
         result = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
@@ -388,4 +409,4 @@ def test_snakemakes_report_of_the_smoke_run(smoke, tmp_path):
     ]
     tables = [f"table{n}.csv" for n in (3, 4, 5)]
     assert names == {"report.html", "REPORT.md", *tables, *(f"{figure}.png" for figure in figures)}
-    assert "Figure 7: sample paths of region growing + policy reuse, test episodes 0 1" in html
+    assert "Figure 7: sample paths of region growing + policy reuse beside the chosen remedy" in html

@@ -333,24 +333,35 @@ def fig_noise(table5_df: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
 
 
 def fig7_sample_paths(
-    trajectories: Sequence, stem: str | Path, footprint_every: int = 10
+    runs: Sequence[Sequence], stem: str | Path, footprint_every: int = 10
 ) -> tuple[Path, Path]:
     """Figure 7: evaluation episodes drawn top-down, one panel each: the walls, the goal, the pallet's
     footprint every ``footprint_every`` steps, and the paths of the robots and the pallet.
 
-    ``trajectories``: :class:`paper_repro.run.record.Trajectory` objects (poses of every step).
+    ``runs``: for each run, its episodes as :class:`paper_repro.run.record.Trajectory` objects (poses of
+    every step). One run's episodes fill two columns; several runs are a row each, so that a column holds
+    the same test start of every run.
     """
     from paper_repro import rules
 
-    n = len(trajectories)
-    cols = min(n, 2)
-    rows = math.ceil(n / cols)
+    if not runs or not all(runs):
+        raise ValueError("fig7_sample_paths: every run needs at least one trajectory")
+    if len(runs) == 1:
+        n = len(runs[0])
+        cols, rows, panel = min(n, 2), math.ceil(n / 2), (6.2, 5.2)
+        panels = list(runs[0])
+    else:
+        cols, rows, panel = max(len(run) for run in runs), len(runs), (4.6, 4.0)
+        panels = [run[k] if k < len(run) else None for run in runs for k in range(cols)]
     fig, axes = plt.subplots(
-        rows, cols, figsize=(6.2 * cols, 5.2 * rows), squeeze=False, constrained_layout=True
+        rows, cols, figsize=(panel[0] * cols, panel[1] * rows), squeeze=False, constrained_layout=True
     )
     (x0, x1), (y0, y1) = rules.ARENA_X, rules.ARENA_Y
     robot_colors = ("tab:blue", "tab:red", "tab:purple", "tab:cyan")
-    for ax, trajectory in zip(axes.flat, trajectories, strict=False):
+    for ax, trajectory in zip(axes.flat, panels, strict=False):
+        if trajectory is None:
+            ax.axis("off")
+            continue
         ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.2", lw=2.5)
         ax.add_patch(
             plt.Circle(tuple(rules.GOAL), rules.D_SUCCESS, color="tab:green", alpha=0.35, label="goal")
@@ -369,7 +380,8 @@ def fig7_sample_paths(
             ax.plot(*path[0, :2], "o", color=color, ms=6)
             ax.plot(*path[-1, :2], "s", color=color, ms=6)
         outcome = "success" if trajectory.success else "failure"
-        ax.set_title(f"episode {trajectory.episode}: {outcome} after {len(trajectory.reward)} steps")
+        title = f"episode {trajectory.episode}: {outcome} after {len(trajectory.reward)} steps"
+        ax.set_title(title if len(runs) == 1 else f"{trajectory.experiment}\n{title}")
         ax.set(
             xlim=(x0 - 0.3, x1 + 0.3),
             ylim=(y0 - 0.3, y1 + 0.3),
@@ -378,12 +390,12 @@ def fig7_sample_paths(
             aspect="equal",
         )
         ax.grid(True, lw=0.3, alpha=0.5)
-    for ax in axes.flat[n:]:
+    for ax in axes.flat[len(panels) :]:
         ax.axis("off")
     axes.flat[0].legend(loc="upper left", fontsize=8)
-    first = trajectories[0]
+    names = " and ".join(f"{run[0].experiment} (seed {run[0].seed})" for run in runs)
     fig.suptitle(
-        f"Sample paths of {first.experiment} (seed {first.seed}); circles: start, squares: end, "
+        f"Sample paths of {names}; circles: start, squares: end, "
         f"pallet footprint every {footprint_every} steps"
     )
     return _save(fig, stem)

@@ -7,6 +7,7 @@ import importlib.metadata
 import json
 import os
 import platform
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -33,7 +34,7 @@ CAPTIONS = {
     "table5": "Table 5: region growing + policy reuse (and Q_single on each robot) under eq. 8 action noise",
     "fig5_single_reward": "Figure 5: average reward per episode of one robot, and epsilon",
     "fig6_multi_reward": "Figure 6: average reward per episode of the multi-robot curriculum combinations",
-    "fig7_sample_paths": "Figure 7: sample paths of region growing + policy reuse",
+    "fig7_sample_paths": "Figure 7: sample paths of region growing + policy reuse and the chosen remedy",
     "fig_success_rates": "Table 4 as bars, the paper's values marked",
     "fig_noise": "Table 5: success rate against the action-noise sigma",
 }
@@ -194,7 +195,7 @@ def _runs_by_experiment(paths: list[str]) -> dict[str, list[Path]]:
 
 
 def _fig7(
-    run: str | None,
+    runs: Sequence[str],
     episodes: list[int],
     total: int,
     out: str | Path,
@@ -202,18 +203,24 @@ def _fig7(
     record_episodes: list[int] | None,
     nthread: int | None = None,
 ) -> list[Path]:
-    """Figure 7 from the episodes of ``run``'s evaluation, and, into ``record_dir``, the recordings of
-    ``record_episodes`` (default: ``episodes``) from the same trace (``record_run``'s file names);
-    ``nthread``: the simulator's threads (default: all cores)."""
-    if run is None:
+    """Figure 7 from the episodes of each of ``runs``' evaluations (one row a run, the same test starts),
+    and, into ``record_dir``, the recordings of ``record_episodes`` (default: ``episodes``) of every run
+    from the same traces (``record_run``'s file names); ``nthread``: the simulator's threads (default: all
+    cores)."""
+    if not runs:
         raise ValueError("report fig7 needs --run")
     if record_dir is None and record_episodes is not None:
         raise ValueError("report fig7: --record needs --record-dir")
     recorded = [] if record_dir is None else list(episodes if record_episodes is None else record_episodes)
     wanted = list(dict.fromkeys([*episodes, *recorded]))
-    traces = dict(zip(wanted, trace_episodes(run, wanted, total=total, nthread=nthread), strict=True))
-    paths = list(figures.fig7_sample_paths([traces[k] for k in episodes], out))
-    return paths + [record(traces[k], Path(record_dir, f"{traces[k].name}.rrd")) for k in recorded]
+    traces = [
+        dict(zip(wanted, trace_episodes(run, wanted, total=total, nthread=nthread), strict=True))
+        for run in runs
+    ]
+    paths = list(figures.fig7_sample_paths([[trace[k] for k in episodes] for trace in traces], out))
+    return paths + [
+        record(trace[k], Path(record_dir, f"{trace[k].name}.rrd")) for trace in traces for k in recorded
+    ]
 
 
 MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
@@ -267,7 +274,7 @@ def build(
     what: str,
     inputs: list[str],
     out: str | Path,
-    run: str | None = None,
+    runs: Sequence[str] = (),
     episodes: list[int] | None = None,
     total: int = 200,
     config: str | None = None,
@@ -277,9 +284,10 @@ def build(
     record_episodes: list[int] | None = None,
     nthread: int | None = None,
 ) -> list[Path]:
-    """One output of the workflow's report rules (``python -m paper_repro report WHAT``). ``fig7`` with
-    ``record_dir`` also writes the rerun recordings of ``record_episodes`` (default: the episodes drawn)
-    there, traced in the same simulation, on ``nthread`` simulator threads (default: all cores)."""
+    """One output of the workflow's report rules (``python -m paper_repro report WHAT``). ``fig7`` draws
+    the same test episodes of each of ``runs``, one row a run; with ``record_dir`` it also writes the rerun
+    recordings of ``record_episodes`` (default: the episodes drawn) there, traced in the same simulation,
+    on ``nthread`` simulator threads (default: all cores)."""
     if what in ("table3", "table4"):
         build_table = tables.table3 if what == "table3" else tables.table4
         return list(tables.write_table(build_table(_evals_by_evaluation(inputs)), out))
@@ -298,7 +306,7 @@ def build(
             raise ValueError("report fig-many-robots needs --config")
         return list(figures.fig_many_robots(many_robots_points(inputs, config), out))
     if what == "fig7":
-        return _fig7(run, episodes or [0, 1, 2, 3], total, out, record_dir, record_episodes, nthread)
+        return _fig7(runs, episodes or [0, 1, 2, 3], total, out, record_dir, record_episodes, nthread)
     if what == "markdown":
         if config is None:
             raise ValueError("report markdown needs --config")

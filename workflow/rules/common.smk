@@ -21,6 +21,7 @@ EVAL_EPISODES = config["workflow"]["eval_episodes"]
 SIGMAS = config["workflow"]["noise_sigmas"]
 RECORD_EPISODES = config["workflow"]["record_episodes"]
 FIG7_EPISODES = config["workflow"]["fig7_episodes"]
+FIG7_EXPERIMENTS = config["workflow"]["fig7_experiments"]
 THREADS = config["workflow"]["threads_per_run"]
 SOURCE = config.get("source", "train")
 REFERENCE = SOURCE == "reference"
@@ -41,6 +42,10 @@ TABLE5 = list(TABLE_ROWS.table5_rows)
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
+if set(FIG7_EXPERIMENTS) - set(TABLE4):
+    raise ValueError(
+        f"workflow.fig7_experiments: {sorted(set(FIG7_EXPERIMENTS) - set(TABLE4))} not among Table 4's rows {TABLE4}"
+    )
 # Evaluations of the Q_single runs beyond their own experiment: SINGLE_ON_HEAVY, one robot alone on the
 # heavy pallet (must fail, Sec. 7.3); Q_SINGLE_EACH, Q_single on each of two robots (Table 4's baseline).
 
@@ -277,14 +282,26 @@ def run_models(experiments) -> list:
 
 
 def recorded_episodes(experiment) -> list:
-    """Two evaluation episodes of each method, and the Figure 7 episodes of region + reuse."""
-    episodes = set(RECORD_EPISODES)
-    if experiment == NOISE_EXPERIMENT:
-        episodes |= set(FIG7_EPISODES)
-    return sorted(episodes)
+    """Two evaluation episodes of each method, and the Figure 7 episodes of the methods it draws."""
+    fig7 = FIG7_EPISODES if experiment in FIG7_EXPERIMENTS else []
+    return sorted({*RECORD_EPISODES, *fig7})
 
 
 RECORDED = FIG5 + TABLE4_PAPER + REMEDIES  # the methods recorded (their seed SEEDS[0])
+
+
+def fig7_experiments() -> list:
+    """The methods Figure 7 draws, a row each (in reference mode those with a committed seed SEEDS[0])."""
+    return [e for e in FIG7_EXPERIMENTS if SEEDS[0] in seeds_of(e)]
+
+
+def fig7_models() -> list:
+    return [f"{run_dir(e, SEEDS[0])}/model.pt" for e in fig7_experiments()]
+
+
+def fig7_recordings() -> list:
+    """The recordings the Figure 7 job writes from the simulation it draws."""
+    return [recording(e, SEEDS[0], k) for e in fig7_experiments() for k in recorded_episodes(e)]
 
 
 def recording(experiment, seed, k) -> str:

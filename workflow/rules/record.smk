@@ -1,12 +1,12 @@
-# Rerun recordings of evaluation episodes (re-simulated from model.pt); region + reuse's are made with
-# Figure 7 (report.smk: fig7_sample_paths), from the same simulation.
+# Rerun recordings of evaluation episodes (re-simulated from model.pt); those of the methods Figure 7
+# draws are made with it (report.smk: fig7_sample_paths), from the same simulation.
 
 
 rule record:
     """Rerun recordings of a network's evaluation episodes (record_episodes), all from one re-simulation
     of its evaluation."""
     wildcard_constraints:
-        experiment=experiment_pattern([e for e in RECORDED if e != NOISE_EXPERIMENT]),
+        experiment=experiment_pattern([e for e in RECORDED if e not in FIG7_EXPERIMENTS]),
         seed=r"\d+",
     input:
         model=model_of,

@@ -53,10 +53,11 @@ rule figure:
 
 
 rule fig7_sample_paths:
-    """Evaluation episodes of region growing + reuse drawn as Figure 7, and the rerun recordings of its
-    recorded episodes (common.smk: recorded_episodes), from one re-simulation of its evaluation."""
+    """The same evaluation episodes of each method of Figure 7 (config workflow.fig7_experiments: the
+    paper's region growing + reuse and the chosen remedy), a row each, and the rerun recordings of their
+    recorded episodes (common.smk: recorded_episodes), from one re-simulation of each evaluation."""
     input:
-        model=f"{run_dir(NOISE_EXPERIMENT, SEEDS[0])}/model.pt",
+        models=fig7_models(),
     output:
         report(
             "figures/fig7_sample_paths.png",
@@ -65,10 +66,10 @@ rule fig7_sample_paths:
             labels={"figure": "fig7_sample_paths"},
         ),
         "figures/fig7_sample_paths.pdf",
-        recordings=[recording(NOISE_EXPERIMENT, SEEDS[0], k) for k in recorded_episodes(NOISE_EXPERIMENT)],
+        recordings=fig7_recordings(),
     params:
         episodes=episode_list(FIG7_EPISODES),
-        recorded=episode_list(recorded_episodes(NOISE_EXPERIMENT)),
+        recorded=episode_list(recorded_episodes(FIG7_EXPERIMENTS[0])),  # the same for each
     log:
         "logs/report/fig7.log",
     benchmark:
@@ -78,7 +79,7 @@ rule fig7_sample_paths:
         mem_mb=1000,
         runtime=15,
     shell:
-        "python -m paper_repro report fig7 --run {input.model} --episodes {params.episodes} "
+        "python -m paper_repro report fig7 --run {input.models} --episodes {params.episodes} "
         "--threads {threads} --total {EVAL_EPISODES} --out figures/fig7_sample_paths "
         "--record-dir data/recordings --record {params.recorded} > {log} 2>&1"
 
