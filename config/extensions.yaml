@@ -155,6 +155,10 @@ experiments:
   three_robots_residual_pairs_jump_start:
     inherit: three_robots_residual_pairs
     reuse_choice: jump_start   # the team drives the first psi T steps of each episode (the two robots' best)
+  three_robots_residual_pairs_low_epsilon:
+    inherit: three_robots_residual_pairs
+    epsilon_initial: 0.2       # each stage explores from 0.2, not 1.0: a random joint action moves three
+                               # robots at random, and R starts at the team (whose epsilon 0.05 beats greedy)
   three_robots_vdn:
     inherit: three_robots_residual_pairs
     residual_over: robots
