@@ -42,10 +42,9 @@ TABLE5 = list(TABLE_ROWS.table5_rows)
 EXPERIMENTS = {name: resolve(config, name, "snakemake config") for name in TABLE3 + TABLE4}
 Q_SINGLE_SOURCE = EXPERIMENTS[NOISE_EXPERIMENT].q_single_source  # Q_single of the baseline q_single_each
 HEAVY_PALLET = EXPERIMENTS[NOISE_EXPERIMENT].pallet_mass  # the two-robot experiments' pallet
-if set(FIG7_EXPERIMENTS) - set(TABLE4):
-    raise ValueError(
-        f"workflow.fig7_experiments: {sorted(set(FIG7_EXPERIMENTS) - set(TABLE4))} not among Table 4's rows {TABLE4}"
-    )
+_fig7_unknown = sorted(set(FIG7_EXPERIMENTS) - set(TABLE4))
+if _fig7_unknown:  # Figure 7 draws two-robot runs the workflow trains
+    raise ValueError(f"workflow.fig7_experiments: {_fig7_unknown} not among Table 4's rows {TABLE4}")
 # Evaluations of the Q_single runs beyond their own experiment: SINGLE_ON_HEAVY, one robot alone on the
 # heavy pallet (must fail, Sec. 7.3); Q_SINGLE_EACH, Q_single on each of two robots (Table 4's baseline).
 
