@@ -16,6 +16,7 @@ python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval] [--prior-
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
 python -m paper_repro cooperation --run DIR --episodes 200 [--pair] --out FILE.json
+python -m paper_repro team-cooperation --run DIR --episodes 200 [--robots N] --out FILE.json
 """
 
 from __future__ import annotations
@@ -246,11 +247,11 @@ def _probe_pallet(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``, ``cooperation``: the analysis of
-    ``--run`` into ``--out``; prints the result without its per-episode rows."""
+    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``, ``cooperation``, ``team-cooperation``:
+    the analysis of ``--run`` into ``--out``; prints the result without its per-episode rows."""
     from paper_repro.analysis import write_json
     from paper_repro.analysis.anatomy import anatomy
-    from paper_repro.analysis.cooperation import cooperation
+    from paper_repro.analysis.cooperation import cooperation, team_cooperation
     from paper_repro.analysis.pair_geometry import pair_geometry
     from paper_repro.analysis.prior_scale import prior_scale
     from paper_repro.analysis.stuck_q import stuck_q
@@ -263,8 +264,11 @@ def _analyze(args: argparse.Namespace) -> int:
         "prior-scale": prior_scale,
         "pair-geometry": pair_geometry,
         "cooperation": cooperation,
+        "team-cooperation": team_cooperation,
     }
     options = {"pair": args.pair} if args.command in ("anatomy", "cooperation") else {}
+    if args.command == "team-cooperation":
+        options = {"robots": args.robots}
     result = analyses[args.command](args.run, args.episodes, nthread=args.threads, **options)
     write_json(args.out, result)
     print(
@@ -497,6 +501,7 @@ ANALYSES = {
     "prior-scale": "the n-step TD error of each residual prior P built on a one-robot run's Q_single",
     "pair-geometry": "where Q_single's two robots stand at the end of their failed heavy-pallet episodes",
     "cooperation": "where two robots push over every test episode: one face, adjacent, opposite, alone",
+    "team-cooperation": "whether N robots push together: how long all of them are at one face of the pallet",
 }
 
 
@@ -513,6 +518,12 @@ def _add_analyses(commands: argparse._SubParsersAction) -> None:
                 "--pair", action="store_true",
                 help="a one-robot run's Q_single on each of two robots, the heavy pallet "
                 "(evaluate --robots 2 --pallet-mass 0.3)",
+            )  # fmt: skip
+        if name == "team-cooperation":
+            analysis.add_argument(
+                "--robots", type=_positive_int,
+                help="a one-robot run's Q_single on each of N robots, the pallet built for N "
+                "(evaluate --robots N --pallet-mass pallet_for(N))",
             )  # fmt: skip
         analysis.add_argument("--out", required=True, help="the JSON file written")
         _add_sim_threads(analysis)

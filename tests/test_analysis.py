@@ -16,8 +16,11 @@ from paper_repro.analysis.cooperation import (
     RELATIONS,
     cooperation,
     episode_cooperation,
+    episode_team,
     push_to_goal_angle,
+    pushing_faces,
     relation,
+    team_cooperation,
 )
 from paper_repro.analysis.pair_geometry import end_geometry, pair_geometry, robot_label
 from paper_repro.analysis.prior_scale import prior_scale, td_errors
@@ -271,6 +274,64 @@ def test_an_episodes_cooperation_counts_its_steps():
     assert row["time_one_face"] == pytest.approx(0.75) and row["time_alone"] == pytest.approx(0.25)
     assert row["end"] == "alone" and row["angle_to_goal_together"] == pytest.approx(0.0)
     assert row["pallet_moved"] == pytest.approx(0.4)
+
+
+def test_a_team_episode_counts_its_robots_at_one_face_and_in_line():
+    """Three robots behind the pallet (its -x face) for 2 steps; then the third backs off 0.35 m behind
+    the second for 1 step (it pushes through it), then it goes to a side face, then it leaves: all three at
+    one face 2 / 5, all three pushing it 3 / 5, 2.6 at the pallet on average, and at the end two pushing
+    the face that the most push."""
+    pallet_pose = np.zeros((6, 3))
+    robot_poses = np.zeros((6, 3, 3))
+    robot_poses[:, :, 0] = -0.8
+    robot_poses[:, :, 1] = [0.3, 0.0, -0.3]
+    robot_poses[3, 2, :2] = [-1.15, 0.0]  # 0.35 m behind the second robot, 0.55 m from the face
+    robot_poses[4, 2, :2] = [0.0, -0.6]  # at the -y face
+    robot_poses[5, 2, :2] = [-3.0, 2.0]  # away
+    assert pushing_faces(robot_poses[3:4], pallet_pose[3:4]).tolist() == [[1, 1, 1]]
+    assert rules.pallet_faces(robot_poses[3], pallet_pose[3]).tolist() == [1, 1, -1]
+    row = episode_team(robot_poses, pallet_pose)
+    assert row["time_all_one_face"] == pytest.approx(0.4)
+    assert row["time_all_pushing_one_face"] == pytest.approx(0.6)
+    assert row["mean_at_pallet"] == pytest.approx(2.6) and row["end_most_pushing_one_face"] == 2
+    assert row["pallet_moved"] == pytest.approx(0.0)
+
+
+def test_a_line_of_robots_pushes_through_each_robot_in_front():
+    """Four robots in a line behind the -x face, 0.35 m apart: the first is at the face, all four push it;
+    with a gap of 0.5 m after the second, the last two push nothing."""
+    pallet_pose = np.zeros((1, 3))
+    line = np.zeros((1, 4, 3))
+    line[0, :, 0] = -0.8 - 0.35 * np.arange(4)
+    assert pushing_faces(line, pallet_pose).tolist() == [[1, 1, 1, 1]]
+    line[0, 2:, 0] -= 0.15
+    assert pushing_faces(line, pallet_pose).tolist() == [[1, 1, -1, -1]]
+
+
+def test_a_pair_episode_as_a_team_is_its_relations():
+    """With two robots, all at one face is the pair's one_face; the robots at the pallet are two in its
+    one_face, adjacent and opposite steps and one in its alone steps."""
+    rng = np.random.default_rng(3)
+    pallet_pose = np.zeros((41, 3))
+    robot_poses = np.concatenate([rng.uniform(-1.2, 1.2, (41, 2, 2)), np.zeros((41, 2, 1))], axis=2)
+    pair, team = episode_cooperation(robot_poses, pallet_pose), episode_team(robot_poses, pallet_pose)
+    assert 0 < team["time_all_one_face"] == pytest.approx(pair["time_one_face"])
+    assert team["time_all_pushing_one_face"] >= team["time_all_one_face"]
+    at_pallet = pair["time_one_face"] + pair["time_adjacent"] + pair["time_opposite"]
+    assert team["mean_at_pallet"] == pytest.approx(2 * at_pallet + pair["time_alone"])
+
+
+def test_team_cooperation_of_three_robots_counts_the_evaluations_failures(run, tmp_path):
+    failures = _failures(run, tmp_path, pallet_mass=0.6, num_robots=3)
+    result = team_cooperation(run, EPISODES, robots=3, nthread=1)
+    assert result["num_robots"] == 3 and result["failures"]["episodes"] == len(failures)
+    assert sum(result["failures"]["end_most_pushing_one_face"]) == len(failures)
+    assert len(result["failures"]["end_most_pushing_one_face"]) == 4  # 0, 1, 2 or 3 robots
+    assert result["success_rate"] == pytest.approx(1 - len(failures) / EPISODES)
+    with pytest.raises(ValueError, match="team-cooperation needs two robots or more"):
+        team_cooperation(run, 2, nthread=1)
+    with pytest.raises(ValueError, match="--robots must be at least 2"):
+        team_cooperation(run, 2, robots=1, nthread=1)
 
 
 def test_cooperation_of_the_pair_counts_the_evaluations_failures(run, tmp_path):

@@ -793,6 +793,13 @@ def cooperation_screen_anatomy_block(root: Path) -> str:
 MANY_ROBOTS = Path("data", "reference", "many_robots")  # the target many_robots' files, committed
 
 
+def _seed_files(directory: Path, name: str) -> list[Path]:
+    """``directory``'s ``seed{k}_{name}`` files, in seed order (not ``seed{k}_{other}_{name}``)."""
+    pattern = re.compile(rf"seed(\d+)_{re.escape(name)}")
+    found = [(m, p) for p in directory.glob("seed*") if (m := pattern.fullmatch(p.name))]
+    return [p for m, p in sorted(found, key=lambda mp: int(mp[0].group(1)))]
+
+
 def _team_cell(paths: list[Path]) -> str:
     """Success of a Q_single team over the seeds it has (``seed{k}_*.json``): mean [interval] (per seed),
     for one seed its rate and seed, "-" for none."""
@@ -826,7 +833,7 @@ def many_robots_block(root: Path) -> str:
         for robots in (n - 1, n):
             team = here / "q_single_team" / f"{robots}robots_pallet_for{n}"
             for policy in ("noise0", "noise0_eps0.05"):
-                cells.append(_team_cell(sorted(team.glob(f"seed*_{policy}.json"))))
+                cells.append(_team_cell(_seed_files(team, f"{policy}.json")))
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -899,6 +906,50 @@ def many_robots_runs_block(root: Path) -> str:
     return "\n".join(lines)
 
 
+TEAM_COOPERATION = "team_cooperation_noise0.json"  # analysis.cooperation.team_cooperation, greedy
+TEAM_SHARES = ("time_all_one_face", "time_all_pushing_one_face")
+
+
+def _team_cooperation_files(root: Path) -> list[tuple[int, str, Path]]:
+    """The committed ``team-cooperation`` analyses: the pair's (two robots, the heavy pallet), each team of
+    Q_singles on the pallet built for it, each run of three or four robots; as (N, network, file)."""
+    here = root / MANY_ROBOTS
+    pair = _seed_files(root / "data" / "reference" / Q_SINGLE_EACH, TEAM_COOPERATION)
+    found = [(2, f"{Q_SINGLE_EACH} (the pair)", path) for path in pair]
+    for n in (3, 4):
+        team = here / "q_single_team" / f"{n}robots_pallet_for{n}"
+        found += [(n, "the team of Q_singles", p) for p in _seed_files(team, TEAM_COOPERATION)]
+    for path in sorted((here / "runs").glob(f"*/seed*/{TEAM_COOPERATION}")):
+        found.append((_json(path)["num_robots"], path.parent.parent.name, path))
+    return found
+
+
+def many_robots_cooperation_block(root: Path) -> str:
+    """Whether N robots push together (``team-cooperation``): for each committed analysis its greedy
+    success, and over its failures (successes) the median share of steps with all N robots at one face
+    and with all N pushing one face (at it or through the robot in front), the median mean number at the
+    pallet, and how many failures end with 0, 1, ..., N robots pushing the face that the most push."""
+    lines = [
+        "| N | network | seed | greedy | failures | failures' median share of steps: all N at one face / "
+        "all N pushing one face | failures' median robots at the pallet | failures ending with 0 / 1 / ... / "
+        "N robots pushing one face | successes' median share of steps: all N at one face / all N pushing "
+        "one face | successes' median robots at the pallet |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for n, name, path in _team_cooperation_files(root):
+        result = _json(path)
+        seed = re.search(r"seed(\d+)", path.relative_to(root).as_posix()).group(1)
+        fail, win = result["failures"], result["successes"]
+        shares = [" / ".join(_cell(x[f"median_{key}"], "{:.2f}") for key in TEAM_SHARES) for x in (fail, win)]
+        at = [_cell(x["median_mean_at_pallet"], "{:.2f}") for x in (fail, win)]
+        ends = " / ".join(map(str, fail["end_most_pushing_one_face"]))
+        lines.append(
+            f"| {n} | {name} | {seed} | {result['success_rate']:.3f} | {fail['episodes']} | {shares[0]} "
+            f"| {at[0]} | {ends} | {shares[1]} | {at[1]} |"
+        )
+    return "\n".join(lines)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -933,6 +984,7 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "cooperation_screen_anatomy": lambda: cooperation_screen_anatomy_block(root),
         "many_robots": lambda: many_robots_block(root),
         "many_robots_update": lambda: many_robots_update_block(root),
+        "many_robots_cooperation": lambda: many_robots_cooperation_block(root),
         "many_robots_runs": lambda: many_robots_runs_block(root),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
