@@ -336,6 +336,7 @@ many_robots:
     three_robots_vdn: [0, 1, 2]
     three_robots_iql: [0, 1, 2]
     three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
+    three_robots_residual_pairs_jump_start: [0]   # the method with jump-start reuse (a screen of seed 0)
     four_robots_residual_pairs: [0, 1, 2]
     four_robots_vdn: [0]
     four_robots_iql: [0]
