@@ -218,7 +218,10 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
         reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0.json",
         reference / "many_robots/q_single_team/3robots_pallet_for3/seed0_noise0_eps0.05.json",
     ]
-    for name in ("three_robots_vdn", "four_robots_residual_pairs", "four_robots_iql"):  # N robots, by hand
+    for name in (  # N robots, by hand
+        "three_robots_vdn", "four_robots_residual_pairs", "four_robots_iql",
+        "three_robots_residual_pairs_low_epsilon",
+    ):  # fmt: skip
         summary = {**json.loads(inputs[2].read_text()), "experiment": name}
         summary["num_robots"] = load_experiment("config/extensions.yaml", name).num_robots
         inputs.append(tmp_path / f"{name}.json")
@@ -227,8 +230,8 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
     kinds = MANY_ROBOT_METHODS
     assert list(zip(points["method"], points["num_robots"], strict=True)) == [
         (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
-        (kinds["residual"], 4), (kinds["residual_jump_start"], 2), (kinds["vdn"], 3), (kinds["joint"], 2),
-        (kinds["iql"], 2), (kinds["iql"], 4),
+        (kinds["residual"], 4), (kinds["residual_jump_start"], 2), (kinds["residual_low_epsilon"], 3),
+        (kinds["vdn"], 3), (kinds["joint"], 2), (kinds["iql"], 2), (kinds["iql"], 4),
     ]  # fmt: skip
     png, pdf = fig_many_robots(points, tmp_path / "many_robots")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")

@@ -227,6 +227,7 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "q_single": "Q_single on each robot (untrained as a team)",
     "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
     "residual_jump_start": "the same with jump-start reuse",
+    "residual_low_epsilon": "the same exploring less (each stage from a lower epsilon)",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
     "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
     "iql": "IQL",
@@ -236,7 +237,8 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
 def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
     """The greedy evaluations among ``inputs`` (summary JSONs) as the points of ``fig-many-robots``: each
     with its method (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
-    experiment on N robots is a team of its Q_single), N, seed, success rate and test episodes."""
+    experiment on N robots is a team of its Q_single; a residual whose stages explore from below the
+    defaults' epsilon_initial its own line), N, seed, success rate and test episodes."""
     loaded = load_config(config)
     rows = []
     for path in inputs:
@@ -254,6 +256,8 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             kind = "vdn" if e.residual_over == "robots" else "residual"
         if e.reuse_choice == "jump_start":
             kind += "_jump_start"
+        elif kind == "residual" and e.epsilon_initial < loaded["defaults"]["epsilon_initial"]:
+            kind += "_low_epsilon"  # each stage explores from less than Algorithm 1's epsilon
         if kind not in MANY_ROBOT_METHODS:
             raise ValueError(
                 f"fig-many-robots: {path}: no line for a run like {summary['experiment']} ({kind})"
