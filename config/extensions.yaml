@@ -142,10 +142,10 @@ experiments:
     inherit: multi_region_reuse_last_action_add_deep_isotropic
     demo_margin_weight: 1.0
   # Beyond the paper's N <= 2 (docs/many_robots.md): three and four robots on the isotropic floor, each on
-  # the pallet built for it, which one robot fewer cannot move. The method: the remedy's residual on the
-  # team of frozen Q_singles, R one network shared by every pair of robots (a coordination graph); VDN:
-  # R shared by every robot, no pair terms; IQL from scratch; for three robots the paper's joint Q_multi
-  # (216 outputs) under Algorithm 2.
+  # the pallet built for it, which one robot fewer cannot move. The method: the chosen two-robot remedy's
+  # residual on the team of frozen Q_singles with jump-start reuse, R one network shared by every pair of
+  # robots (a coordination graph); VDN: the same with R shared by every robot, no pair terms; IQL from
+  # scratch; for three robots the paper's joint Q_multi (216 outputs) under Algorithm 2.
   three_robots_residual_pairs:
     inherit: multi_region_reuse_residual_centred_l2
     <<: &three_robots
@@ -160,7 +160,7 @@ experiments:
     epsilon_initial: 0.2       # each stage explores from 0.2, not 1.0: a random joint action moves three
                                # robots at random, and R starts at the team (whose epsilon 0.05 beats greedy)
   three_robots_vdn:
-    inherit: three_robots_residual_pairs
+    inherit: three_robots_residual_pairs_jump_start
     residual_over: robots
   three_robots_iql:
     inherit: multi_iql
@@ -173,6 +173,9 @@ experiments:
     <<: &four_robots
       num_robots: 4
       pallet_mass: 1.0         # scene.pallet.PALLETS["1.0"]: 360 kg, resting on its corners
+  four_robots_residual_pairs_jump_start:
+    inherit: four_robots_residual_pairs
+    reuse_choice: jump_start
   four_robots_vdn:
     inherit: three_robots_vdn
     <<: *four_robots
@@ -332,15 +335,16 @@ screening:
 many_robots:
   robots: [3, 4]             # each on the pallet built for it, which one robot fewer cannot move
   experiments:               # the runs of three and four robots, each with its seeds
-    three_robots_residual_pairs: [0, 1, 2]   # the method: the residual over pairs of robots
+    three_robots_residual_pairs_jump_start: [0, 1, 2]   # the method: the residual over pairs of robots
+    three_robots_residual_pairs: [0]         # screened on seed 0: the same without jump-start reuse,
+    three_robots_residual_pairs_low_epsilon: [0]   # and with each stage exploring from epsilon 0.2
     three_robots_vdn: [0, 1, 2]
     three_robots_iql: [0, 1, 2]
     three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
-    three_robots_residual_pairs_jump_start: [0]   # the method with jump-start reuse (a screen of seed 0)
-    four_robots_residual_pairs: [0, 1, 2]
+    four_robots_residual_pairs_jump_start: [0, 1, 2]
     four_robots_vdn: [0]
     four_robots_iql: [0]
-  record: four_robots_residual_pairs          # rerun recordings of its seed 0's test episodes
+  record: four_robots_residual_pairs_jump_start   # rerun recordings of its seed 0's test episodes
 
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead

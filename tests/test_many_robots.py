@@ -179,7 +179,7 @@ def q_single_run(tmp_path_factory):
 
 MANY_ROBOT_EXPERIMENTS = [
     "three_robots_residual_pairs", "three_robots_vdn", "three_robots_iql", "three_robots_joint",
-    "four_robots_residual_pairs", "four_robots_vdn", "four_robots_iql",
+    "four_robots_residual_pairs_jump_start", "four_robots_vdn", "four_robots_iql",
 ]  # fmt: skip
 
 
@@ -231,7 +231,7 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
     assert list(zip(points["method"], points["num_robots"], strict=True)) == [
         (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
         (kinds["residual"], 4), (kinds["residual_jump_start"], 2), (kinds["residual_low_epsilon"], 3),
-        (kinds["vdn"], 3), (kinds["joint"], 2), (kinds["iql"], 2), (kinds["iql"], 4),
+        (kinds["vdn_jump_start"], 3), (kinds["joint"], 2), (kinds["iql"], 2), (kinds["iql"], 4),
     ]  # fmt: skip
     png, pdf = fig_many_robots(points, tmp_path / "many_robots")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")

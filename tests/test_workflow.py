@@ -50,8 +50,8 @@ MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robo
     "evaluate": 6,  # Q_single's and IQL's greedy evaluations (the others' come from their noise sweeps)
     "evaluate_noise_sweep": 9,
     "evaluate_q_single_each": 3,  # the pair
-    "train_team": 16,  # the runs of many_robots.experiments (N = 3: 3 + 3 + 3 + 1 + 1, N = 4: 3 + 1 + 1)
-    "evaluate_team_run": 16,
+    "train_team": 17,  # the runs of many_robots.experiments (N = 3: 3 + 1 + 1 + 3 + 3 + 1, N = 4: 3 + 1 + 1)
+    "evaluate_team_run": 17,
     "record_team_run": 1,  # many_robots.record: the four robots' method, seed 0
     "figure_many_robots": 1,  # success against N
     "many_robots": 1,
@@ -251,11 +251,11 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
             stem = f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}/seed{seed}"
             assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json"} <= outputs
     for seed in (0, 1, 2):
-        stem = f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/eval"
+        stem = f"data/many_robots/runs/four_robots_residual_pairs_jump_start/seed{seed}/eval"
         assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json", f"{stem}_best_noise0.json"} <= outputs
-        assert f"data/many_robots/runs/four_robots_residual_pairs/seed{seed}/model.pt" in outputs
+        assert f"data/many_robots/runs/four_robots_residual_pairs_jump_start/seed{seed}/model.pt" in outputs
     assert {
-        "data/recordings/many_robots/four_robots_residual_pairs_seed0_ep0.rrd",
+        "data/recordings/many_robots/four_robots_residual_pairs_jump_start_seed0_ep0.rrd",
         "figures/many_robots.png",
     } <= outputs
 

@@ -406,13 +406,15 @@ def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]
     evaluation (``method``, ``num_robots``, ``seed``, ``success_rate``, ``episodes``). Each point is the
     mean over its seeds with the percentile-bootstrap 95% interval over them; where a method has one seed
     at an N, the Wilson 95% interval over its test episodes (dashed), and the seeds as dots."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7.5, 5.6), layout="constrained")
     methods = list(dict.fromkeys(points["method"]))
     offsets = np.linspace(-0.12, 0.12, len(methods)) if len(methods) > 1 else np.zeros(1)
     for (method, rows), dx, color in zip(
         points.groupby("method", sort=False),
         offsets,
-        itertools.cycle(["tab:olive", "tab:red", "tab:blue", "tab:brown", "tab:purple"]),
+        itertools.cycle(
+            ["tab:olive", "tab:red", "tab:blue", "tab:brown", "tab:green", "tab:purple", "tab:orange"]
+        ),
         strict=False,
     ):
         by_n = rows.groupby("num_robots")
@@ -440,5 +442,5 @@ def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]
         title="Success against the number of robots (final networks)",
     )
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8)  # below the axes: no point hidden
     return _save(fig, stem)

@@ -229,6 +229,7 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "residual_jump_start": "the same with jump-start reuse",
     "residual_low_epsilon": "the same exploring less (each stage from a lower epsilon)",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
+    "vdn_jump_start": "VDN on the frozen Q_singles (R over robots), jump-start reuse",
     "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
     "iql": "IQL",
 }
