@@ -15,7 +15,7 @@ from paper_repro.envs import TransportEnv, TransportParallelEnv
 from paper_repro.envs.render import COLORS
 from paper_repro.learn.networks import PairPrior, QNetwork
 from paper_repro.learn.policy import decode_joint_actions, encode_joint_actions, load_model
-from paper_repro.report.figures import fig_many_robots
+from paper_repro.report.figures import MANY_ROBOT_COLOURS, fig_many_robots
 from paper_repro.report.report import MANY_ROBOT_METHODS, many_robots_points
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import train
@@ -233,6 +233,7 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
         (kinds["residual"], 4), (kinds["residual_jump_start"], 2), (kinds["residual_low_epsilon"], 3),
         (kinds["vdn_jump_start"], 3), (kinds["joint"], 2), (kinds["iql"], 2), (kinds["iql"], 4),
     ]  # fmt: skip
+    assert len(set(MANY_ROBOT_COLOURS)) >= len(MANY_ROBOT_METHODS)  # every line its own colour
     png, pdf = fig_many_robots(points, tmp_path / "many_robots")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")
     with pytest.raises(ValueError, match="no greedy evaluation"):

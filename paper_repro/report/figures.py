@@ -401,6 +401,19 @@ def fig7_sample_paths(
     return _save(fig, stem)
 
 
+# one colour per line of report.MANY_ROBOT_METHODS: no two methods share one
+MANY_ROBOT_COLOURS = (
+    "tab:olive",
+    "tab:red",
+    "tab:blue",
+    "tab:brown",
+    "tab:cyan",
+    "tab:green",
+    "tab:purple",
+    "tab:orange",
+)
+
+
 def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     """Greedy success against the number of robots (1-4), one line per method: ``points`` has a row per
     evaluation (``method``, ``num_robots``, ``seed``, ``success_rate``, ``episodes``). Each point is the
@@ -412,9 +425,7 @@ def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]
     for (method, rows), dx, color in zip(
         points.groupby("method", sort=False),
         offsets,
-        itertools.cycle(
-            ["tab:olive", "tab:red", "tab:blue", "tab:brown", "tab:green", "tab:purple", "tab:orange"]
-        ),
+        itertools.cycle(MANY_ROBOT_COLOURS),
         strict=False,
     ):
         by_n = rows.groupby("num_robots")
