@@ -161,8 +161,9 @@ experiments:
                                # robots at random, and R starts at the team (whose epsilon 0.05 beats greedy)
   three_robots_residual_pairs_jump_start_m2000_l50:
     inherit: three_robots_residual_pairs_jump_start
-    episodes: 2000             # M: Table 2's (500 a stage), not the two-robot remedy's 4000
-    iterations: 50             # L: a quarter of the updates after each episode (the mean Q rises while the
+    <<: &m2000_l50
+      episodes: 2000           # M: Table 2's (500 a stage), not the two-robot remedy's 4000
+      iterations: 50           # L: a quarter of the updates after each episode (the mean Q rises while the
                                # training return falls at 200): an eighth of the updates of a run
   three_robots_vdn:
     inherit: three_robots_residual_pairs_jump_start
@@ -181,6 +182,9 @@ experiments:
   four_robots_residual_pairs_jump_start:
     inherit: four_robots_residual_pairs
     reuse_choice: jump_start
+  four_robots_residual_pairs_jump_start_m2000_l50:
+    inherit: four_robots_residual_pairs_jump_start
+    <<: *m2000_l50
   four_robots_vdn:
     inherit: three_robots_vdn
     <<: *four_robots
@@ -343,11 +347,12 @@ many_robots:
     three_robots_residual_pairs_jump_start: [0, 1, 2]   # the method: the residual over pairs of robots
     three_robots_residual_pairs: [0]         # screened on seed 0: the same without jump-start reuse,
     three_robots_residual_pairs_low_epsilon: [0]   # and with each stage exploring from epsilon 0.2
-    three_robots_residual_pairs_jump_start_m2000_l50: [0]   # and the method with M = 2000, L = 50
+    three_robots_residual_pairs_jump_start_m2000_l50: [0, 1]   # and the method with M = 2000, L = 50
     three_robots_vdn: [0, 1, 2]
     three_robots_iql: [0, 1, 2]
     three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
     four_robots_residual_pairs_jump_start: [0, 1, 2]
+    four_robots_residual_pairs_jump_start_m2000_l50: [0]
     four_robots_vdn: [0]
     four_robots_iql: [0]
   record: four_robots_residual_pairs_jump_start   # rerun recordings of its seed 0's test episodes
