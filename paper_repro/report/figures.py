@@ -411,6 +411,7 @@ MANY_ROBOT_COLOURS = (
     "tab:green",
     "tab:purple",
     "tab:orange",
+    "tab:pink",
 )
 
 

@@ -227,6 +227,7 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "q_single": "Q_single on each robot (untrained as a team)",
     "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
     "residual_jump_start": "the same with jump-start reuse",
+    "residual_jump_start_fewer_updates": "jump-start reuse and fewer updates (M x L below Table 2's)",
     "residual_low_epsilon": "the same exploring less (each stage from a lower epsilon)",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
     "vdn_jump_start": "VDN on the frozen Q_singles (R over robots), jump-start reuse",
@@ -239,8 +240,11 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
     """The greedy evaluations among ``inputs`` (summary JSONs) as the points of ``fig-many-robots``: each
     with its method (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
     experiment on N robots is a team of its Q_single; a residual whose stages explore from below the
-    defaults' epsilon_initial its own line), N, seed, success rate and test episodes."""
+    defaults' epsilon_initial its own line, as one with jump-start reuse and fewer updates than Table 2's),
+    N, seed, success rate and test episodes."""
     loaded = load_config(config)
+    table2 = resolve(loaded, "multi_dqn", config)  # Table 2's two-robot run: M episodes of L updates
+    table2_updates = table2.episodes * table2.iterations
     rows = []
     for path in inputs:
         summary = json.loads(Path(path).read_text())
@@ -257,6 +261,8 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             kind = "vdn" if e.residual_over == "robots" else "residual"
         if e.reuse_choice == "jump_start":
             kind += "_jump_start"
+            if kind == "residual_jump_start" and e.episodes * e.iterations < table2_updates:
+                kind += "_fewer_updates"
         elif kind == "residual" and e.epsilon_initial < loaded["defaults"]["epsilon_initial"]:
             kind += "_low_epsilon"  # each stage explores from less than Algorithm 1's epsilon
         if kind not in MANY_ROBOT_METHODS:
