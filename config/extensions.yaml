@@ -347,12 +347,12 @@ many_robots:
     three_robots_residual_pairs_jump_start: [0, 1, 2]   # the method: the residual over pairs of robots
     three_robots_residual_pairs: [0]         # screened on seed 0: the same without jump-start reuse,
     three_robots_residual_pairs_low_epsilon: [0]   # and with each stage exploring from epsilon 0.2
-    three_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]   # and the method with M = 2000, L = 50
+    three_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]   # the method with an eighth of the updates
     three_robots_vdn: [0, 1, 2]
     three_robots_iql: [0, 1, 2]
     three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
     four_robots_residual_pairs_jump_start: [0, 1, 2]
-    four_robots_residual_pairs_jump_start_m2000_l50: [0]
+    four_robots_residual_pairs_jump_start_m2000_l50: [0]   # the same on four robots
     four_robots_vdn: [0]
     four_robots_iql: [0]
   record: four_robots_residual_pairs_jump_start   # rerun recordings of its seed 0's test episodes
