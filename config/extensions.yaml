@@ -162,7 +162,7 @@ experiments:
   three_robots_residual_pairs_jump_start_m2000_l50:
     inherit: three_robots_residual_pairs_jump_start
     <<: &m2000_l50
-      episodes: 2000           # M: Table 2's (500 a stage), not the two-robot remedy's 4000
+      episodes: 2000           # M: Table 2's single-robot M (500 a stage), half its multi-robot 4000
       iterations: 50           # L: a quarter of the updates after each episode (the mean Q rises while the
                                # training return falls at 200): an eighth of the updates of a run
   three_robots_vdn:
