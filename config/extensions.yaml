@@ -191,6 +191,22 @@ experiments:
   four_robots_iql:
     inherit: three_robots_iql
     <<: *four_robots
+  # The baselines with the method's eighth of the updates (M = 2000, L = 50), beside which it is measured.
+  three_robots_vdn_m2000_l50:
+    inherit: three_robots_vdn
+    <<: *m2000_l50
+  three_robots_iql_m2000_l50:
+    inherit: three_robots_iql
+    <<: *m2000_l50
+  three_robots_joint_m2000_l50:
+    inherit: three_robots_joint
+    <<: *m2000_l50
+  four_robots_vdn_m2000_l50:
+    inherit: four_robots_vdn
+    <<: *m2000_l50
+  four_robots_iql_m2000_l50:
+    inherit: four_robots_iql
+    <<: *m2000_l50
 # Eq. 4 and Table 2 exactly (Q_multi keeps the 3 frames of Fig. 3); the reuse variants reuse the
   # same seed's single_region_paper_as_written run (same 0.2 s control period).
   multi_dqn_paper_as_written:
@@ -344,19 +360,23 @@ screening:
 many_robots:
   robots: [3, 4]             # each on the pallet built for it, which one robot fewer cannot move
   experiments:               # the runs of three and four robots, each with its seeds
-    three_robots_residual_pairs_jump_start: [0, 1, 2]   # the method: the residual over pairs of robots
-    three_robots_residual_pairs: [0]         # screened on seed 0: the same without jump-start reuse,
-    three_robots_residual_pairs_low_epsilon: [0]   # and with each stage exploring from epsilon 0.2
-    three_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]   # the method with an eighth of the updates
-    three_robots_vdn: [0, 1, 2]
-    three_robots_iql: [0, 1, 2]
-    three_robots_joint: [0]                  # the paper's joint Q_multi (216 outputs), Algorithm 2
-    four_robots_residual_pairs_jump_start: [0, 1, 2]
-    four_robots_residual_pairs_jump_start_m2000_l50: [0]   # the same on four robots
-    four_robots_vdn: [0]
-    four_robots_iql: [0]
-  record: four_robots_residual_pairs_jump_start   # rerun recordings of its seed 0's test episodes
-
+    # The runs the issue asks for, with an eighth of the two-robot defaults' updates (M = 2000, L = 50): a
+    # run with all of them (the 4 h of three_robots_residual_pairs_jump_start on 2 cores) fits no session,
+    # and on seed 0 the method ends within its interval with either
+    three_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]   # the method: the residual over pairs
+    three_robots_vdn_m2000_l50: [0, 1, 2]
+    three_robots_iql_m2000_l50: [0, 1, 2]
+    three_robots_joint_m2000_l50: [0]        # the paper's joint Q_multi (216 outputs), Algorithm 2
+    four_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]
+    four_robots_vdn_m2000_l50: [0]
+    four_robots_iql_m2000_l50: [0]
+    # Seed 0 with the two-robot defaults (M = 4000, L = 200): the method, two screens of it (without
+    # jump-start reuse; each stage exploring from epsilon 0.2) and IQL
+    three_robots_residual_pairs_jump_start: [0]
+    three_robots_residual_pairs: [0]
+    three_robots_residual_pairs_low_epsilon: [0]
+    three_robots_iql: [0]
+  record: four_robots_residual_pairs_jump_start_m2000_l50   # rerun recordings of its seed 0's test episodes
 # What the Snakefile runs: every experiment for every seed, evaluations, the noise sweep, recordings.
 source: train                # `snakemake --config source=reference` rebuilds from data/reference instead
 workflow:

@@ -21,22 +21,22 @@ NETWORKS = {
     "multi_region_reuse": ("Q_multi", 72, [64, 64], 36, 1),
     "multi_region_reuse_residual_centred_l2": ("Q_multi remedy", 72, [64, 64], 36, 1),
     "multi_iql": ("IQL", 36, [64, 64], 6, 2),
-    "three_robots_residual_pairs_jump_start": ("3 robots", 108, [64, 64], 216, 1),
-    "three_robots_vdn": ("3 robots", 108, [64, 64], 216, 1),
-    "three_robots_iql": ("3 robots", 36, [64, 64], 6, 3),
-    "three_robots_joint": ("3 robots", 108, [64, 64], 216, 1),
-    "four_robots_residual_pairs_jump_start": ("4 robots", 144, [64, 64], 1296, 1),
-    "four_robots_vdn": ("4 robots", 144, [64, 64], 1296, 1),
-    "four_robots_iql": ("4 robots", 36, [64, 64], 6, 4),
+    "three_robots_residual_pairs_jump_start_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
+    "three_robots_vdn_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
+    "three_robots_iql_m2000_l50": ("3 robots", 36, [64, 64], 6, 3),
+    "three_robots_joint_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
+    "four_robots_residual_pairs_jump_start_m2000_l50": ("4 robots", 144, [64, 64], 1296, 1),
+    "four_robots_vdn_m2000_l50": ("4 robots", 144, [64, 64], 1296, 1),
+    "four_robots_iql_m2000_l50": ("4 robots", 36, [64, 64], 6, 4),
 }
 # the network an update runs and on how many rows a state: a residual over pairs or robots shares one
 GROUPS = {
     "multi_region_reuse_residual_centred_l2": ([72, 64, 64, 36], 1),
-    "three_robots_residual_pairs_jump_start": ([72, 64, 64, 36], 3),
-    "three_robots_vdn": ([36, 64, 64, 6], 3),
-    "three_robots_joint": ([108, 64, 64, 216], 1),
-    "four_robots_residual_pairs_jump_start": ([72, 64, 64, 36], 6),
-    "four_robots_vdn": ([36, 64, 64, 6], 4),
+    "three_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 3),
+    "three_robots_vdn_m2000_l50": ([36, 64, 64, 6], 3),
+    "three_robots_joint_m2000_l50": ([108, 64, 64, 216], 1),
+    "four_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 6),
+    "four_robots_vdn_m2000_l50": ([36, 64, 64, 6], 4),
 }
 
 
@@ -69,7 +69,7 @@ def test_the_floor_counts_every_product_of_an_iteration() -> None:
     single, iql = networks["single_region"][1], networks["multi_iql"][1]
     assert len(_products(single, torch.device("cpu"))) == 3 * 4 + 4 + 3
     assert len(_products(iql, torch.device("cpu"))) == 2 * (3 * 3 + 3 + 2)
-    pairs = networks["four_robots_residual_pairs_jump_start"][1]  # the pairs' network on 6 x 512 rows
+    pairs = networks["four_robots_residual_pairs_jump_start_m2000_l50"][1]  # the pairs' net on 6 x 512 rows
     products = _products(pairs, torch.device("cpu"))
     assert len(products) == 3 * 3 + 3 + 2
     first = products["mm0"].__defaults__

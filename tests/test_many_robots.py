@@ -16,7 +16,7 @@ from paper_repro.envs.render import COLORS
 from paper_repro.learn.networks import PairPrior, QNetwork
 from paper_repro.learn.policy import decode_joint_actions, encode_joint_actions, load_model
 from paper_repro.report.figures import MANY_ROBOT_COLOURS, fig_many_robots
-from paper_repro.report.report import MANY_ROBOT_METHODS, many_robots_points
+from paper_repro.report.report import FEWER_UPDATES, MANY_ROBOT_METHODS, many_robots_points
 from paper_repro.run.evaluate import evaluate_run
 from paper_repro.run.train import train
 from paper_repro.scene import pallet
@@ -206,7 +206,8 @@ def test_each_method_trains_and_evaluates_with_many_robots(q_single_run, tmp_pat
 
 def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
     """fig-many-robots: each greedy evaluation becomes a point of its method (a one-robot experiment on N
-    robots is the team of its Q_single), those at epsilon 0.05 are left out, and the figure is written."""
+    robots is the team of its Q_single; a team's run with fewer updates than Table 2's its own line of its
+    kind), those at epsilon 0.05 are left out, and the figure is written."""
     reference = Path("data/reference")
     inputs = [
         reference / "single_region/seed0/eval_noise0.json",
@@ -221,20 +222,22 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
     for name in (  # N robots, by hand
         "three_robots_vdn", "four_robots_residual_pairs", "four_robots_iql",
         "three_robots_residual_pairs_low_epsilon", "three_robots_residual_pairs_jump_start_m2000_l50",
+        "four_robots_vdn_m2000_l50", "three_robots_iql_m2000_l50",
     ):  # fmt: skip
         summary = {**json.loads(inputs[2].read_text()), "experiment": name}
         summary["num_robots"] = load_experiment("config/extensions.yaml", name).num_robots
         inputs.append(tmp_path / f"{name}.json")
         inputs[-1].write_text(json.dumps(summary))
     points = many_robots_points([str(path) for path in inputs], "config/extensions.yaml")
-    kinds = MANY_ROBOT_METHODS
+    kinds, fewer = MANY_ROBOT_METHODS, FEWER_UPDATES
     assert list(zip(points["method"], points["num_robots"], strict=True)) == [
         (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
         (kinds["residual"], 4), (kinds["residual_jump_start"], 2),
-        (kinds["residual_jump_start_fewer_updates"], 3), (kinds["residual_low_epsilon"], 3),
-        (kinds["vdn_jump_start"], 3), (kinds["joint"], 2), (kinds["iql"], 2), (kinds["iql"], 4),
+        (kinds["residual_jump_start"] + fewer, 3), (kinds["residual_low_epsilon"], 3),
+        (kinds["vdn_jump_start"], 3), (kinds["vdn_jump_start"] + fewer, 4), (kinds["joint"], 2),
+        (kinds["iql"], 2), (kinds["iql"], 4), (kinds["iql"] + fewer, 3),
     ]  # fmt: skip
-    assert len(set(MANY_ROBOT_COLOURS)) >= len(MANY_ROBOT_METHODS)  # every line its own colour
+    assert len(set(MANY_ROBOT_COLOURS)) >= len(MANY_ROBOT_METHODS)  # every kind its own colour
     png, pdf = fig_many_robots(points, tmp_path / "many_robots")
     assert png.read_bytes().startswith(b"\x89PNG") and pdf.read_bytes().startswith(b"%PDF")
     with pytest.raises(ValueError, match="no greedy evaluation"):

@@ -50,8 +50,8 @@ MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robo
     "evaluate": 6,  # Q_single's and IQL's greedy evaluations (the others' come from their noise sweeps)
     "evaluate_noise_sweep": 9,
     "evaluate_q_single_each": 3,  # the pair
-    "train_team": 21,  # the runs of many_robots.experiments (N = 3: 3 + 5 screens + 3 + 3 + 1; N = 4: 6)
-    "evaluate_team_run": 21,
+    "train_team": 19,  # the runs of many_robots.experiments (N = 3: 3 + 3 + 3 + 1 and 4 with Table 2's
+    "evaluate_team_run": 19,  # updates; N = 4: 3 + 1 + 1)
     "record_team_run": 1,  # many_robots.record: the four robots' method, seed 0
     "figure_many_robots": 1,  # success against N
     "many_robots": 1,
@@ -251,24 +251,32 @@ def test_the_many_robots_target_plans_each_pallets_probes_and_teams(tmp_path):
             stem = f"data/many_robots/q_single_team/{robots}robots_pallet_for{pallet_for}/seed{seed}"
             assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json"} <= outputs
     for seed in (0, 1, 2):
-        stem = f"data/many_robots/runs/four_robots_residual_pairs_jump_start/seed{seed}/eval"
+        run = f"data/many_robots/runs/four_robots_residual_pairs_jump_start_m2000_l50/seed{seed}"
+        stem = f"{run}/eval"
         assert {f"{stem}_noise0.json", f"{stem}_noise0_eps0.05.json", f"{stem}_best_noise0.json"} <= outputs
-        assert f"data/many_robots/runs/four_robots_residual_pairs_jump_start/seed{seed}/model.pt" in outputs
+        assert f"{run}/model.pt" in outputs
     assert {
-        "data/recordings/many_robots/four_robots_residual_pairs_jump_start_seed0_ep0.rrd",
+        "data/recordings/many_robots/four_robots_residual_pairs_jump_start_m2000_l50_seed0_ep0.rrd",
         "figures/many_robots.png",
     } <= outputs
 
 
 def test_reference_source_draws_many_robots_from_the_committed_files(tmp_path):
     """With source=reference the target many_robots evaluates nothing: the probes, teams and runs are the
-    committed ones, and only the figure of success against N is drawn."""
+    committed ones; the figure of success against N is drawn and the recorded run's committed model
+    re-simulated into its recordings."""
     work = _workdir(tmp_path)
     shutil.copytree(ROOT / REFERENCE, work / REFERENCE, symlinks=True)
     result = _snakemake(work, "--cores", "1", "many_robots", *REFERENCE_CONFIG)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert _planned(result.stdout + result.stderr) == {"figure_many_robots": 1, "many_robots": 1}
+    planned = {"record_team_run": 1, "figure_many_robots": 1, "many_robots": 1}
+    assert _planned(result.stdout + result.stderr) == planned
     assert (work / "figures" / "many_robots.png").read_bytes().startswith(b"\x89PNG")
+    recordings = sorted((work / "data" / "recordings" / "many_robots").glob("*.rrd"))
+    assert [p.name for p in recordings] == [
+        f"four_robots_residual_pairs_jump_start_m2000_l50_seed0_ep{k}.rrd" for k in (0, 1)
+    ]
+    assert all(p.read_bytes().startswith(b"RRF2") for p in recordings)  # rerun's file header
     assert not (work / "data" / "many_robots").exists()
 
 

@@ -401,12 +401,11 @@ def fig7_sample_paths(
     return _save(fig, stem)
 
 
-# one colour per line of report.MANY_ROBOT_METHODS: no two methods share one
+# one colour per kind of run of report.MANY_ROBOT_METHODS: no two kinds share one
 MANY_ROBOT_COLOURS = (
     "tab:olive",
     "tab:red",
     "tab:blue",
-    "tab:brown",
     "tab:cyan",
     "tab:green",
     "tab:purple",
@@ -417,18 +416,17 @@ MANY_ROBOT_COLOURS = (
 
 def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     """Greedy success against the number of robots (1-4), one line per method: ``points`` has a row per
-    evaluation (``method``, ``num_robots``, ``seed``, ``success_rate``, ``episodes``). Each point is the
-    mean over its seeds with the percentile-bootstrap 95% interval over them; where a method has one seed
-    at an N, the Wilson 95% interval over its test episodes (dashed), and the seeds as dots."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.6), layout="constrained")
+    evaluation (``kind``, ``fewer_updates``, ``method``, ``num_robots``, ``seed``, ``success_rate``,
+    ``episodes``). A colour per kind of run, its runs with fewer updates dotted. Each point is the mean
+    over its seeds with the percentile-bootstrap 95% interval over them; where a method has one seed at an
+    N, the Wilson 95% interval over its test episodes (dashed), and the seeds as dots."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.0), layout="constrained")
     methods = list(dict.fromkeys(points["method"]))
-    offsets = np.linspace(-0.12, 0.12, len(methods)) if len(methods) > 1 else np.zeros(1)
-    for (method, rows), dx, color in zip(
-        points.groupby("method", sort=False),
-        offsets,
-        itertools.cycle(MANY_ROBOT_COLOURS),
-        strict=False,
-    ):
+    offsets = np.linspace(-0.15, 0.15, len(methods)) if len(methods) > 1 else np.zeros(1)
+    colours = dict(zip(dict.fromkeys(points["kind"]), itertools.cycle(MANY_ROBOT_COLOURS), strict=False))
+    for (method, rows), dx in zip(points.groupby("method", sort=False), offsets, strict=True):
+        color = colours[rows["kind"].iloc[0]]
+        line = ":" if rows["fewer_updates"].iloc[0] else "-"
         by_n = rows.groupby("num_robots")
         n = np.array(sorted(by_n.groups), dtype=float)
         means, lows, highs, single = [], [], [], []
@@ -441,7 +439,7 @@ def fig_many_robots(points: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]
             means.append(mean), lows.append(low), highs.append(high), single.append(len(rates) == 1)
             ax.plot(np.full(len(rates), k + dx), rates, "o", ms=3.5, mfc="white", mec=color, ls="none")
         means, lows, highs = (np.array(v) for v in (means, lows, highs))
-        ax.plot(n + dx, means, "-", marker="D", ms=6, color=color, label=method)
+        ax.plot(n + dx, means, line, marker="D", ms=6, color=color, label=method)
         for k, m, lo, hi, one in zip(n, means, lows, highs, single, strict=True):
             ax.errorbar(k + dx, m, yerr=[[m - lo], [hi - m]], color=color, capsize=4, lw=1.1, ls="none")
             if one:

@@ -227,21 +227,22 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "q_single": "Q_single on each robot (untrained as a team)",
     "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
     "residual_jump_start": "the same with jump-start reuse",
-    "residual_jump_start_fewer_updates": "jump-start reuse and fewer updates (M x L below Table 2's)",
     "residual_low_epsilon": "the same exploring less (each stage from a lower epsilon)",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
     "vdn_jump_start": "VDN on the frozen Q_singles (R over robots), jump-start reuse",
     "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
     "iql": "IQL",
 }
+FEWER_UPDATES = ", fewer updates (M x L below Table 2's)"  # fig-many-robots: a run's line beside its kind's
 
 
 def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
     """The greedy evaluations among ``inputs`` (summary JSONs) as the points of ``fig-many-robots``: each
-    with its method (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
+    with its kind of run (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
     experiment on N robots is a team of its Q_single; a residual whose stages explore from below the
-    defaults' epsilon_initial its own line, as one with jump-start reuse and fewer updates than Table 2's),
-    N, seed, success rate and test episodes."""
+    defaults' epsilon_initial its own kind), whether it trains with fewer updates than Table 2's M x L
+    (:data:`FEWER_UPDATES`: its own line of that kind), its method (the line's label), N, seed, success
+    rate and test episodes."""
     loaded = load_config(config)
     table2 = resolve(loaded, "multi_dqn", config)  # Table 2's two-robot run: M episodes of L updates
     table2_updates = table2.episodes * table2.iterations
@@ -261,23 +262,24 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             kind = "vdn" if e.residual_over == "robots" else "residual"
         if e.reuse_choice == "jump_start":
             kind += "_jump_start"
-            if kind == "residual_jump_start" and e.episodes * e.iterations < table2_updates:
-                kind += "_fewer_updates"
         elif kind == "residual" and e.epsilon_initial < loaded["defaults"]["epsilon_initial"]:
             kind += "_low_epsilon"  # each stage explores from less than Algorithm 1's epsilon
         if kind not in MANY_ROBOT_METHODS:
             raise ValueError(
                 f"fig-many-robots: {path}: no line for a run like {summary['experiment']} ({kind})"
             )
+        fewer_updates = e.num_robots > 1 and e.episodes * e.iterations < table2_updates  # a team trained
         rows.append({
-            "method": MANY_ROBOT_METHODS[kind], "num_robots": summary["num_robots"], "seed": summary["seed"],
+            "kind": kind, "fewer_updates": fewer_updates,
+            "method": MANY_ROBOT_METHODS[kind] + (FEWER_UPDATES if fewer_updates else ""),
+            "num_robots": summary["num_robots"], "seed": summary["seed"],
             "success_rate": summary["success_rate"], "episodes": summary["episodes"],
         })  # fmt: skip
     if not rows:
         raise ValueError("fig-many-robots: no greedy evaluation among the inputs")
-    order = {label: k for k, label in enumerate(MANY_ROBOT_METHODS.values())}
+    order = {kind: k for k, kind in enumerate(MANY_ROBOT_METHODS)}
     return pd.DataFrame(rows).sort_values(
-        ["method", "num_robots"], key=lambda c: c.map(order) if c.name == "method" else c
+        ["kind", "fewer_updates", "num_robots"], key=lambda c: c.map(order) if c.name == "kind" else c
     )
 
 
