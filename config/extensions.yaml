@@ -165,6 +165,10 @@ experiments:
       episodes: 2000           # M: Table 2's single-robot M (500 a stage), half its multi-robot 4000
       iterations: 50           # L: a quarter of the updates after each episode (the mean Q rises while the
                                # training return falls at 200): an eighth of the updates of a run
+  three_robots_residual_pairs_jump_start_strong_m2000_l50:
+    inherit: three_robots_residual_pairs_jump_start_m2000_l50
+    residual_l2: 4.0         # R held 4x closer to the team's ranking: its max over 216 joint actions sits
+                             # above its own n-step targets twice as far as the two robots' remedy's
   three_robots_vdn:
     inherit: three_robots_residual_pairs_jump_start
     residual_over: robots
@@ -364,6 +368,7 @@ many_robots:
     # run with all of them (the 4 h of three_robots_residual_pairs_jump_start on 2 cores) fits no session,
     # and on seed 0 the method ends within its interval with either
     three_robots_residual_pairs_jump_start_m2000_l50: [0, 1, 2]   # the method: the residual over pairs
+    three_robots_residual_pairs_jump_start_strong_m2000_l50: [0]   # screened: its pull 4x stronger
     three_robots_vdn_m2000_l50: [0, 1, 2]
     three_robots_iql_m2000_l50: [0, 1, 2]
     three_robots_joint_m2000_l50: [0]        # the paper's joint Q_multi (216 outputs), Algorithm 2

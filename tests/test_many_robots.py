@@ -223,6 +223,7 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
         "three_robots_vdn", "four_robots_residual_pairs", "four_robots_iql",
         "three_robots_residual_pairs_low_epsilon", "three_robots_residual_pairs_jump_start_m2000_l50",
         "four_robots_vdn_m2000_l50", "three_robots_iql_m2000_l50",
+        "three_robots_residual_pairs_jump_start_strong_m2000_l50",
     ):  # fmt: skip
         summary = {**json.loads(inputs[2].read_text()), "experiment": name}
         summary["num_robots"] = load_experiment("config/extensions.yaml", name).num_robots
@@ -234,6 +235,7 @@ def test_the_figure_of_success_against_n_has_a_line_per_method(tmp_path):
         (kinds["q_single"], 1), (kinds["q_single"], 2), (kinds["q_single"], 3), (kinds["residual"], 2),
         (kinds["residual"], 4), (kinds["residual_jump_start"], 2),
         (kinds["residual_jump_start"] + fewer, 3), (kinds["residual_low_epsilon"], 3),
+        (kinds["residual_jump_start_strong"] + fewer, 3),
         (kinds["vdn_jump_start"], 3), (kinds["vdn_jump_start"] + fewer, 4), (kinds["joint"], 2),
         (kinds["iql"], 2), (kinds["iql"], 4), (kinds["iql"] + fewer, 3),
     ]  # fmt: skip

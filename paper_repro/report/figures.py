@@ -407,6 +407,7 @@ MANY_ROBOT_COLOURS = (
     "tab:red",
     "tab:blue",
     "tab:cyan",
+    "tab:brown",
     "tab:green",
     "tab:purple",
     "tab:orange",

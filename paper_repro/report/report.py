@@ -15,6 +15,7 @@ import pandas as pd
 from paper_repro.config import load_config, resolve
 from paper_repro.report import figures, tables
 from paper_repro.run.record import record, trace_episodes
+from paper_repro.workflow_tables import tables_of
 
 PACKAGES = (
     "mujoco",
@@ -228,6 +229,7 @@ MANY_ROBOT_METHODS = {  # fig-many-robots: the line of each kind of run
     "residual": "residual on the frozen Q_singles, R over pairs (two robots: the remedy)",
     "residual_jump_start": "the same with jump-start reuse",
     "residual_low_epsilon": "the same exploring less (each stage from a lower epsilon)",
+    "residual_jump_start_strong": "jump-start reuse, R pulled harder to the team's ranking (residual_l2)",
     "vdn": "VDN on the frozen Q_singles (R over robots)",
     "vdn_jump_start": "VDN on the frozen Q_singles (R over robots), jump-start reuse",
     "joint": "joint Q_multi, Algorithm 2 (the paper's method)",
@@ -240,12 +242,14 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
     """The greedy evaluations among ``inputs`` (summary JSONs) as the points of ``fig-many-robots``: each
     with its kind of run (:data:`MANY_ROBOT_METHODS`, from its experiment in ``config``: a one-robot
     experiment on N robots is a team of its Q_single; a residual whose stages explore from below the
-    defaults' epsilon_initial its own kind), whether it trains with fewer updates than Table 2's M x L
+    defaults' epsilon_initial its own kind, as one with jump-start reuse whose L2 pull is stronger than
+    the two-robot remedy's), whether it trains with fewer updates than Table 2's M x L
     (:data:`FEWER_UPDATES`: its own line of that kind), its method (the line's label), N, seed, success
     rate and test episodes."""
     loaded = load_config(config)
     table2 = resolve(loaded, "multi_dqn", config)  # Table 2's two-robot run: M episodes of L updates
     table2_updates = table2.episodes * table2.iterations
+    remedy = resolve(loaded, tables_of(loaded).remedies[0], config)  # the two robots' chosen remedy
     rows = []
     for path in inputs:
         summary = json.loads(Path(path).read_text())
@@ -262,6 +266,8 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             kind = "vdn" if e.residual_over == "robots" else "residual"
         if e.reuse_choice == "jump_start":
             kind += "_jump_start"
+            if kind == "residual_jump_start" and e.residual_l2 > remedy.residual_l2:
+                kind += "_strong"  # R held closer to the team's ranking than the remedy's pull holds it
         elif kind == "residual" and e.epsilon_initial < loaded["defaults"]["epsilon_initial"]:
             kind += "_low_epsilon"  # each stage explores from less than Algorithm 1's epsilon
         if kind not in MANY_ROBOT_METHODS:
