@@ -14,7 +14,7 @@ python -m paper_repro crosscheck --experiment single_region --seed 0 --out DIR
 python -m paper_repro probe-pallet [--robots K] [--pallet-mass M] [--json]
 python -m paper_repro store RUN_DIR DEST_DIR [--evaluations data/eval] [--prior-from Q_SINGLE_RUN]
 python -m paper_repro anatomy --run DIR --episodes 200 [--pair] --out FILE.json
-python -m paper_repro stuck-q|prior-scale|pair-geometry --run DIR --episodes 200 --out FILE.json
+python -m paper_repro stuck-q|prior-scale|pair-geometry|q-bias --run DIR --episodes 200 --out FILE.json
 python -m paper_repro cooperation --run DIR --episodes 200 [--pair] --out FILE.json
 python -m paper_repro team-cooperation --run DIR --episodes 200 [--robots N] --out FILE.json
 """
@@ -247,13 +247,14 @@ def _probe_pallet(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``, ``cooperation``, ``team-cooperation``:
-    the analysis of ``--run`` into ``--out``; prints the result without its per-episode rows."""
+    """``anatomy``, ``stuck-q``, ``prior-scale``, ``pair-geometry``, ``cooperation``, ``team-cooperation``,
+    ``q-bias``: the analysis of ``--run`` into ``--out``; prints the result without its per-episode rows."""
     from paper_repro.analysis import write_json
     from paper_repro.analysis.anatomy import anatomy
     from paper_repro.analysis.cooperation import cooperation, team_cooperation
     from paper_repro.analysis.pair_geometry import pair_geometry
     from paper_repro.analysis.prior_scale import prior_scale
+    from paper_repro.analysis.q_bias import q_bias
     from paper_repro.analysis.stuck_q import stuck_q
 
     if Path(args.out).is_dir():
@@ -265,6 +266,7 @@ def _analyze(args: argparse.Namespace) -> int:
         "pair-geometry": pair_geometry,
         "cooperation": cooperation,
         "team-cooperation": team_cooperation,
+        "q-bias": q_bias,
     }
     options = {"pair": args.pair} if args.command in ("anatomy", "cooperation") else {}
     if args.command == "team-cooperation":
@@ -502,6 +504,7 @@ ANALYSES = {
     "pair-geometry": "where Q_single's two robots stand at the end of their failed heavy-pallet episodes",
     "cooperation": "where two robots push over every test episode: one face, adjacent, opposite, alone",
     "team-cooperation": "whether N robots push together: how long all of them are at one face of the pallet",
+    "q-bias": "the n-step TD error of a joint network's greedy value on its own greedy test paths",
 }
 
 

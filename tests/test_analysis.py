@@ -24,6 +24,7 @@ from paper_repro.analysis.cooperation import (
 )
 from paper_repro.analysis.pair_geometry import end_geometry, pair_geometry, robot_label
 from paper_repro.analysis.prior_scale import prior_scale, td_errors
+from paper_repro.analysis.q_bias import q_bias
 from paper_repro.analysis.stuck_q import stuck_q, stuck_state
 from paper_repro.config import load_experiment
 from paper_repro.learn.networks import PRIORS, QNetwork
@@ -202,6 +203,34 @@ def test_prior_scale_of_each_kind(run, tmp_path):
     for key in ("max_p_mean", "td_error_mean", "td_error_rms"):  # the same greedy values: mean V_k
         assert priors["mean_advantages"][key] == pytest.approx(priors["mean"][key], rel=1e-5)
     assert priors["advantages"]["max_p_mean"] == 0.0  # the greedy joint action's advantages are zero
+
+
+def test_q_bias_of_a_network_of_one_value_shifted(tmp_path):
+    """A network answering FORWARD_Q everywhere, and one answering it plus 1 (the same greedy path, its
+    robot pressed on a wall): the greedy value is the constant, every n-step target of a cut-off episode
+    bootstraps, so the TD error moves by gamma^n - 1 exactly."""
+    experiment = _experiment(max_steps=150)
+    probes = [
+        q_bias(
+            _constant_model(tmp_path / f"{shift}.pt", experiment, [q + shift for q in FORWARD_Q]), EPISODES, 1
+        )
+        for shift in (0.0, 1.0)
+    ]
+    for shift, result in zip((0.0, 1.0), probes, strict=True):
+        assert result["success_rate"] == 0.0 and result["summary"]["successes"] is None
+        failures = result["summary"]["failures"]
+        assert failures == result["summary"]["all"] and failures["episodes"] == EPISODES
+        assert failures["transitions"] == EPISODES * (150 - experiment.n_step)
+        assert failures["max_q_mean"] == pytest.approx(1.0 + shift) == failures["max_q_start_mean"]
+    low, high = (result["summary"]["all"]["td_error_mean"] for result in probes)
+    assert high - low == pytest.approx(experiment.gamma**experiment.n_step - 1.0, abs=1e-5)
+    iql = _experiment("multi_iql")
+    inputs = iql.frames * frame_size(iql.state)
+    save_model(
+        tmp_path / "iql.pt", [QNetwork(inputs, 6, iql.hidden) for _ in range(2)], iql.to_dict(), seed=0
+    )
+    with pytest.raises(ValueError, match="one joint network, this run has 2"):
+        q_bias(tmp_path / "iql.pt", EPISODES, 1)
 
 
 def test_the_commands_write_their_json_and_name_bad_input(run, tmp_path, capsys):

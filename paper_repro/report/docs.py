@@ -950,6 +950,41 @@ def many_robots_cooperation_block(root: Path) -> str:
     return "\n".join(lines)
 
 
+Q_BIAS = "q_bias_noise0.json"  # analysis.q_bias, greedy
+
+
+def many_robots_q_bias_block(root: Path, remedies: Sequence[str]) -> str:
+    """The Q-bias probe (``q-bias``) of each committed run of two to four robots: the two-robot
+    ``remedies``' and every run of three and four robots that has one; its greedy success, the mean
+    n-step TD error of its greedy value over all, successful and failed test episodes, and that value's
+    mean over their states and at their first state."""
+    found = [
+        (2, name, path)
+        for name in remedies
+        for path in sorted((root / "data" / "reference" / name).glob(f"seed*/{Q_BIAS}"))
+    ]
+    found += [
+        (_json(path)["num_robots"], path.parent.parent.name, path)
+        for path in sorted((root / MANY_ROBOTS / "runs").glob(f"*/seed*/{Q_BIAS}"))
+    ]
+    lines = [
+        "| N | experiment | seed | greedy | mean n-step TD error: all / successes / failures | greedy value, "
+        "mean over the states: successes / failures | greedy value at the first state |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for n, name, path in found:
+        result = _json(path)
+        seed = path.parent.name.removeprefix("seed")
+        groups = [result["summary"][g] for g in ("all", "successes", "failures")]
+        td = " / ".join("-" if g is None else _cell(g["td_error_mean"], "{:+.3f}") for g in groups)
+        value = " / ".join("-" if g is None else f"{g['max_q_mean']:.3f}" for g in groups[1:])
+        lines.append(
+            f"| {n} | {name} | {seed} | {result['success_rate']:.3f} | {td} | {value} "
+            f"| {groups[0]['max_q_start_mean']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
 def blocks(root: Path) -> dict[str, Callable[[], str]]:
     """Each generated block's builder, by name."""
     now = today(root)
@@ -986,6 +1021,7 @@ def blocks(root: Path) -> dict[str, Callable[[], str]]:
         "many_robots_update": lambda: many_robots_update_block(root),
         "many_robots_cooperation": lambda: many_robots_cooperation_block(root),
         "many_robots_runs": lambda: many_robots_runs_block(root),
+        "many_robots_q_bias": lambda: many_robots_q_bias_block(root, t.remedies),
         "learner_keys": learner_keys_block,
         "archive_table3": lambda: table3_block(earlier()),
         "archive_final_vs_best_one_robot": lambda: final_vs_best_block(
