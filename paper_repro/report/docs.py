@@ -967,6 +967,7 @@ def many_robots_q_bias_block(root: Path, remedies: Sequence[str]) -> str:
         (_json(path)["num_robots"], path.parent.parent.name, path)
         for path in sorted((root / MANY_ROBOTS / "runs").glob(f"*/seed*/{Q_BIAS}"))
     ]
+    found.sort(key=lambda row: row[0])  # by N, then by experiment and seed
     lines = [
         "| N | experiment | seed | greedy | mean n-step TD error: all / successes / failures | greedy value, "
         "mean over the states: successes / failures | greedy value at the first state |",
