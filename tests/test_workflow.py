@@ -50,8 +50,8 @@ MANY_ROBOT_JOBS = {  # config many_robots, N = 3 and 4: the probes of N - 1 robo
     "evaluate": 6,  # Q_single's and IQL's greedy evaluations (the others' come from their noise sweeps)
     "evaluate_noise_sweep": 9,
     "evaluate_q_single_each": 3,  # the pair
-    "train_team": 19,  # the runs of many_robots.experiments (N = 3: 3 + 3 + 3 + 1 and 4 with Table 2's
-    "evaluate_team_run": 19,  # updates; N = 4: 3 + 1 + 1)
+    "train_team": 20,  # many_robots.experiments (N = 3: the method 3, its strong-pull screen 1, VDN 3,
+    "evaluate_team_run": 20,  # IQL 3, joint 1, and 4 with Table 2's updates; N = 4: 3 + 1 + 1)
     "record_team_run": 1,  # many_robots.record: the four robots' method, seed 0
     "figure_many_robots": 1,  # success against N
     "many_robots": 1,
