@@ -22,6 +22,8 @@ NETWORKS = {
     "multi_region_reuse_residual_centred_l2": ("Q_multi remedy", 72, [64, 64], 36, 1),
     "multi_iql": ("IQL", 36, [64, 64], 6, 2),
     "three_robots_residual_pairs_jump_start_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
+    # its own learner keys (residual_l2 4.0): timed again, the same network
+    "three_robots_residual_pairs_jump_start_strong_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
     "three_robots_vdn_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
     "three_robots_iql_m2000_l50": ("3 robots", 36, [64, 64], 6, 3),
     "three_robots_joint_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
@@ -33,6 +35,7 @@ NETWORKS = {
 GROUPS = {
     "multi_region_reuse_residual_centred_l2": ([72, 64, 64, 36], 1),
     "three_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 3),
+    "three_robots_residual_pairs_jump_start_strong_m2000_l50": ([72, 64, 64, 36], 3),
     "three_robots_vdn_m2000_l50": ([36, 64, 64, 6], 3),
     "three_robots_joint_m2000_l50": ([108, 64, 64, 216], 1),
     "four_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 6),
