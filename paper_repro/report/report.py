@@ -274,7 +274,7 @@ def many_robots_points(inputs: list[str], config: str) -> pd.DataFrame:
             raise ValueError(
                 f"fig-many-robots: {path}: no line for a run like {summary['experiment']} ({kind})"
             )
-        fewer_updates = e.num_robots > 1 and e.episodes * e.iterations < table2_updates  # a team trained
+        fewer_updates = e.num_robots > 1 and e.episodes * e.iterations < table2_updates  # teams only
         rows.append({
             "kind": kind, "fewer_updates": fewer_updates,
             "method": MANY_ROBOT_METHODS[kind] + (FEWER_UPDATES if fewer_updates else ""),
