@@ -22,8 +22,6 @@ NETWORKS = {
     "multi_region_reuse_residual_centred_l2": ("Q_multi remedy", 72, [64, 64], 36, 1),
     "multi_iql": ("IQL", 36, [64, 64], 6, 2),
     "three_robots_residual_pairs_jump_start_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
-    # its own learner keys (residual_l2 4.0): timed again, the same network
-    "three_robots_residual_pairs_jump_start_strong_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
     "three_robots_vdn_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
     "three_robots_iql_m2000_l50": ("3 robots", 36, [64, 64], 6, 3),
     "three_robots_joint_m2000_l50": ("3 robots", 108, [64, 64], 216, 1),
@@ -35,7 +33,6 @@ NETWORKS = {
 GROUPS = {
     "multi_region_reuse_residual_centred_l2": ([72, 64, 64, 36], 1),
     "three_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 3),
-    "three_robots_residual_pairs_jump_start_strong_m2000_l50": ([72, 64, 64, 36], 3),
     "three_robots_vdn_m2000_l50": ([36, 64, 64, 6], 3),
     "three_robots_joint_m2000_l50": ([108, 64, 64, 216], 1),
     "four_robots_residual_pairs_jump_start_m2000_l50": ([72, 64, 64, 36], 6),
@@ -63,6 +60,19 @@ def test_bench_learn_times_the_workflows_networks() -> None:
         )
     report = format_report(result)
     assert all(f"{name} ({role})" in report for name, (role, *_) in NETWORKS.items())
+
+
+def test_a_weights_value_is_timed_once_a_term_turned_on_again() -> None:
+    """The strong-pull screen (residual_l2 4.0 against the method's 1.0) runs the method's update; the
+    method without its L2 term (residual_l2 0) runs one term fewer, so it is timed on its own."""
+    config = load_config(ROOT / CONFIG)
+    method = "three_robots_residual_pairs_jump_start_m2000_l50"
+    strong = "three_robots_residual_pairs_jump_start_strong_m2000_l50"
+    assert strong in config["many_robots"]["experiments"] and strong not in workflow_networks(config)
+    without = {"inherit": method, "residual_l2": 0.0, "residual_l2_centred": False}
+    config["experiments"]["without_l2"] = without
+    config["many_robots"]["experiments"]["without_l2"] = [0]
+    assert "without_l2" in workflow_networks(config)
 
 
 def test_the_floor_counts_every_product_of_an_iteration() -> None:

@@ -11,7 +11,8 @@ runs of three and four robots (config ``many_robots.experiments``: the residual 
 72-64-64-36 network on each of the 3 or 6 pairs, VDN's 36-64-64-6 on each robot, IQL's, the joint
 Q_multi of 216 outputs: how one update grows with the number of robots), each with its own
 learner keys (Huber loss, double DQN, clipping, n-step targets, the remedy's terms) and batch size; a
-network whose shape and learner keys repeat one before it is timed once.
+network whose shape and update repeat one before it is timed once (a weight, a rate or a clipping
+norm counts only as on or off: its value changes no product and no term the update computes).
 
 Each update runs as the workflow runs it: ``learn.dqn.make_learners`` builds the experiment's learners
 (``update: fast``; the same learners with ``update: reference`` for the reference update), and every
@@ -138,7 +139,7 @@ def workflow_networks(config: dict, where: str = CONFIG) -> dict[str, tuple[str,
         e = resolve(config, name, where)
         if e.dueling or e.bcq_threshold > 0.0:
             raise ValueError(f"{name}: the floor counts no dueling head and no discrete BCQ network")
-        net = (_shape(e), e.residual_prior, e.batch_size, *_learner_keys(e).values())
+        net = (_shape(e), e.residual_prior, e.batch_size, _update_terms(e))
         if net not in seen:
             seen.add(net)
             out[name] = (role, e)
@@ -160,6 +161,15 @@ def _mlp_shape(e: Experiment) -> tuple[int, int, int]:
 
 def _learner_keys(e: Experiment) -> dict:
     return {f.name: getattr(e, f.name) for f in dataclasses.fields(LearnerSettings)}
+
+
+def _update_terms(e: Experiment) -> tuple:
+    """The experiment's learner keys as what its update computes: a float (a weight, a rate, a clipping
+    norm) or ``None`` only as on or off, every other key as it is."""
+    return tuple(
+        (name, bool(value) if value is None or isinstance(value, float) else value)
+        for name, value in _learner_keys(e).items()
+    )
 
 
 def _q_single(config: dict, e: Experiment) -> tuple[QNetwork, int] | None:
