@@ -64,15 +64,15 @@ def test_bench_learn_times_the_workflows_networks() -> None:
 
 def test_a_weights_value_is_timed_once_a_term_turned_on_again() -> None:
     """The strong-pull screen (residual_l2 4.0 against the method's 1.0) runs the method's update; the
-    method without its L2 term (residual_l2 0) runs one term fewer, so it is timed on its own."""
+    method with a CQL(H) term turned on (conservative_alpha 1.0 against 0) runs one term more, so it is
+    timed on its own."""
     config = load_config(ROOT / CONFIG)
     method = "three_robots_residual_pairs_jump_start_m2000_l50"
     strong = "three_robots_residual_pairs_jump_start_strong_m2000_l50"
     assert strong in config["many_robots"]["experiments"] and strong not in workflow_networks(config)
-    without = {"inherit": method, "residual_l2": 0.0, "residual_l2_centred": False}
-    config["experiments"]["without_l2"] = without
-    config["many_robots"]["experiments"]["without_l2"] = [0]
-    assert "without_l2" in workflow_networks(config)
+    config["experiments"]["with_cql"] = {"inherit": method, "conservative_alpha": 1.0}
+    config["many_robots"]["experiments"]["with_cql"] = [0]
+    assert "with_cql" in workflow_networks(config)
 
 
 def test_the_floor_counts_every_product_of_an_iteration() -> None:
